@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>qc_bringup</name>
+  <version>0.1.0</version>
+  <description>Scenario runner, recordings and reports for the quarter-car SIL.</description>
+  <maintainer email="dev@quarter-car-sil.invalid">quarter-car SIL developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>qc_common</exec_depend>
+  <exec_depend>qc_road</exec_depend>
+  <exec_depend>qc_plant</exec_depend>
+  <exec_depend>qc_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

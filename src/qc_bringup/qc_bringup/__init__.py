@@ -1,0 +1,1 @@
+"""Scenario runner, recordings and reports for the quarter-car SIL."""

@@ -1,0 +1,177 @@
+"""CDR wire format of ``sensor_msgs/msg/JointState``, encoded and decoded without rclpy.
+
+The lock-step loop exchanges three JointState messages per simulation step. Building message
+objects and letting rclpy serialise them costs more than the middleware itself (see
+``shared/notes/middleware-speed.md``), so the nodes publish pre-laid CDR bytes with
+``publish(bytes)`` and take raw bytes from ``raw=True`` subscriptions. The bytes are exactly what
+rclpy would produce (plain CDR, XCDR1, little endian), so every other ROS 2 tool reads them as
+ordinary JointState messages; ``tests/test_joint_state_cdr.py`` checks that against
+``rclpy.serialization``.
+
+Layout (offsets after the 4-byte encapsulation header, each field aligned to its size)::
+
+    int32 stamp.sec, uint32 stamp.nanosec, string frame_id,
+    string[] name, float64[] position, float64[] velocity, float64[] effort
+"""
+
+from dataclasses import dataclass
+import math
+import struct
+
+__all__ = ['DecodedJointState', 'JointStateLayout', 'all_finite', 'decode_joint_state',
+           'encode_time', 'read_stamp_ns']
+
+_CDR_LE = b'\x00\x01\x00\x00'
+_CDR_BE = b'\x00\x00\x00\x00'
+_HEADER = 4
+
+
+def _align(offset: int, size: int) -> int:
+    return (offset + size - 1) // size * size
+
+
+@dataclass(frozen=True)
+class DecodedJointState:
+    """A JointState as plain Python values; ``stamp_ns`` is the header stamp in nanoseconds."""
+
+    stamp_ns: int
+    frame_id: str
+    name: tuple
+    position: tuple
+    velocity: tuple
+    effort: tuple
+
+
+class JointStateLayout:
+    """Encoder for JointState messages whose names and array lengths never change.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Joint names, in order.
+    position, velocity, effort : bool
+        Whether the message carries that array (one value per name) or leaves it empty.
+
+    Examples
+    --------
+    >>> layout = JointStateLayout(['actuator'], position=False, velocity=False, effort=True)
+    >>> data = layout.encode(1_500_000_000, effort=(42.0,))
+    >>> decode_joint_state(data).effort
+    (42.0,)
+    """
+
+    def __init__(self, names, position=True, velocity=True, effort=False):
+        self.names = tuple(str(n) for n in names)
+        n = len(self.names)
+        payload = bytearray()
+
+        def put(fmt, *values, size):
+            payload.extend(b'\x00' * (_align(len(payload), size) - len(payload)))
+            payload.extend(struct.pack('<' + fmt, *values))
+
+        put('iI', 0, 0, size=4)
+        put('I', 1, size=4)
+        payload.extend(b'\x00')  # empty frame_id: length 1, the terminating NUL
+        put('I', n, size=4)
+        for name in self.names:
+            raw = name.encode('utf-8') + b'\x00'
+            put('I', len(raw), size=4)
+            payload.extend(raw)
+        self._array_offsets = {}
+        for field, present in (('position', position), ('velocity', velocity),
+                               ('effort', effort)):
+            count = n if present else 0
+            put('I', count, size=4)
+            if count:
+                payload.extend(b'\x00' * (_align(len(payload), 8) - len(payload)))
+                self._array_offsets[field] = _HEADER + len(payload)
+                payload.extend(b'\x00' * (8 * count))
+        self._template = bytes(_CDR_LE + payload)
+        self._doubles = struct.Struct('<%dd' % n)
+        self._stamp = struct.Struct('<iI')
+
+    def encode(self, stamp_ns: int, position=(), velocity=(), effort=()) -> bytes:
+        """Return the CDR bytes of one message stamped ``stamp_ns`` (nanoseconds, >= 0)."""
+        buf = bytearray(self._template)
+        self._stamp.pack_into(buf, _HEADER, stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+        for field, values in (('position', position), ('velocity', velocity),
+                              ('effort', effort)):
+            offset = self._array_offsets.get(field)
+            if offset is not None:
+                self._doubles.pack_into(buf, offset, *values)
+        return bytes(buf)
+
+
+def decode_joint_state(data: bytes) -> DecodedJointState:
+    """Decode the CDR bytes of a JointState message.
+
+    Raises
+    ------
+    ValueError
+        If the bytes are not a well-formed CDR JointState (truncated, bad lengths, bad strings).
+    """
+    if len(data) < _HEADER + 8:
+        raise ValueError(f'JointState CDR of {len(data)} bytes is too short')
+    head = bytes(data[:_HEADER])
+    if head == _CDR_LE:
+        endian = '<'
+    elif head == _CDR_BE:
+        endian = '>'
+    else:
+        raise ValueError(f'unsupported CDR encapsulation {head.hex()}')
+    body = memoryview(data)[_HEADER:]
+    offset = 0
+
+    def take(fmt, size):
+        nonlocal offset
+        offset = _align(offset, size)
+        values = struct.unpack_from(endian + fmt, body, offset)
+        offset += struct.calcsize(fmt)
+        return values
+
+    def take_string():
+        nonlocal offset
+        (length,) = take('I', 4)
+        if length == 0 or offset + length > len(body):
+            raise ValueError(f'bad string length {length} at byte {offset}')
+        raw = bytes(body[offset:offset + length - 1])
+        offset += length
+        return raw.decode('utf-8')
+
+    def take_count(what, limit):
+        (count,) = take('I', 4)
+        if count > limit:
+            raise ValueError(f'{what} count {count} exceeds the message size')
+        return count
+
+    try:
+        sec, nanosec = take('iI', 4)
+        frame_id = take_string()
+        names = tuple(take_string() for _ in range(take_count('name', len(body) // 5)))
+        arrays = []
+        for field in ('position', 'velocity', 'effort'):
+            count = take_count(field, len(body) // 8)
+            arrays.append(take('%dd' % count, 8) if count else ())
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise ValueError(f'malformed JointState CDR: {exc}') from None
+    return DecodedJointState(sec * 1_000_000_000 + nanosec, frame_id, names, *arrays)
+
+
+def read_stamp_ns(data: bytes) -> int:
+    """The header stamp [ns] of a CDR message that starts with a ``std_msgs/Header``
+    (or a ``builtin_interfaces/Time``), without decoding the rest."""
+    head = bytes(data[:_HEADER])
+    if len(data) < _HEADER + 8 or head not in (_CDR_LE, _CDR_BE):
+        raise ValueError(f'not a stamped CDR message ({len(data)} bytes, header {head.hex()})')
+    sec, nanosec = struct.unpack_from('<iI' if head == _CDR_LE else '>iI', data, _HEADER)
+    return sec * 1_000_000_000 + nanosec
+
+
+def encode_time(stamp_ns: int) -> bytes:
+    """CDR bytes of a ``builtin_interfaces/Time`` (hence of a ``rosgraph_msgs/Clock``)."""
+    return _CDR_LE + struct.pack('<iI', stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+
+
+def all_finite(values) -> bool:
+    """True if every value is a finite float (no NaN, no infinity)."""
+    return all(math.isfinite(v) for v in values)

@@ -1,0 +1,84 @@
+"""Episode messages: how a run is started and how its end is reported, as plain data.
+
+An episode is started by a ``std_msgs/msg/String`` on ``start_episode`` whose ``data`` is the
+episode's name (any text; empty lets the plant choose one). The plant reports on
+``episode_status`` (``std_msgs/msg/String``, JSON in ``data``)::
+
+    {"episode": "run1", "event": "started", "dt": 0.001, "duration": 5.0}
+    {"episode": "run1", "event": "finished", "outcome": "done", "steps": 5000,
+     "sim_time": 5.0, "wall_time": 1.42, "reason": ""}
+
+``steps`` counts the integration steps done, so a finished episode published ``steps + 1``
+``state`` messages (k = 0 .. steps).
+"""
+
+from dataclasses import asdict, dataclass
+import enum
+import json
+
+__all__ = ['EpisodeFinished', 'EpisodeStarted', 'Outcome', 'parse_status']
+
+
+class Outcome(enum.Enum):
+    """How an episode ended."""
+
+    DONE = 'done'                    # ran for its whole duration
+    DIVERGED = 'diverged'            # a state left the divergence bound
+    INPUT_TIMEOUT = 'input_timeout'  # the force or road sample for a step never came
+    PREEMPTED = 'preempted'          # a new start request arrived first
+    STOPPED = 'stopped'              # the plant was shut down mid-episode
+
+
+@dataclass(frozen=True)
+class EpisodeStarted:
+    """The plant began an episode: sim time 0, from rest at static equilibrium."""
+
+    episode: str
+    dt: float
+    duration: float
+    event: str = 'started'
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self))
+
+
+@dataclass(frozen=True)
+class EpisodeFinished:
+    """The plant ended an episode after ``steps`` integration steps."""
+
+    episode: str
+    outcome: Outcome
+    steps: int
+    sim_time: float
+    wall_time: float
+    reason: str = ''
+    event: str = 'finished'
+
+    def to_json(self) -> str:
+        fields = asdict(self)
+        fields['outcome'] = self.outcome.value
+        return json.dumps(fields)
+
+
+def parse_status(text: str):
+    """Parse an ``episode_status`` payload into EpisodeStarted or EpisodeFinished.
+
+    Raises
+    ------
+    ValueError
+        If the text is not a status message this module writes.
+    """
+    try:
+        fields = json.loads(text)
+        event = fields.get('event')
+        if event == 'started':
+            return EpisodeStarted(str(fields['episode']), float(fields['dt']),
+                                  float(fields['duration']))
+        if event == 'finished':
+            return EpisodeFinished(str(fields['episode']), Outcome(fields['outcome']),
+                                   int(fields['steps']), float(fields['sim_time']),
+                                   float(fields['wall_time']), str(fields.get('reason', '')))
+    except (TypeError, KeyError, AttributeError, json.JSONDecodeError) as exc:
+        raise ValueError(f'malformed episode status {text!r}: {exc}') from None
+    raise ValueError(f'episode status {text!r} has unknown event {event!r}; '
+                     "allowed: 'started', 'finished'")

@@ -1,0 +1,60 @@
+"""The ``main()`` every node executable shares: safe environment, init, spin, clean shutdown."""
+
+import os
+import sys
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from qc_common.spin import LockstepSpinner
+
+__all__ = ['check_environment', 'run_node']
+
+_MAX_DOMAIN_ID = 232  # the largest domain id Fast DDS's port mapping allows
+
+
+def check_environment(environ=os.environ) -> str:
+    """Apply the project's safe defaults; return '' or a one-line error about the environment.
+
+    Discovery stays on this host unless the user chose otherwise (contract section 2).
+    """
+    environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    domain = environ.get('ROS_DOMAIN_ID', '').strip()
+    if domain:
+        if not domain.isdigit() or int(domain) > _MAX_DOMAIN_ID:
+            return (f'ROS_DOMAIN_ID={domain!r} is not allowed: use a whole number from 0 to '
+                    f'{_MAX_DOMAIN_ID}')
+    return ''
+
+
+def run_node(node_class, args=None) -> int:
+    """Construct ``node_class(hot_group)`` and spin it with a LockstepSpinner until shutdown.
+
+    A ``ValueError`` from the constructor (a bad parameter override) exits with status 2 and
+    one line on stderr, not a traceback.
+    """
+    error = check_environment()
+    if error:
+        print(error, file=sys.stderr)
+        return 2
+    rclpy.init(args=args)
+    node = None
+    spinner = None
+    try:
+        hot_group = LockstepSpinner.make_hot_group()
+        try:
+            node = node_class(hot_group)
+        except ValueError as exc:
+            print(f'{node_class.__name__}: {exc}', file=sys.stderr)
+            return 2
+        spinner = LockstepSpinner(node, hot_group)
+        spinner.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if spinner is not None:
+            spinner.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,21 @@
+"""Named QoS profiles, one per kind of topic, so every node and tool agrees on them."""
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+__all__ = ['EPISODE_QOS', 'LATCHED_QOS', 'STREAM_QOS']
+
+# Lock-step data (road_profile, state, actuator_force, /clock). Reliable, and deep enough that a
+# recorder or test subscriber may lag the loop by a few hundred steps without losing a sample.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+
+# Episode start requests and status reports: rare, every one matters.
+EPISODE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+
+# Last-value topics a late joiner must still see (best gains, run settings).
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)

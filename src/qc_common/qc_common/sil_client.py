@@ -1,0 +1,174 @@
+"""A Python API over one road + plant + controller set: set parameters, run episodes, get data.
+
+``SilClient`` is what the main job, the tuner and the tests drive a set with; everything goes over
+the middleware, exactly as between the nodes themselves::
+
+    client = SilClient(node, spinner, namespace='/car1')
+    client.wait_until_connected(timeout_sec=10.0)
+    client.set_parameters('controller', {'gains': [300.0, 2900.0, -21000.0, -1900.0]})
+    result = client.run_episode('trial_1')
+"""
+
+from dataclasses import dataclass
+import itertools
+
+import numpy as np
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from std_msgs.msg import String
+
+from qc_common import topics
+from qc_common.cdr import decode_joint_state, read_stamp_ns
+from qc_common.episode import EpisodeFinished, Outcome, parse_status
+from qc_common.qos import EPISODE_QOS, STREAM_QOS
+
+__all__ = ['EpisodeResult', 'SilClient', 'SilError']
+
+NODE_NAMES = ('road', 'plant', 'controller')
+
+
+class SilError(RuntimeError):
+    """A set did not answer in time, or refused a request; the message says which and why."""
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One finished episode as received over the middleware.
+
+    Attributes
+    ----------
+    status : EpisodeFinished
+        The plant's report (outcome, steps, times).
+    time : ndarray, shape (n,)
+        Sim time of each state [s] (n = steps + 1).
+    positions, velocities : ndarray, shape (n, 3)
+        ``state`` message arrays: z1, z2, zr [m] and z1', z2', zr' [m/s].
+    force : ndarray, shape (n,)
+        The actuator force answered to each state [N] (NaN where none was received).
+    """
+
+    status: EpisodeFinished
+    time: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    force: np.ndarray
+
+    @property
+    def outcome(self) -> Outcome:
+        return self.status.outcome
+
+
+class SilClient:
+    """Drive the set in ``namespace`` from ``node``, spun by ``spinner`` (a LockstepSpinner).
+
+    The client's subscriptions join the spinner's hot group, so it keeps up with the loop.
+    """
+
+    def __init__(self, node, spinner, namespace: str = ''):
+        self.node = node
+        self.spinner = spinner
+        self.namespace = namespace.rstrip('/')
+        prefix = self.namespace + '/'
+        self._states = []
+        self._episode_start = 0  # index in _states of the last state stamped 0
+        self._forces = {}
+        self._statuses = []
+        self._state_sub = node.create_subscription(
+            topics.JOINT_STATE_TYPE, prefix + topics.STATE, self._on_state, STREAM_QOS,
+            callback_group=spinner.hot_group, raw=True)
+        self._force_sub = node.create_subscription(
+            topics.JOINT_STATE_TYPE, prefix + topics.ACTUATOR_FORCE, self._on_force,
+            STREAM_QOS, callback_group=spinner.hot_group, raw=True)
+        self._status_sub = node.create_subscription(
+            String, prefix + topics.EPISODE_STATUS, self._on_status, EPISODE_QOS)
+        self._start_pub = node.create_publisher(String, prefix + topics.START_EPISODE,
+                                                EPISODE_QOS)
+        self._params = {name: AsyncParameterClient(node, prefix + name) for name in NODE_NAMES}
+        self._names = (f'{node.get_name()}_{i}' for i in itertools.count(1))
+
+    def _on_state(self, data):
+        if read_stamp_ns(data) == 0:
+            self._episode_start = len(self._states)
+        self._states.append(data)
+
+    def _on_force(self, data):
+        msg = decode_joint_state(data)
+        if msg.effort:
+            self._forces[msg.stamp_ns] = msg.effort[0]
+
+    def _on_status(self, msg):
+        self._statuses.append(parse_status(msg.data))
+
+    def _spin_until(self, done, timeout_sec, what):
+        if not self.spinner.spin_until(done, timeout_sec):
+            raise SilError(f'{self.namespace or "/"}: {what} within {timeout_sec} s')
+
+    def wait_until_connected(self, timeout_sec: float = 10.0) -> None:
+        """Wait until the three nodes' parameter services and all topics are matched."""
+        def connected():
+            return (all(c.services_are_ready() for c in self._params.values())
+                    and self._state_sub.get_publisher_count() >= 1
+                    and self._force_sub.get_publisher_count() >= 1
+                    and self._status_sub.get_publisher_count() >= 1
+                    and self._start_pub.get_subscription_count() >= 1)
+        self._spin_until(connected, timeout_sec, 'road, plant and controller not all connected')
+
+    def set_parameters(self, node_name: str, values: dict, timeout_sec: float = 5.0) -> None:
+        """Set parameters of one node of the set, all or none; SilError with the node's reason
+        if refused."""
+        future = self._params[node_name].set_parameters_atomically(
+            [Parameter(name, value=value) for name, value in values.items()])
+        self._spin_until(future.done, timeout_sec, f'{node_name} did not answer set_parameters')
+        result = future.result().result
+        if not result.successful:
+            raise SilError(f'{self.namespace}/{node_name} refused {values}: {result.reason}')
+
+    def get_parameters(self, node_name: str, names, timeout_sec: float = 5.0) -> dict:
+        """Current values of ``names`` on one node of the set."""
+        future = self._params[node_name].get_parameters(list(names))
+        self._spin_until(future.done, timeout_sec, f'{node_name} did not answer get_parameters')
+        return {name: Parameter.from_parameter_msg(ParameterMsg(name=name, value=value)).value
+                for name, value in zip(names, future.result().values)}
+
+    def run_episode(self, name: str = '', timeout_sec: float = 120.0) -> EpisodeResult:
+        """Start an episode, wait for its end and every state of it; return what was received.
+
+        Raises
+        ------
+        SilError
+            If the plant does not report the episode's start and end within ``timeout_sec``.
+        """
+        name = name or next(self._names)
+        self._states.clear()
+        self._episode_start = 0
+        self._forces.clear()
+        self._statuses.clear()
+        self._start_pub.publish(String(data=name))
+
+        def finished():
+            return any(isinstance(s, EpisodeFinished) and s.episode == name
+                       for s in self._statuses)
+        self._spin_until(finished, timeout_sec, f'episode {name!r} did not finish')
+        status = next(s for s in self._statuses
+                      if isinstance(s, EpisodeFinished) and s.episode == name)
+        published = status.steps + 1
+        if status.outcome is Outcome.DIVERGED:
+            published = status.steps  # an overflowed last state is not published
+        # state and status are different topics: the last states may still be in flight.
+        self.spinner.spin_until(
+            lambda: len(self._states) - self._episode_start >= published, 5.0)
+        decoded = [decode_joint_state(d) for d in self._states[self._episode_start:]]
+        return EpisodeResult(
+            status,
+            np.array([m.stamp_ns * 1e-9 for m in decoded]),
+            np.array([m.position for m in decoded], dtype=float).reshape(-1, 3),
+            np.array([m.velocity for m in decoded], dtype=float).reshape(-1, 3),
+            np.array([self._forces.get(m.stamp_ns, np.nan) for m in decoded]))
+
+    def close(self) -> None:
+        for client in self._params.values():
+            client.destroy()
+        for entity in (self._state_sub, self._force_sub, self._status_sub):
+            self.node.destroy_subscription(entity)
+        self.node.destroy_publisher(self._start_pub)

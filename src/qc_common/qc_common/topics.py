@@ -1,0 +1,36 @@
+"""Topic names and the JointState layouts on them (contract section 5). Names are relative, so
+``--ros-args -r __ns:=/car1`` moves a whole set."""
+
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from qc_common.cdr import JointStateLayout
+
+JOINT_STATE_TYPE = JointState
+CLOCK_TYPE = Clock
+
+ROAD_PROFILE = 'road_profile'
+STATE = 'state'
+ACTUATOR_FORCE = 'actuator_force'
+START_EPISODE = 'start_episode'
+EPISODE_STATUS = 'episode_status'
+CLOCK = '/clock'
+
+ROAD_NAMES = ('road',)
+STATE_NAMES = ('sprung_mass', 'unsprung_mass', 'road')
+ACTUATOR_NAMES = ('actuator',)
+
+
+def road_layout() -> JointStateLayout:
+    """``road_profile``: position zr [m], velocity zr' [m/s]."""
+    return JointStateLayout(ROAD_NAMES, position=True, velocity=True, effort=False)
+
+
+def state_layout() -> JointStateLayout:
+    """``state``: positions z1, z2, zr [m], velocities z1', z2', zr' [m/s]."""
+    return JointStateLayout(STATE_NAMES, position=True, velocity=True, effort=False)
+
+
+def actuator_layout() -> JointStateLayout:
+    """``actuator_force``: effort u [N]."""
+    return JointStateLayout(ACTUATOR_NAMES, position=False, velocity=False, effort=True)

@@ -1,0 +1,1 @@
+"""LQR full-state feedback controller for the quarter-car SIL."""

@@ -1,0 +1,80 @@
+"""Continuous-time state-space model of the quarter car (contract sections 3-4).
+
+State ``x = [z1, z1', z2, z2']`` (displacements from static equilibrium, positive up [m], and
+their rates [m/s]); input ``u`` the actuator force [N]; road input ``w = [zr, zr']``::
+
+    x' = A x + B u + E w
+"""
+
+import numpy as np
+
+from qc_plant.vehicle import VehicleParameters
+
+__all__ = ['StateSpace', 'deflection_coordinates', 'quarter_car']
+
+DEFLECTION_TRANSFORM = np.array([[1.0, 0.0, -1.0, 0.0],
+                                 [0.0, 1.0, 0.0, 0.0],
+                                 [0.0, 0.0, 1.0, 0.0],
+                                 [0.0, 0.0, 0.0, 1.0]])
+"""T in ``x_d = T x - [0, 0, zr, 0]``: suspension travel, body rate, tyre deflection, wheel rate."""
+
+
+class StateSpace:
+    """``x' = A x + B u + E w`` with A ``(4, 4)``, B ``(4, 1)``, E ``(4, 2)``."""
+
+    def __init__(self, A, B, E):
+        self.A = np.array(A, dtype=float, ndmin=2)
+        self.B = np.array(B, dtype=float, ndmin=2)
+        self.E = np.array(E, dtype=float, ndmin=2)
+        for name, matrix, shape in (('A', self.A, (4, 4)), ('B', self.B, (4, 1)),
+                                    ('E', self.E, (4, 2))):
+            if matrix.shape != shape:
+                raise ValueError(f'{name} has shape {matrix.shape} but should be {shape}')
+
+    def poles(self):
+        """Open-loop poles, ``(4,)`` complex [rad/s]."""
+        return np.linalg.eigvals(self.A)
+
+    def closed_loop_poles(self, gains):
+        """Poles of ``A - B K`` for ``u = -K x``, ``(4,)`` complex [rad/s]."""
+        K = np.asarray(gains, dtype=float).reshape(1, 4)
+        return np.linalg.eigvals(self.A - self.B @ K)
+
+
+def quarter_car(vehicle: VehicleParameters) -> StateSpace:
+    """The quarter car of eqs. 4-5 in absolute coordinates ``[z1, z1', z2, z2']``.
+
+    Examples
+    --------
+    >>> from qc_plant.vehicle import vehicle_preset
+    >>> sorted(quarter_car(vehicle_preset('table1')).poles().real.round(3))
+    [-13.262, -13.262, -0.707, -0.707]
+    """
+    m1, m2 = vehicle.sprung_mass, vehicle.unsprung_mass
+    k1, k2 = vehicle.suspension_stiffness, vehicle.tire_stiffness
+    b1, b2 = vehicle.suspension_damping, vehicle.tire_damping
+    A = [[0.0, 1.0, 0.0, 0.0],
+         [-k1 / m1, -b1 / m1, k1 / m1, b1 / m1],
+         [0.0, 0.0, 0.0, 1.0],
+         [k1 / m2, b1 / m2, -(k1 + k2) / m2, -(b1 + b2) / m2]]
+    on_wheel = -1.0 / m2 if vehicle.actuator_on_unsprung else 0.0
+    B = [[0.0], [1.0 / m1], [0.0], [on_wheel]]
+    E = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [k2 / m2, b2 / m2]]
+    return StateSpace(A, B, E)
+
+
+def deflection_coordinates(model: StateSpace) -> StateSpace:
+    """The same car in deflection coordinates ``[z1 - z2, z1', z2 - zr, z2']``.
+
+    The road height drops out (moving the whole car and road up changes no force), so the road
+    enters only through its rate: the returned E has a zero first column.
+    """
+    T = DEFLECTION_TRANSFORM
+    T_inv = np.linalg.inv(T)
+    A = T @ model.A @ T_inv
+    B = T @ model.B
+    # x = T^-1 (x_d + e3 zr): the zr column is T A T^-1 e3 + T E[:, 0], which vanishes.
+    e3 = np.array([0.0, 0.0, 1.0, 0.0])
+    road_height = A @ e3 + T @ model.E[:, 0]
+    road_rate = T @ model.E[:, 1] - e3
+    return StateSpace(A, B, np.column_stack([road_height, road_rate]))

@@ -1,0 +1,253 @@
+"""``ros2 run qc_plant plant``: the quarter car, integrated exactly, lock-step, time master."""
+
+from dataclasses import dataclass
+import itertools
+import time
+
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from qc_common import topics
+from qc_common.cdr import all_finite, decode_joint_state, encode_time
+from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome
+from qc_common.node_main import run_node
+from qc_common.params import accept, check_choice, declare, refuse
+from qc_common.qos import EPISODE_QOS, STREAM_QOS
+from qc_plant.discretize import discretize
+from qc_plant.lockstep import LockstepEpisode
+from qc_plant.model import quarter_car
+from qc_plant.vehicle import PHYSICAL_FIELDS, PRESETS, VehicleParameters, vehicle_preset
+
+_PHYSICAL_DESCRIPTIONS = {
+    'sprung_mass': 'M1, body mass on this wheel [kg]',
+    'unsprung_mass': 'M2, wheel mass [kg]',
+    'suspension_stiffness': 'k1, suspension spring [N/m]',
+    'tire_stiffness': 'k2, tyre stiffness [N/m]',
+    'suspension_damping': 'b1, suspension damper [N s/m]',
+    'tire_damping': 'b2, tyre damping [N s/m]',
+}
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """What one episode is run with; read from the parameters when an episode starts."""
+
+    vehicle: VehicleParameters
+    preset: str
+    dt: float
+    duration: float
+    real_time_factor: float
+    input_timeout: float
+    divergence_limit: float
+    autostart: bool
+
+
+def settings_from(values: dict) -> PlantSettings:
+    """Build the settings from parameter values; ValueError names what is wrong."""
+    reason = check_choice('vehicle', values['vehicle'], sorted(PRESETS))
+    if reason:
+        raise ValueError(reason)
+    overrides = {name: values[name] for name in PHYSICAL_FIELDS if values[name] > 0.0}
+    vehicle = vehicle_preset(values['vehicle']).with_overrides(**overrides)
+    dt_ns = round(values['dt'] * 1e9)
+    if abs(dt_ns - values['dt'] * 1e9) > 1e-3:
+        raise ValueError(f"dt = {values['dt']!r} s must be a whole number of nanoseconds")
+    return PlantSettings(vehicle, values['vehicle'], dt_ns * 1e-9, values['duration'],
+                         values['real_time_factor'], values['input_timeout'],
+                         values['divergence_limit'], values['autostart'])
+
+
+class PlantNode(Node):
+    """Publishes ``state`` and ``/clock``; advances step k once it has the force and the road
+    sample for it; starts episodes on ``start_episode`` and reports them on ``episode_status``."""
+
+    def __init__(self, hot_group):
+        super().__init__('plant')
+        declare(self, 'vehicle', 'table1', 'vehicle preset', choices=sorted(PRESETS))
+        for name in PHYSICAL_FIELDS:
+            declare(self, name, 0.0, _PHYSICAL_DESCRIPTIONS[name] + '; 0 takes the preset value',
+                    0.0, 1e9)
+        declare(self, 'dt', 0.001, 'integration step and sample time [s]', 1e-5, 0.1)
+        declare(self, 'duration', 5.0, 'episode length [s]; 0 runs until stopped', 0.0, 1e6)
+        declare(self, 'real_time_factor', 0.0,
+                'sim seconds per wall second; 0 runs as fast as possible', 0.0, 1000.0)
+        declare(self, 'input_timeout', 2.0,
+                'wall time to wait for the force or road sample of a step [s]', 0.01, 3600.0)
+        declare(self, 'divergence_limit', 10.0,
+                'largest |state| before an episode ends as diverged [m, m/s]', 1e-6, 1e9)
+        declare(self, 'autostart', True,
+                'start the first episode once a controller and a road are connected')
+        self._settings = settings_from(self._parameter_values())
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._commit_parameters)
+
+        self._state_layout = topics.state_layout()
+        self._state_pub = self.create_publisher(
+            topics.JOINT_STATE_TYPE, topics.STATE, STREAM_QOS)
+        self._clock_pub = self.create_publisher(topics.CLOCK_TYPE, topics.CLOCK, STREAM_QOS)
+        self._status_pub = self.create_publisher(String, topics.EPISODE_STATUS, EPISODE_QOS)
+        self._force_sub = self.create_subscription(
+            topics.JOINT_STATE_TYPE, topics.ACTUATOR_FORCE, self._on_force, STREAM_QOS,
+            callback_group=hot_group, raw=True)
+        self._road_sub = self.create_subscription(
+            topics.JOINT_STATE_TYPE, topics.ROAD_PROFILE, self._on_road, STREAM_QOS,
+            callback_group=hot_group, raw=True)
+        self.create_subscription(String, topics.START_EPISODE, self._on_start_request,
+                                 EPISODE_QOS)
+        self.create_timer(0.05, self._supervise)
+
+        self._run = None
+        self._run_settings = None
+        self._episode_numbers = itertools.count(1)
+        self._autostart_pending = self._settings.autostart
+        self._wall_start = 0.0
+        self._last_progress = 0.0
+        self.get_logger().info(
+            f'plant ready: vehicle {self._settings.preset} {self._settings.vehicle}, '
+            f'dt {self._settings.dt} s, duration {self._settings.duration} s')
+
+    # parameters
+    def _parameter_values(self, changes=()):
+        values = {name: param.value for name, param in self._parameters.items()}
+        values.update({p.name: p.value for p in changes})
+        return values
+
+    def _validate_parameters(self, params):
+        try:
+            settings_from(self._parameter_values(params))
+        except ValueError as exc:
+            return refuse(str(exc))
+        return accept()
+
+    def _commit_parameters(self, params):
+        self._settings = settings_from(self._parameter_values())
+        self.get_logger().info(
+            'parameters changed (' + ', '.join(f'{p.name}={p.value}' for p in params)
+            + '); they apply from the next episode')
+
+    # episodes
+    def _on_start_request(self, msg):
+        self.start_episode(msg.data.strip())
+
+    def start_episode(self, name: str = ''):
+        """Begin an episode (ending a running one as preempted)."""
+        if self._run is not None:
+            self._finish(Outcome.PREEMPTED, f'start of episode {name!r} requested')
+        name = name or f'episode_{next(self._episode_numbers)}'
+        settings = self._settings
+        model = quarter_car(settings.vehicle)
+        steps = round(settings.duration / settings.dt) if settings.duration > 0 else None
+        self._run = LockstepEpisode(name, discretize(model, settings.dt), steps,
+                                    settings.divergence_limit)
+        self._run_settings = settings
+        self._autostart_pending = False
+        self._wall_start = self._last_progress = time.monotonic()
+        self._clock_pub.publish(encode_time(0))
+        self._status_pub.publish(String(data=EpisodeStarted(
+            name, settings.dt, settings.duration).to_json()))
+        self.get_logger().info(f'episode {name!r} started ({steps or "unlimited"} steps)')
+
+    def _finish(self, outcome: Outcome, reason: str = ''):
+        run, self._run = self._run, None
+        report = EpisodeFinished(run.name, outcome, run.k, run.stamp_ns() * 1e-9,
+                                 time.monotonic() - self._wall_start, reason)
+        self._status_pub.publish(String(data=report.to_json()))
+        log = self.get_logger().info if outcome is Outcome.DONE else self.get_logger().warning
+        log(f'episode {run.name!r} finished: {outcome.value} after {run.k} steps'
+            f' in {report.wall_time:.2f} s' + (f' ({reason})' if reason else ''))
+
+    def _supervise(self):
+        if self._autostart_pending and self._peers_connected():
+            self.start_episode()
+        run = self._run
+        if run is not None and time.monotonic() - self._last_progress > \
+                self._run_settings.input_timeout:
+            missing = 'road sample' if not run.state_ready else (
+                'actuator force and road sample' if not run.step_ready else 'input')
+            self._finish(Outcome.INPUT_TIMEOUT,
+                         f'no {missing} for step {run.k} within '
+                         f'{self._run_settings.input_timeout} s')
+
+    def _peers_connected(self) -> bool:
+        # Matched in both directions, so no message of the first steps is lost to discovery.
+        return (self._force_sub.get_publisher_count() >= 1
+                and self._road_sub.get_publisher_count() >= 1
+                and self._state_pub.get_subscription_count() >= 2
+                and self._status_pub.get_subscription_count() >= 1)
+
+    # lock-step inputs
+    def _decode(self, data, names, array, what):
+        try:
+            msg = decode_joint_state(data)
+        except ValueError as exc:
+            return None, f'{what}: {exc}'
+        values = getattr(msg, array)
+        if msg.name != names or len(values) != len(names) or not all_finite(values):
+            return None, (f'{what} with names {list(msg.name)} and {array} {list(values)}; '
+                          f'expected names {list(names)} and {len(names)} finite {array}')
+        return msg, ''
+
+    def _reject(self, reason):
+        self.get_logger().warning(f'dropped {reason}', throttle_duration_sec=1.0)
+
+    def _on_road(self, data):
+        msg, reason = self._decode(data, topics.ROAD_NAMES, 'position', 'road_profile')
+        run = self._run
+        if msg is None or run is None:
+            if msg is None:
+                self._reject(reason)
+            return
+        if len(msg.velocity) != 1 or not all_finite(msg.velocity):
+            self._reject(f'road_profile with velocity {list(msg.velocity)}; expected 1 finite')
+            return
+        first = not run.state_ready
+        reason = run.offer_road(msg.stamp_ns, msg.position[0], msg.velocity[0])
+        if reason:
+            self._reject(reason)
+        elif first:
+            self._last_progress = time.monotonic()
+            self._publish_state(run)
+        elif run.step_ready:
+            self._advance(run)
+
+    def _on_force(self, data):
+        msg, reason = self._decode(data, topics.ACTUATOR_NAMES, 'effort', 'actuator_force')
+        run = self._run
+        if msg is None:
+            self._reject(reason)
+            return
+        if run is None:
+            return
+        reason = run.offer_force(msg.stamp_ns, msg.effort[0])
+        if reason:
+            self._reject(reason)
+        elif run.step_ready:
+            self._advance(run)
+
+    def _advance(self, run):
+        factor = self._run_settings.real_time_factor
+        if factor > 0.0:
+            wait = self._wall_start + run.stamp_ns(run.k + 1) * 1e-9 / factor - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+        outcome = run.advance()
+        self._last_progress = time.monotonic()
+        if all_finite(run.x):  # a state that overflowed is reported, never published
+            self._publish_state(run)
+        if outcome is not None:
+            self._finish(outcome, 'a state left the divergence limit'
+                         if outcome is Outcome.DIVERGED else '')
+
+    def _publish_state(self, run):
+        stamp = run.stamp_ns()
+        positions, velocities = run.state_fields()
+        self._state_pub.publish(self._state_layout.encode(stamp, positions, velocities))
+        self._clock_pub.publish(encode_time(stamp))
+
+
+def main(args=None):
+    return run_node(PlantNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+package_name = 'qc_plant'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='quarter-car SIL developers',
+    maintainer_email='dev@quarter-car-sil.invalid',
+    description='Quarter-car plant: vehicle presets, state-space model, exact discretisation and the lock-step plant node (simulation time master).',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'plant = qc_plant.plant_node:main',
+        ],
+    },
+)

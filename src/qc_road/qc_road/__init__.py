@@ -1,0 +1,1 @@
+"""Road profiles for the quarter-car SIL and the road node that publishes them."""

@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>qc_tuner</name>
+  <version>0.1.0</version>
+  <description>Particle-swarm tuning of the quarter-car controller gains, ITSE and ride metrics.</description>
+  <maintainer email="dev@quarter-car-sil.invalid">quarter-car SIL developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>qc_common</exec_depend>
+  <exec_depend>qc_plant</exec_depend>
+  <exec_depend>qc_road</exec_depend>
+  <exec_depend>qc_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

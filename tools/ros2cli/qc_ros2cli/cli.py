@@ -1,0 +1,63 @@
+"""Argument-parsing helpers shared by every command.
+
+Errors are reported as one line on stderr (``ros2 topic: error: ...``), never as a traceback:
+argument errors through :class:`Parser`, run-time errors by raising :class:`CliError`.
+"""
+
+import argparse
+
+
+class CliError(Exception):
+    """A failure to report to the user as one line (exit status 1)."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are a single line on stderr (exit status 2)."""
+
+    def error(self, message):
+        """Print ``PROG: error: MESSAGE`` and exit with status 2, without the usage block."""
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def add_verbs(parser, title='Commands'):
+    """Add the sub-command level to ``parser`` (a command group such as ``ros2 topic``)."""
+    verbs = parser.add_subparsers(title=title, dest='verb', metavar='<command>')
+    parser.set_defaults(func=lambda args: _print_help(parser))
+    parser.epilog = f'Call `{parser.prog} <command> -h` for more detailed usage.'
+    return verbs
+
+
+def _print_help(parser):
+    """Show a command group's help when it is called without a verb (like ros2cli)."""
+    parser.print_help()
+    return 0
+
+
+def positive_int(text):
+    """Argparse type: an integer > 0."""
+    return _checked(int, text, lambda v: v > 0, 'value must be a positive integer')
+
+
+def nonnegative_int(text):
+    """Argparse type: an integer >= 0."""
+    return _checked(int, text, lambda v: v >= 0, 'value must be a non-negative integer')
+
+
+def positive_float(text):
+    """Argparse type: a float > 0."""
+    return _checked(float, text, lambda v: v > 0.0, 'value must be a positive number')
+
+
+def nonnegative_float(text):
+    """Argparse type: a float >= 0."""
+    return _checked(float, text, lambda v: v >= 0.0, 'value must be a non-negative number')
+
+
+def _checked(kind, text, ok, message):
+    try:
+        value = kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{message}, got {text!r}') from None
+    if not ok(value):
+        raise argparse.ArgumentTypeError(f'{message}, got {text!r}')
+    return value

@@ -1,0 +1,228 @@
+"""``ros2 param get|set|list|dump``: a node's parameters through its parameter services."""
+
+import sys
+
+from rcl_interfaces.msg import Parameter
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.msg import ParameterValue
+import rcl_interfaces.srv
+from rclpy.parameter import get_parameter_value
+import yaml
+
+from qc_ros2cli.cli import add_verbs
+from qc_ros2cli.cli import CliError
+from qc_ros2cli.cli import nonnegative_float
+from qc_ros2cli.ros import absolute_node_name
+from qc_ros2cli.ros import add_node_arguments
+from qc_ros2cli.ros import CliNode
+from qc_ros2cli.ros import DEFAULT_TIMEOUT
+from qc_ros2cli.ros import node_names
+from qc_ros2cli.ros import spin_for
+from qc_ros2cli.ros import spin_until
+from qc_ros2cli.ros import wait_for_node
+
+# ParameterType -> (`param get` label, `param list --param-type` name, ParameterValue field)
+_TYPES = {
+    ParameterType.PARAMETER_BOOL: ('Boolean value is:', 'boolean', 'bool_value'),
+    ParameterType.PARAMETER_INTEGER: ('Integer value is:', 'integer', 'integer_value'),
+    ParameterType.PARAMETER_DOUBLE: ('Double value is:', 'double', 'double_value'),
+    ParameterType.PARAMETER_STRING: ('String value is:', 'string', 'string_value'),
+    ParameterType.PARAMETER_BYTE_ARRAY: ('Byte values are:', 'byte array', 'byte_array_value'),
+    ParameterType.PARAMETER_BOOL_ARRAY: (
+        'Boolean values are:', 'boolean array', 'bool_array_value'),
+    ParameterType.PARAMETER_INTEGER_ARRAY: (
+        'Integer values are:', 'integer array', 'integer_array_value'),
+    ParameterType.PARAMETER_DOUBLE_ARRAY: (
+        'Double values are:', 'double array', 'double_array_value'),
+    ParameterType.PARAMETER_STRING_ARRAY: (
+        'String values are:', 'string array', 'string_array_value'),
+}
+_SCALARS = (ParameterType.PARAMETER_BOOL, ParameterType.PARAMETER_INTEGER,
+            ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING)
+
+
+def register(commands):
+    """Add ``param`` and its verbs to the ``ros2`` sub-command parsers."""
+    parser = commands.add_parser(
+        'param', help='Various param related sub-commands',
+        description='Various param related sub-commands')
+    verbs = add_verbs(parser)
+
+    get = verbs.add_parser('get', help='Get parameter', description='Get parameter')
+    _add_node_name(get)
+    get.add_argument('parameter_name', help='Name of the parameter')
+    get.add_argument('--hide-type', action='store_true', help='Hide the type information')
+    get.set_defaults(func=get_verb)
+
+    set_ = verbs.add_parser('set', help='Set parameter', description='Set parameter')
+    _add_node_name(set_)
+    set_.add_argument('parameter_name', help='Name of the parameter')
+    set_.add_argument('value', help='Value of the parameter (parsed as YAML)')
+    set_.set_defaults(func=set_verb)
+
+    list_ = verbs.add_parser(
+        'list', help='Output a list of available parameters',
+        description='Output a list of available parameters')
+    _add_node_name(list_, optional=True)
+    list_.add_argument(
+        '--param-prefixes', nargs='+', default=[],
+        help='Only list parameters with the provided prefixes')
+    list_.add_argument(
+        '--param-type', action='store_true', help='Print parameter types with parameter names')
+    list_.set_defaults(func=list_verb)
+
+    dump = verbs.add_parser(
+        'dump', help='Show all of the parameters of a node in a YAML file format',
+        description='Show all of the parameters of a node in a YAML file format')
+    _add_node_name(dump)
+    dump.set_defaults(func=dump_verb)
+
+
+def _add_node_name(parser, optional=False):
+    parser.add_argument(
+        'node_name', nargs='?' if optional else None, help='Name of the ROS node')
+    parser.add_argument(
+        '--include-hidden-nodes', action='store_true', help='Consider hidden nodes as well')
+    parser.add_argument(
+        '--timeout', metavar='N', type=nonnegative_float, default=DEFAULT_TIMEOUT,
+        help='Wait for N seconds until the node and its parameter services are available '
+             '(default: %(default)s)')
+    add_node_arguments(parser)
+
+
+def get_verb(args):
+    """Print one parameter's value with its type label, as ros2cli does."""
+    with CliNode(args) as node:
+        name = _wait_for_target(node, args)
+        response = _call(node, name, 'get_parameters', names=[args.parameter_name],
+                         timeout=args.timeout)
+    if not response.values:
+        raise CliError('Parameter not set')
+    pvalue = response.values[0]
+    if pvalue.type == ParameterType.PARAMETER_NOT_SET:
+        print('Parameter not set.')
+        return 0
+    if pvalue.type not in _TYPES:
+        raise CliError(f"Unknown parameter type '{pvalue.type}'")
+    label, _, field = _TYPES[pvalue.type]
+    value = getattr(pvalue, field)
+    print(value if args.hide_type else f'{label} {value}')
+    return 0
+
+
+def set_verb(args):
+    """Set one parameter; the value is guessed from YAML (``[1.0, 2.0]``, ``.nan``, ``true``)."""
+    parameter = Parameter(name=args.parameter_name, value=parse_parameter_value(args.value))
+    with CliNode(args) as node:
+        name = _wait_for_target(node, args)
+        response = _call(node, name, 'set_parameters', parameters=[parameter],
+                         timeout=args.timeout)
+    result = response.results[0]
+    if result.successful:
+        print('Set parameter successful' + (f': {result.reason}' if result.reason else ''))
+        return 0
+    print('Setting parameter failed' + (f': {result.reason}' if result.reason else ''),
+          file=sys.stderr)
+    return 1
+
+
+def list_verb(args):
+    """List the parameter names of one node, or of every node (under ``/node:`` headers)."""
+    with CliNode(args) as node:
+        if args.node_name:
+            targets = [_wait_for_target(node, args)]
+        else:
+            spin_for(node, args.spin_time)
+            services = dict(node.get_service_names_and_types())
+            targets = [n for n in node_names(node, args.include_hidden_nodes)
+                       if f'{n}/list_parameters' in services]
+        for target in targets:
+            response = _call(node, target, 'list_parameters', prefixes=args.param_prefixes,
+                             timeout=args.timeout)
+            names = sorted(response.result.names)
+            if not args.node_name:
+                print(f'{target}:')
+            if args.param_type:
+                described = _call(node, target, 'describe_parameters', names=names,
+                                  timeout=args.timeout)
+                types = {d.name: _TYPES.get(d.type, (None, 'not set'))[1]
+                         for d in described.descriptors}
+                for name in names:
+                    print(f'  {name} (type: {types[name]})')
+            else:
+                for name in names:
+                    print(f'  {name}')
+    return 0
+
+
+def dump_verb(args):
+    """Print all parameters of a node as a parameter YAML file (``/node: ros__parameters:``)."""
+    with CliNode(args) as node:
+        name = _wait_for_target(node, args)
+        names = sorted(_call(node, name, 'list_parameters', timeout=args.timeout).result.names)
+        values = _call(node, name, 'get_parameters', names=names, timeout=args.timeout).values
+    parameters = {}
+    for pname, pvalue in zip(names, values):
+        _insert(parameters, pname, parameter_value_to_python(pvalue))
+    print(yaml.safe_dump({name: {'ros__parameters': parameters}}, default_flow_style=False))
+    return 0
+
+
+def parse_parameter_value(text):
+    """A ParameterValue guessed from YAML text, like ``ros2 param set`` (strings otherwise)."""
+    try:
+        return get_parameter_value(string_value=text)
+    except yaml.YAMLError:
+        return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=text)
+
+
+def parameter_value_to_python(pvalue):
+    """The plain Python value (arrays as lists) of a ParameterValue; None if not set."""
+    if pvalue.type not in _TYPES:
+        return None
+    value = getattr(pvalue, _TYPES[pvalue.type][2])
+    return value if pvalue.type in _SCALARS else list(value)
+
+
+def _insert(tree, dotted_name, value):
+    """Nest ``a.b.c`` under ``a: b: c:`` as ros2 param dump does."""
+    head, sep, rest = dotted_name.partition('.')
+    if sep:
+        _insert(tree.setdefault(head, {}), rest, value)
+    else:
+        tree[dotted_name] = value
+
+
+def _wait_for_target(node, args):
+    """The target node's full name, once it is in the graph (else 'Node not found')."""
+    name = absolute_node_name(args.node_name)
+    wait_for_node(node, name, args.timeout)
+    return name
+
+
+_SERVICES = {
+    'get_parameters': 'GetParameters',
+    'set_parameters': 'SetParameters',
+    'list_parameters': 'ListParameters',
+    'describe_parameters': 'DescribeParameters',
+}
+
+
+def _call(node, node_name, service, timeout, **fields):
+    """Call ``<node_name>/<service>`` with a request built from ``fields``; its response."""
+    srv_type = getattr(rcl_interfaces.srv, _SERVICES[service])
+    client = node.create_client(srv_type, f'{node_name}/{service}')
+    try:
+        if not spin_until(node, client.service_is_ready, timeout):
+            raise CliError(
+                f"Wait for service timed out waiting for parameter services for node "
+                f"'{node_name}'")
+        future = client.call_async(srv_type.Request(**fields))
+        if not spin_until(node, future.done, timeout):
+            raise CliError(f"Timed out calling service '{node_name}/{service}'")
+        if future.result() is None:
+            raise CliError(
+                f"Exception while calling service of node '{node_name}': {future.exception()}")
+        return future.result()
+    finally:
+        node.destroy_client(client)

@@ -1,0 +1,124 @@
+"""``ros2 topic pub``: publish a message given as YAML, once, N times or until interrupted."""
+
+import time
+
+import yaml
+
+from qc_ros2cli.cli import CliError
+from qc_ros2cli.cli import nonnegative_float
+from qc_ros2cli.cli import nonnegative_int
+from qc_ros2cli.cli import positive_float
+from qc_ros2cli.ros import add_node_arguments
+from qc_ros2cli.ros import add_qos_arguments
+from qc_ros2cli.ros import CliNode
+from qc_ros2cli.ros import qos_from_args
+from qc_ros2cli.ros import spin_once
+from qc_ros2cli.ros import spin_until
+from qc_ros2cli.yaml_msg import get_message
+from qc_ros2cli.yaml_msg import set_message_fields
+
+_DEFAULT_PROFILE = 'default'
+
+
+def add_parser(verbs):
+    """Add the ``pub`` verb."""
+    parser = verbs.add_parser(
+        'pub', help='Publish a message to a topic', description='Publish a message to a topic')
+    parser.add_argument(
+        'topic_name', help="Name of the ROS topic to publish to (e.g. '/chatter')")
+    parser.add_argument(
+        'message_type', help="Type of the ROS message (e.g. 'std_msgs/msg/String')")
+    parser.add_argument(
+        'values', nargs='?', default='{}',
+        help='Values to fill the message with in YAML format (e.g. "data: Hello World"), '
+             'otherwise the message will be published with default values')
+    parser.add_argument(
+        '-r', '--rate', metavar='N', type=positive_float, default=1.0,
+        help='Publishing rate in Hz (default: %(default)s)')
+    parser.add_argument(
+        '-p', '--print', metavar='N', type=nonnegative_int, default=1,
+        help='Only print every N-th published message (default: %(default)s)')
+    times = parser.add_mutually_exclusive_group()
+    times.add_argument(
+        '-1', '--once', action='store_true', help='Publish one message and exit')
+    times.add_argument(
+        '-t', '--times', type=nonnegative_int, default=0,
+        help='Publish this number of times and then exit')
+    parser.add_argument(
+        '-w', '--wait-matching-subscriptions', type=nonnegative_int, default=None,
+        help='Wait until finding the specified number of matching subscriptions. '
+             'Defaults to 1 when using "-1"/"--once"/"--times", otherwise defaults to 0.')
+    parser.add_argument(
+        '--max-wait-time-secs', type=positive_float, default=None,
+        help='The maximum time in seconds to wait for matching subscriptions '
+             '(default: wait forever)')
+    parser.add_argument(
+        '--keep-alive', metavar='N', type=nonnegative_float, default=0.1,
+        help='Keep publishing node alive for N seconds after the last msg (default: 0.1)')
+    parser.add_argument('-n', '--node-name', help='Name of the created publishing node')
+    add_qos_arguments(parser, 'publish', _DEFAULT_PROFILE)
+    add_node_arguments(parser)
+    parser.set_defaults(func=main)
+
+
+def main(args):
+    """Build the message, wait for subscribers if asked, then publish at ``--rate``."""
+    msg_type = get_message(args.message_type)
+    try:
+        values = yaml.safe_load(args.values)
+    except yaml.YAMLError as e:
+        raise CliError(f'The passed value is not valid YAML: {_one_line(e)}') from None
+    if not isinstance(values, dict):
+        raise CliError('The passed value needs to be a dictionary in YAML format')
+    msg = msg_type()
+    stamp_setters = []
+    try:
+        set_message_fields(msg, values, stamp_setters)
+    except Exception as e:  # any bad value: reported the ros2cli way
+        raise CliError(f'Failed to populate field: {e}') from None
+
+    times = 1 if args.once else args.times
+    wait_for = args.wait_matching_subscriptions
+    if wait_for is None:
+        wait_for = 1 if times else 0
+    with CliNode(args, node_name=args.node_name) as node:
+        publisher = node.create_publisher(
+            msg_type, args.topic_name, qos_from_args(args, _DEFAULT_PROFILE))
+        try:
+            if wait_for:
+                print(f'Waiting for at least {wait_for} matching subscription(s)...')
+                if not spin_until(node, lambda: publisher.get_subscription_count() >= wait_for,
+                                  args.max_wait_time_secs):
+                    raise CliError(
+                        f'Timed out waiting for subscribers: expected {wait_for} matching '
+                        f'subscription(s), found {publisher.get_subscription_count()}')
+            print('publisher: beginning loop')
+            _publish_loop(node, publisher, msg, stamp_setters, args, times)
+            time.sleep(args.keep_alive)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+def _publish_loop(node, publisher, msg, stamp_setters, args, times):
+    """Publish now, then every ``1 / rate`` seconds, ``times`` times (0: forever)."""
+    count = 0
+    period_ns = int(1e9 / args.rate)
+    next_ns = time.monotonic_ns()
+    while times == 0 or count < times:
+        now_ns = time.monotonic_ns()
+        if now_ns < next_ns:
+            spin_once(node, (next_ns - now_ns) * 1e-9)
+            continue
+        stamp = node.get_clock().now().to_msg()
+        for set_stamp in stamp_setters:
+            set_stamp(stamp)
+        count += 1
+        if args.print and count % args.print == 0:
+            print(f'publishing #{count}: {msg!r}\n')
+        publisher.publish(msg)
+        next_ns += period_ns
+
+
+def _one_line(error):
+    return ' '.join(str(error).split())

@@ -1,0 +1,90 @@
+"""``ros2 topic list|info|echo|hz|pub``: parsers, ``list`` and ``info``.
+
+``echo``, ``hz`` and ``pub`` live in their own modules.
+"""
+
+from qc_ros2cli import echo
+from qc_ros2cli import hz
+from qc_ros2cli import pub
+from qc_ros2cli.cli import add_verbs
+from qc_ros2cli.cli import CliError
+from qc_ros2cli.ros import add_node_arguments
+from qc_ros2cli.ros import CliNode
+from qc_ros2cli.ros import expand_topic
+from qc_ros2cli.ros import spin_for
+from qc_ros2cli.ros import topic_names_and_types
+from qc_ros2cli.ros import topic_types
+
+
+def register(commands):
+    """Add ``topic`` and its verbs to the ``ros2`` sub-command parsers."""
+    parser = commands.add_parser(
+        'topic', help='Various topic related sub-commands',
+        description='Various topic related sub-commands')
+    verbs = add_verbs(parser)
+
+    list_ = verbs.add_parser(
+        'list', help='Output a list of available topics',
+        description='Output a list of available topics')
+    list_.add_argument(
+        '-t', '--show-types', action='store_true', help='Additionally show the topic type')
+    list_.add_argument(
+        '-c', '--count-topics', action='store_true',
+        help='Only display the number of topics discovered')
+    list_.add_argument(
+        '--include-hidden-topics', '-a', '--all', action='store_true',
+        help='Consider hidden topics as well')
+    list_.add_argument(
+        '-v', '--verbose', action='store_true', help='List full details about each topic')
+    add_node_arguments(list_)
+    list_.set_defaults(func=list_verb)
+
+    info = verbs.add_parser(
+        'info', help='Print information about a topic',
+        description='Print information about a topic')
+    info.add_argument('topic_name', help="Name of the ROS topic to get info (e.g. '/chatter')")
+    add_node_arguments(info)
+    info.set_defaults(func=info_verb)
+
+    echo.add_parser(verbs)
+    hz.add_parser(verbs)
+    pub.add_parser(verbs)
+
+
+def list_verb(args):
+    """Print the topic names (``-t``: with types; ``-v``: with publisher/subscriber counts)."""
+    with CliNode(args) as node:
+        spin_for(node, args.spin_time)
+        topics = topic_names_and_types(node, args.include_hidden_topics)
+        counts = {name: (node.count_publishers(name), node.count_subscribers(name))
+                  for name, _ in topics}
+    if args.count_topics:
+        print(len(topics))
+    elif args.verbose:
+        for index, (title, word) in enumerate((('Published', 'publisher'),
+                                               ('Subscribed', 'subscriber'))):
+            print(f'{title} topics:')
+            for name, types in topics:
+                count = counts[name][index]
+                if count:
+                    plural = 's' if count > 1 else ''
+                    print(f" * {name} [{', '.join(types)}] {count} {word}{plural}")
+            print()
+    else:
+        for name, types in topics:
+            print(f"{name} [{', '.join(types)}]" if args.show_types else name)
+    return 0
+
+
+def info_verb(args):
+    """Print a topic's type and its publisher and subscription counts."""
+    with CliNode(args) as node:
+        name = expand_topic(node, args.topic_name)
+        spin_for(node, args.spin_time)
+        types = topic_types(node, name)
+        if not types:
+            raise CliError(f"Unknown topic '{args.topic_name}'")
+        print(f"Type: {types[0] if len(types) == 1 else ', '.join(types)}")
+        print(f'Publisher count: {node.count_publishers(name)}')
+        print(f'Subscription count: {node.count_subscribers(name)}')
+    return 0
