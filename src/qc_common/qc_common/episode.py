@@ -5,11 +5,11 @@ episode's name (any text; empty lets the plant choose one). The plant reports on
 ``episode_status`` (``std_msgs/msg/String``, JSON in ``data``)::
 
     {"episode": "run1", "event": "started", "dt": 0.001, "duration": 5.0}
-    {"episode": "run1", "event": "finished", "outcome": "done", "steps": 5000,
+    {"episode": "run1", "event": "finished", "outcome": "done", "steps": 5000, "states": 5001,
      "sim_time": 5.0, "wall_time": 1.42, "reason": ""}
 
-``steps`` counts the integration steps done, so a finished episode published ``steps + 1``
-``state`` messages (k = 0 .. steps).
+``steps`` counts the integration steps done; ``states`` the ``state`` messages published
+(k = 0 .. steps, so ``steps + 1``, less a last state that overflowed and so was not published).
 """
 
 from dataclasses import asdict, dataclass
@@ -49,6 +49,7 @@ class EpisodeFinished:
     episode: str
     outcome: Outcome
     steps: int
+    states: int
     sim_time: float
     wall_time: float
     reason: str = ''
@@ -76,7 +77,8 @@ def parse_status(text: str):
                                   float(fields['duration']))
         if event == 'finished':
             return EpisodeFinished(str(fields['episode']), Outcome(fields['outcome']),
-                                   int(fields['steps']), float(fields['sim_time']),
+                                   int(fields['steps']), int(fields['states']),
+                                   float(fields['sim_time']),
                                    float(fields['wall_time']), str(fields.get('reason', '')))
     except (TypeError, KeyError, AttributeError, json.JSONDecodeError) as exc:
         raise ValueError(f'malformed episode status {text!r}: {exc}') from None

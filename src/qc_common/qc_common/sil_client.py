@@ -62,10 +62,12 @@ class EpisodeResult:
 class SilClient:
     """Drive the set in ``namespace`` from ``node``, spun by ``spinner`` (a LockstepSpinner).
 
-    The client's subscriptions join the spinner's hot group, so it keeps up with the loop.
+    The client's subscriptions join the spinner's hot group, so it keeps up with the loop. With
+    ``collect=False`` it takes no ``state`` or ``actuator_force`` (episodes return only their
+    status), so it adds no load to the loop.
     """
 
-    def __init__(self, node, spinner, namespace: str = ''):
+    def __init__(self, node, spinner, namespace: str = '', collect: bool = True):
         self.node = node
         self.spinner = spinner
         self.namespace = namespace.rstrip('/')
@@ -74,12 +76,14 @@ class SilClient:
         self._episode_start = 0  # index in _states of the last state stamped 0
         self._forces = {}
         self._statuses = []
-        self._state_sub = node.create_subscription(
-            topics.JOINT_STATE_TYPE, prefix + topics.STATE, self._on_state, STREAM_QOS,
-            callback_group=spinner.hot_group, raw=True)
-        self._force_sub = node.create_subscription(
-            topics.JOINT_STATE_TYPE, prefix + topics.ACTUATOR_FORCE, self._on_force,
-            STREAM_QOS, callback_group=spinner.hot_group, raw=True)
+        self._data_subs = []
+        if collect:
+            self._data_subs = [
+                node.create_subscription(
+                    topics.JOINT_STATE_TYPE, prefix + topic, callback, STREAM_QOS,
+                    callback_group=spinner.hot_group, raw=True)
+                for topic, callback in ((topics.STATE, self._on_state),
+                                        (topics.ACTUATOR_FORCE, self._on_force))]
         self._status_sub = node.create_subscription(
             String, prefix + topics.EPISODE_STATUS, self._on_status, EPISODE_QOS)
         self._start_pub = node.create_publisher(String, prefix + topics.START_EPISODE,
@@ -108,8 +112,7 @@ class SilClient:
         """Wait until the three nodes' parameter services and all topics are matched."""
         def connected():
             return (all(c.services_are_ready() for c in self._params.values())
-                    and self._state_sub.get_publisher_count() >= 1
-                    and self._force_sub.get_publisher_count() >= 1
+                    and all(sub.get_publisher_count() >= 1 for sub in self._data_subs)
                     and self._status_sub.get_publisher_count() >= 1
                     and self._start_pub.get_subscription_count() >= 1)
         self._spin_until(connected, timeout_sec, 'road, plant and controller not all connected')
@@ -137,28 +140,37 @@ class SilClient:
         Raises
         ------
         SilError
-            If the plant does not report the episode's start and end within ``timeout_sec``.
+            If the plant does not report the episode's end within ``timeout_sec``.
         """
+        return self.wait_for_episode(self.start_episode(name), timeout_sec)
+
+    def start_episode(self, name: str = '') -> str:
+        """Ask the plant to start an episode; return its name (for ``wait_for_episode``)."""
         name = name or next(self._names)
         self._states.clear()
         self._episode_start = 0
         self._forces.clear()
         self._statuses.clear()
         self._start_pub.publish(String(data=name))
+        return name
 
-        def finished():
-            return any(isinstance(s, EpisodeFinished) and s.episode == name
-                       for s in self._statuses)
-        self._spin_until(finished, timeout_sec, f'episode {name!r} did not finish')
-        status = next(s for s in self._statuses
-                      if isinstance(s, EpisodeFinished) and s.episode == name)
-        published = status.steps + 1
-        if status.outcome is Outcome.DIVERGED:
-            published = status.steps  # an overflowed last state is not published
+    def episode_finished(self, name: str):
+        """The plant's report on episode ``name`` if it has ended, else None."""
+        return next((s for s in self._statuses
+                     if isinstance(s, EpisodeFinished) and s.episode == name), None)
+
+    def wait_for_episode(self, name: str, timeout_sec: float = 120.0) -> EpisodeResult:
+        """Wait for the end of episode ``name`` and every state of it; return the data."""
+        self._spin_until(lambda: self.episode_finished(name) is not None, timeout_sec,
+                         f'episode {name!r} did not finish')
+        status = self.episode_finished(name)
+        published = status.states if self._data_subs else 0
         # state and status are different topics: the last states may still be in flight.
         self.spinner.spin_until(
             lambda: len(self._states) - self._episode_start >= published, 5.0)
         decoded = [decode_joint_state(d) for d in self._states[self._episode_start:]]
+        if decoded:  # the controller answers the last state too, after the plant has finished
+            self.spinner.spin_until(lambda: decoded[-1].stamp_ns in self._forces, 1.0)
         return EpisodeResult(
             status,
             np.array([m.stamp_ns * 1e-9 for m in decoded]),
@@ -167,8 +179,8 @@ class SilClient:
             np.array([self._forces.get(m.stamp_ns, np.nan) for m in decoded]))
 
     def close(self) -> None:
-        for client in self._params.values():
-            client.destroy()
-        for entity in (self._state_sub, self._force_sub, self._status_sub):
+        """Remove the client's subscriptions and publisher from the node (its parameter
+        clients go with the node)."""
+        for entity in self._data_subs + [self._status_sub]:
             self.node.destroy_subscription(entity)
         self.node.destroy_publisher(self._start_pub)

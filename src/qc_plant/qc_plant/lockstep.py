@@ -3,9 +3,11 @@
 Step k (sim time ``t_k = k dt``) advances only when both inputs for it are in: the controller's
 force stamped ``t_k`` and the road sample stamped ``t_{k+1}`` (the road's height at the step's
 far end; the road is linear in between). The road sample stamped 0 comes first and completes
-state 0. The plant node feeds messages in and publishes what this returns.
+state 0. The road may send its samples ahead of the plant (it previews the road), in order; they
+wait in a bounded queue. The plant node feeds messages in and publishes what this returns.
 """
 
+import collections
 import math
 
 import numpy as np
@@ -31,6 +33,9 @@ class LockstepEpisode:
         Largest allowed ``|x_i|`` [m, m/s]; beyond it the episode ends as diverged.
     """
 
+    MAX_ROAD_AHEAD = 1024
+    """Road samples held beyond the current step at most (a bound on a runaway publisher)."""
+
     def __init__(self, name: str, discretization: Discretization, steps, divergence_limit):
         self.name = name
         self.discretization = discretization
@@ -40,7 +45,7 @@ class LockstepEpisode:
         self.k = 0
         self.x = np.zeros(4)
         self.road = None           # (zr_k, zr'_k) once state k is complete
-        self._next_road = None     # (zr_{k+1}, zr'_{k+1})
+        self._road_ahead = collections.deque()  # (zr_j, zr'_j) for j = k+1, k+2, ...
         self._force = None         # u_k
 
     def stamp_ns(self, k=None) -> int:
@@ -53,17 +58,22 @@ class LockstepEpisode:
         return self.road is not None
 
     def expected_road_stamp(self) -> int:
-        return 0 if self.road is None else self.stamp_ns(self.k + 1)
+        if self.road is None:
+            return 0
+        return self.stamp_ns(self.k + 1 + len(self._road_ahead))
 
     def offer_road(self, stamp_ns: int, height: float, rate: float) -> str:
-        """Take a road sample; return '' if accepted, else why it was not."""
+        """Take the next road sample (samples come in order); return '' if accepted, else why
+        it was not."""
         expected = self.expected_road_stamp()
         if stamp_ns != expected:
             return f'road sample stamped {stamp_ns} ns, expected {expected} ns'
         if self.road is None:
             self.road = (height, rate)
+        elif len(self._road_ahead) >= self.MAX_ROAD_AHEAD:
+            return f'road sample stamped {stamp_ns} ns is more than {self.MAX_ROAD_AHEAD} ahead'
         else:
-            self._next_road = (height, rate)
+            self._road_ahead.append((height, rate))
         return ''
 
     def offer_force(self, stamp_ns: int, force: float) -> str:
@@ -76,13 +86,14 @@ class LockstepEpisode:
 
     @property
     def step_ready(self) -> bool:
-        return self._force is not None and self._next_road is not None
+        return self._force is not None and bool(self._road_ahead)
 
     def advance(self):
         """Integrate step k to k+1; return the Outcome if the episode ended, else None."""
-        self.x = self.discretization.step(self.x, self._force, self.road[0], self._next_road[0])
+        next_road = self._road_ahead.popleft()
+        self.x = self.discretization.step(self.x, self._force, self.road[0], next_road[0])
         self.k += 1
-        self.road, self._next_road, self._force = self._next_road, None, None
+        self.road, self._force = next_road, None
         if not all(math.isfinite(v) and abs(v) <= self.divergence_limit for v in self.x):
             return Outcome.DIVERGED
         if self.steps is not None and self.k >= self.steps:

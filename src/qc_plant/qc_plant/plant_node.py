@@ -98,6 +98,8 @@ class PlantNode(Node):
 
         self._run = None
         self._run_settings = None
+        self._pending = None  # (name, monotonic time requested) of an episode not yet started
+        self._states_published = 0
         self._episode_numbers = itertools.count(1)
         self._autostart_pending = self._settings.autostart
         self._wall_start = 0.0
@@ -127,20 +129,34 @@ class PlantNode(Node):
 
     # episodes
     def _on_start_request(self, msg):
-        self.start_episode(msg.data.strip())
+        self.request_episode(msg.data.strip())
 
-    def start_episode(self, name: str = ''):
-        """Begin an episode (ending a running one as preempted)."""
+    def request_episode(self, name: str = ''):
+        """Start an episode as soon as road and controller are connected (ending a running one
+        as preempted); if they are not within input_timeout, report it as an input timeout."""
         if self._run is not None:
             self._finish(Outcome.PREEMPTED, f'start of episode {name!r} requested')
-        name = name or f'episode_{next(self._episode_numbers)}'
+        self._autostart_pending = False
+        self._pending = (name or f'episode_{next(self._episode_numbers)}', time.monotonic())
+        self._start_pending()
+
+    def _start_pending(self):
+        name, requested = self._pending
+        if not self._peers_connected():
+            if time.monotonic() - requested > self._settings.input_timeout:
+                self._pending = None
+                self._report(EpisodeFinished(
+                    name, Outcome.INPUT_TIMEOUT, 0, 0, 0.0, 0.0,
+                    f'road and controller not connected within {self._settings.input_timeout} s'))
+            return
+        self._pending = None
         settings = self._settings
         model = quarter_car(settings.vehicle)
         steps = round(settings.duration / settings.dt) if settings.duration > 0 else None
         self._run = LockstepEpisode(name, discretize(model, settings.dt), steps,
                                     settings.divergence_limit)
         self._run_settings = settings
-        self._autostart_pending = False
+        self._states_published = 0
         self._wall_start = self._last_progress = time.monotonic()
         self._clock_pub.publish(encode_time(0))
         self._status_pub.publish(String(data=EpisodeStarted(
@@ -149,16 +165,25 @@ class PlantNode(Node):
 
     def _finish(self, outcome: Outcome, reason: str = ''):
         run, self._run = self._run, None
-        report = EpisodeFinished(run.name, outcome, run.k, run.stamp_ns() * 1e-9,
-                                 time.monotonic() - self._wall_start, reason)
+        self._report(EpisodeFinished(run.name, outcome, run.k, self._states_published,
+                                     run.stamp_ns() * 1e-9,
+                                     time.monotonic() - self._wall_start, reason))
+
+    def _report(self, report: EpisodeFinished):
         self._status_pub.publish(String(data=report.to_json()))
-        log = self.get_logger().info if outcome is Outcome.DONE else self.get_logger().warning
-        log(f'episode {run.name!r} finished: {outcome.value} after {run.k} steps'
-            f' in {report.wall_time:.2f} s' + (f' ({reason})' if reason else ''))
+        text = (f'episode {report.episode!r} finished: {report.outcome.value} after '
+                f'{report.steps} steps in {report.wall_time:.2f} s'
+                + (f' ({report.reason})' if report.reason else ''))
+        if report.outcome is Outcome.DONE:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
 
     def _supervise(self):
-        if self._autostart_pending and self._peers_connected():
-            self.start_episode()
+        if self._pending is not None:
+            self._start_pending()
+        elif self._autostart_pending and self._peers_connected():
+            self.request_episode()
         run = self._run
         if run is not None and time.monotonic() - self._last_progress > \
                 self._run_settings.input_timeout:
@@ -242,7 +267,11 @@ class PlantNode(Node):
         stamp = run.stamp_ns()
         positions, velocities = run.state_fields()
         self._state_pub.publish(self._state_layout.encode(stamp, positions, velocities))
-        self._clock_pub.publish(encode_time(stamp))
+        self._states_published += 1
+        # /clock at every step is a second DDS write on the loop's critical path; skip it while
+        # no node follows sim time (a late subscriber gets the next step's clock).
+        if self._clock_pub.get_subscription_count():
+            self._clock_pub.publish(encode_time(stamp))
 
 
 def main(args=None):

@@ -1,8 +1,9 @@
 """``ros2 run qc_road road``: publishes the road height under the wheel, lock-step with the plant.
 
-On an episode's start it publishes the sample for t = 0; on each ``state`` stamped t_k it publishes
-the sample for t_{k+1}, which the plant needs to integrate step k. Road parameters apply from the
-next episode.
+The plant needs the sample for t_{k+1} to integrate step k. The road previews: on an episode's
+start it publishes the samples for t_0 .. t_P (P = ``preview_steps``), and on each ``state``
+stamped t_k the one for t_{k+1+P}, so the plant rarely waits for the road (the loop's critical
+path is then plant - controller - plant). Road parameters apply from the next episode.
 """
 
 from rclpy.node import Node
@@ -34,6 +35,8 @@ class RoadNode(Node):
                 1e-3, 100.0)
         declare(self, 'frequency', default.frequency, 'frequency of the rough road [Hz]',
                 0.0, 1000.0)
+        declare(self, 'preview_steps', 16,
+                'samples sent ahead of the plant; 1 sends each just in time', 1, 512)
         self._road = self._profile()
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._commit)
@@ -41,6 +44,7 @@ class RoadNode(Node):
         self._layout = topics.road_layout()
         self._episode_road = None
         self._dt_ns = 0
+        self._ahead_ns = 0
         self._pub = self.create_publisher(topics.JOINT_STATE_TYPE, topics.ROAD_PROFILE,
                                           STREAM_QOS)
         self.create_subscription(topics.JOINT_STATE_TYPE, topics.STATE, self._on_state,
@@ -60,6 +64,8 @@ class RoadNode(Node):
         return accept()
 
     def _commit(self, params):
+        declare(self, 'preview_steps', 16,
+                'samples sent ahead of the plant; 1 sends each just in time', 1, 512)
         self._road = self._profile()
         self.get_logger().info(f'road now {self._road}; it applies from the next episode')
 
@@ -72,7 +78,9 @@ class RoadNode(Node):
         if isinstance(status, EpisodeStarted):
             self._episode_road = self._road
             self._dt_ns = round(status.dt * 1e9)
-            self._publish(0)
+            self._ahead_ns = self.get_parameter('preview_steps').value * self._dt_ns
+            for k in range(self.get_parameter('preview_steps').value + 1):
+                self._publish(k * self._dt_ns)
 
     def _on_state(self, data):
         if self._episode_road is None:
@@ -82,7 +90,7 @@ class RoadNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f'dropped state: {exc}', throttle_duration_sec=1.0)
             return
-        self._publish(stamp + self._dt_ns)
+        self._publish(stamp + self._dt_ns + self._ahead_ns)
 
     def _publish(self, stamp_ns):
         height, rate = self._episode_road.sample(stamp_ns * 1e-9)

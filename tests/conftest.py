@@ -1,0 +1,79 @@
+"""Fixtures for tests that run the real node executables over DDS.
+
+Each DDS test gets its own ROS_DOMAIN_ID, discovery limited to this host, ROS_LOG_DIR in its tmp
+dir, and stops every process it started (SIGINT to the process group, by PID).
+"""
+
+import itertools
+import os
+
+import pytest
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+# Domains 10..99 are this suite's; the ros2cli tests use their own range.
+_DOMAINS = itertools.cycle(range(10 + os.getpid() % 40, 100))
+
+
+@pytest.fixture
+def ros_env(tmp_path):
+    """Environment for the processes of one test: its own domain, local discovery, logs."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(next(_DOMAINS))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_LOG_DIR'] = str(tmp_path / 'ros_log')
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+@pytest.fixture
+def ros_node(ros_env):
+    """An rclpy node (with a LockstepSpinner) in the test's domain, in its own context."""
+    import rclpy
+
+    from qc_common.spin import LockstepSpinner
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('test_client', context=context)
+    spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
+    yield node, spinner
+    spinner.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def start_set(ros_env, tmp_path):
+    """Start road, plant and controller of a namespace with ``ros2 run``; all stopped after."""
+    from qc_bringup.processes import SetProcesses
+
+    started = []
+
+    def start(namespace='', road=None, plant=None, controller=None):
+        sil_set = SetProcesses(namespace, road=road, plant=plant, controller=controller,
+                               log_dir=str(tmp_path), env=ros_env)
+        started.append(sil_set)
+        return sil_set
+
+    yield start
+    for sil_set in started:
+        sil_set.stop()
+
+
+@pytest.fixture
+def start_node(ros_env, tmp_path):
+    """Start one executable with ``ros2 run``; stopped after the test."""
+    from qc_bringup import processes
+
+    started = []
+
+    def start(package, executable, args=()):
+        node = processes.start_node(package, executable, args,
+                                    str(tmp_path / f'{executable}_{len(started)}.log'), ros_env)
+        started.append(node)
+        return node
+
+    yield start
+    for node in started:
+        node.stop()
