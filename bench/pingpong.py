@@ -85,7 +85,7 @@ def main():
         while (pub.get_subscription_count() < 1 or sub.get_publisher_count() < 1) \
                 and time.monotonic() < deadline:
             time.sleep(0.01)
-        for phase, count in (('warmup', args.warmup), ('measure', args.round_trips)):
+        for count in (args.warmup, args.round_trips):
             received.clear()
             start = time.perf_counter()
             for _ in range(count):

@@ -11,8 +11,8 @@ Prints ``ready`` once set up; stops cleanly on SIGINT/SIGTERM.
 
 import math
 
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
+import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter

@@ -3,6 +3,7 @@
 import control
 import numpy as np
 import pytest
+from reference_model import TABLE1, ExactStep, state_space
 from scipy.linalg import expm, solve_continuous_are
 from scipy.signal import cont2discrete
 
@@ -11,7 +12,6 @@ from qc_controller.lqr import lqr_gains
 from qc_plant.discretize import discretize
 from qc_plant.model import deflection_coordinates, quarter_car
 from qc_plant.vehicle import VehicleParameters, vehicle_preset
-from reference_model import TABLE1, ExactStep, state_space
 
 
 def sorted_poles(poles):

@@ -8,11 +8,11 @@ SIGINT to its process group (SIGKILL only as a last resort).
 
 import itertools
 import os
+from pathlib import Path
 import re
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 import pytest
 import yaml
@@ -164,7 +164,8 @@ def test_run_execs_the_executable_in_place(ros_env, tmp_path):
         'waiter': "trap 'echo got SIGINT; exit 0' INT\necho ready\n"
                   'while :; do sleep 0.05; done\n',
     })
-    env = dict(ros_env, AMENT_PREFIX_PATH=f"{prefix}{os.pathsep}{ros_env.get('AMENT_PREFIX_PATH', '')}")
+    ament_path = f"{prefix}{os.pathsep}{ros_env.get('AMENT_PREFIX_PATH', '')}"
+    env = dict(ros_env, AMENT_PREFIX_PATH=ament_path)
 
     proc = subprocess.Popen(
         [str(ROS2), 'run', 'fakepkg', 'hello', 'a b', '--ros-args', '-r', '__ns:=/car1'],
@@ -306,7 +307,8 @@ def test_topic_pub(ros_env, demos):
     # Transient local with a keep-alive beyond one discovery heartbeat: all three arrive.
     out = ok(ros2(ros_env, 'topic', 'pub', '-t', '3', '-r', '20', '--keep-alive', '3.5',
                   '--qos-durability', 'transient_local', 'joint_command',
-                  'sensor_msgs/msg/JointState', '{header: auto, name: [a, b], position: [0.5, 1.5]}'))
+                  'sensor_msgs/msg/JointState',
+                  '{header: auto, name: [a, b], position: [0.5, 1.5]}'))
     assert out.count('publishing #') == 3
     assert ok(ros2(ros_env, 'param', 'get', 'demo', 'joint_command_count')) == \
         'Integer value is: 3\n'

@@ -4,6 +4,7 @@ import subprocess
 
 import numpy as np
 import pytest
+from reference_model import closed_loop_trajectory
 from std_msgs.msg import String
 
 from qc_common import topics
@@ -11,7 +12,6 @@ from qc_common.cdr import JointStateLayout, decode_joint_state
 from qc_common.episode import Outcome
 from qc_common.qos import EPISODE_QOS, STREAM_QOS
 from qc_common.sil_client import SilClient, SilError
-from reference_model import closed_loop_trajectory
 
 DT = 0.001
 POTHOLE = {'profile': 'pothole', 'amplitude': 0.1, 'start_time': 0.2}

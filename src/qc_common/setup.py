@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer='quarter-car SIL developers',
     maintainer_email='dev@quarter-car-sil.invalid',
-    description='Shared plumbing for the quarter-car SIL nodes: JointState wire codec, lock-step spinning, episode messages, QoS and environment checks.',
+    description=(
+        'Shared plumbing for the quarter-car SIL nodes: JointState wire '
+        'codec, lock-step spinning, episode messages, QoS and environment checks.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer='quarter-car SIL developers',
     maintainer_email='dev@quarter-car-sil.invalid',
-    description='Quarter-car plant: vehicle presets, state-space model, exact discretisation and the lock-step plant node (simulation time master).',
+    description=(
+        'Quarter-car plant: vehicle presets, state-space model, exact discretisation '
+        'and the lock-step plant node (simulation time master).'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -14,7 +14,8 @@ setup(
     zip_safe=True,
     maintainer='quarter-car SIL developers',
     maintainer_email='dev@quarter-car-sil.invalid',
-    description='Particle-swarm tuning of the quarter-car controller gains, ITSE and ride metrics.',
+    description=(
+        'Particle-swarm tuning of the quarter-car controller gains, ITSE and ride metrics.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

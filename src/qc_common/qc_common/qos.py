@@ -5,8 +5,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 __all__ = ['EPISODE_QOS', 'LATCHED_QOS', 'STREAM_QOS']
 
 # Lock-step data (road_profile, state, actuator_force, /clock). Reliable, and deep enough that a
-# recorder or test subscriber may lag the loop by a few hundred steps without losing a sample.
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+# recorder or test subscriber on a loaded machine may lag the loop by seconds (at 1 kHz) without
+# losing a sample; the loop itself never has more than a road preview in flight.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 

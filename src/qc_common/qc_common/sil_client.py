@@ -109,30 +109,40 @@ class SilClient:
             raise SilError(f'{self.namespace or "/"}: {what} within {timeout_sec} s')
 
     def wait_until_connected(self, timeout_sec: float = 10.0) -> None:
-        """Wait until the three nodes' parameter services and all topics are matched."""
+        """Wait until the three nodes answer parameter requests and all topics are matched."""
         def connected():
             return (all(c.services_are_ready() for c in self._params.values())
                     and all(sub.get_publisher_count() >= 1 for sub in self._data_subs)
                     and self._status_sub.get_publisher_count() >= 1
                     and self._start_pub.get_subscription_count() >= 1)
         self._spin_until(connected, timeout_sec, 'road, plant and controller not all connected')
+        for name in NODE_NAMES:  # a service's reply path can match later than its requests
+            self.get_parameters(name, ['use_sim_time'], timeout_sec)
 
-    def set_parameters(self, node_name: str, values: dict, timeout_sec: float = 5.0) -> None:
+    def _call(self, node_name, request, timeout_sec, attempts=5):
+        """Call a parameter service, again if no reply came (requests here are idempotent)."""
+        for _ in range(attempts):
+            future = request(self._params[node_name])
+            if self.spinner.spin_until(future.done, timeout_sec / attempts):
+                return future.result()
+            future.cancel()
+        raise SilError(f'{self.namespace}/{node_name} did not answer within {timeout_sec} s')
+
+    def set_parameters(self, node_name: str, values: dict, timeout_sec: float = 10.0) -> None:
         """Set parameters of one node of the set, all or none; SilError with the node's reason
         if refused."""
-        future = self._params[node_name].set_parameters_atomically(
-            [Parameter(name, value=value) for name, value in values.items()])
-        self._spin_until(future.done, timeout_sec, f'{node_name} did not answer set_parameters')
-        result = future.result().result
+        params = [Parameter(name, value=value) for name, value in values.items()]
+        result = self._call(node_name, lambda c: c.set_parameters_atomically(params),
+                            timeout_sec).result
         if not result.successful:
             raise SilError(f'{self.namespace}/{node_name} refused {values}: {result.reason}')
 
-    def get_parameters(self, node_name: str, names, timeout_sec: float = 5.0) -> dict:
+    def get_parameters(self, node_name: str, names, timeout_sec: float = 10.0) -> dict:
         """Current values of ``names`` on one node of the set."""
-        future = self._params[node_name].get_parameters(list(names))
-        self._spin_until(future.done, timeout_sec, f'{node_name} did not answer get_parameters')
+        names = list(names)
+        values = self._call(node_name, lambda c: c.get_parameters(names), timeout_sec).values
         return {name: Parameter.from_parameter_msg(ParameterMsg(name=name, value=value)).value
-                for name, value in zip(names, future.result().values)}
+                for name, value in zip(names, values)}
 
     def run_episode(self, name: str = '', timeout_sec: float = 120.0) -> EpisodeResult:
         """Start an episode, wait for its end and every state of it; return what was received.
@@ -169,8 +179,9 @@ class SilClient:
         self.spinner.spin_until(
             lambda: len(self._states) - self._episode_start >= published, 5.0)
         decoded = [decode_joint_state(d) for d in self._states[self._episode_start:]]
-        if decoded:  # the controller answers the last state too, after the plant has finished
-            self.spinner.spin_until(lambda: decoded[-1].stamp_ns in self._forces, 1.0)
+        # the controller answers the last state too, after the plant has finished
+        self.spinner.spin_until(lambda: all(m.stamp_ns in self._forces for m in decoded[-5:]),
+                                2.0)
         return EpisodeResult(
             status,
             np.array([m.stamp_ns * 1e-9 for m in decoded]),

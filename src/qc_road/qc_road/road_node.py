@@ -64,8 +64,6 @@ class RoadNode(Node):
         return accept()
 
     def _commit(self, params):
-        declare(self, 'preview_steps', 16,
-                'samples sent ahead of the plant; 1 sends each just in time', 1, 512)
         self._road = self._profile()
         self.get_logger().info(f'road now {self._road}; it applies from the next episode')
 

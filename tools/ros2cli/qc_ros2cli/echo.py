@@ -1,24 +1,20 @@
 """``ros2 topic echo``: print the messages of a topic as YAML (or CSV), each followed by ``---``."""
 
-from rclpy.qos import QoSDurabilityPolicy
-from rclpy.qos import QoSReliabilityPolicy
+from rclpy.qos import QoSDurabilityPolicy, QoSReliabilityPolicy
 
-from qc_ros2cli.cli import CliError
-from qc_ros2cli.cli import nonnegative_int
-from qc_ros2cli.ros import add_node_arguments
-from qc_ros2cli.ros import add_qos_arguments
-from qc_ros2cli.ros import CliNode
-from qc_ros2cli.ros import DEFAULT_TIMEOUT
-from qc_ros2cli.ros import expand_topic
-from qc_ros2cli.ros import qos_from_args
-from qc_ros2cli.ros import qos_given
-from qc_ros2cli.ros import spin_for
-from qc_ros2cli.ros import spin_until
-from qc_ros2cli.ros import topic_types
-from qc_ros2cli.yaml_msg import get_message
-from qc_ros2cli.yaml_msg import is_message
-from qc_ros2cli.yaml_msg import message_to_csv
-from qc_ros2cli.yaml_msg import message_to_yaml
+from qc_ros2cli.cli import CliError, nonnegative_int
+from qc_ros2cli.ros import (
+    DEFAULT_TIMEOUT,
+    CliNode,
+    add_node_arguments,
+    add_qos_arguments,
+    expand_topic,
+    qos_from_args,
+    qos_given,
+    spin_until,
+    topic_types,
+)
+from qc_ros2cli.yaml_msg import get_message, is_message, message_to_csv, message_to_yaml
 
 DEFAULT_TRUNCATE_LENGTH = 128
 _DEFAULT_PROFILE = 'sensor_data'
@@ -75,7 +71,8 @@ def main(args):
             msg_type = get_message(_discover_type(node, topic, args.topic_name))
         else:
             msg_type = get_message(args.message_type)
-            spin_for(node, args.spin_time)
+            # Publishers known before subscribing let the QoS match them.
+            spin_until(node, lambda: node.get_publishers_info_by_topic(topic), args.spin_time)
         node.create_subscription(msg_type, topic, printer, _choose_qos(node, topic, args))
         try:
             spin_until(node, lambda: printer.done)
@@ -119,7 +116,11 @@ class _Printer:
     def __init__(self, args, field):
         self._args = args
         self._field = field
-        self._truncate = None if args.full_length else args.truncate_length
+        self._options = {
+            'truncate_length': None if args.full_length else args.truncate_length,
+            'no_arr': args.no_arr,
+            'no_str': args.no_str,
+        }
         self.done = False
 
     def __call__(self, msg):
@@ -129,12 +130,10 @@ class _Printer:
                 value = getattr(value, name)
             except AttributeError as e:
                 raise CliError(f"Invalid field '{self._args.field}': {e}") from None
-        options = dict(truncate_length=self._truncate, no_arr=self._args.no_arr,
-                       no_str=self._args.no_str)
         if self._args.csv:
-            print(message_to_csv(value, **options) if is_message(value) else value)
+            print(message_to_csv(value, **self._options) if is_message(value) else value)
         elif is_message(value):
-            print(message_to_yaml(value, flow_style=self._args.flow_style, **options),
+            print(message_to_yaml(value, flow_style=self._args.flow_style, **self._options),
                   end='---\n')
         else:
             print(value, end='\n---\n')

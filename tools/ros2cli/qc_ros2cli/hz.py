@@ -6,17 +6,18 @@ last ``--window`` receptions give ``average rate``, ``min``, ``max`` and ``std d
 
 import math
 
-from rclpy.clock import Clock
-from rclpy.clock import ClockType
+from rclpy.clock import Clock, ClockType
 from rclpy.qos import qos_profile_sensor_data
 
 from qc_ros2cli.cli import positive_int
-from qc_ros2cli.ros import add_node_arguments
-from qc_ros2cli.ros import CliNode
-from qc_ros2cli.ros import expand_topic
-from qc_ros2cli.ros import spin_once
-from qc_ros2cli.ros import spin_until
-from qc_ros2cli.ros import topic_types
+from qc_ros2cli.ros import (
+    CliNode,
+    add_node_arguments,
+    expand_topic,
+    spin_once,
+    spin_until,
+    topic_types,
+)
 from qc_ros2cli.yaml_msg import get_message
 
 DEFAULT_WINDOW_SIZE = 10000

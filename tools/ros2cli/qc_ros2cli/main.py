@@ -8,12 +8,8 @@ status 0 on SIGINT/SIGTERM.
 import os
 import sys
 
-from qc_ros2cli import node
-from qc_ros2cli import param
-from qc_ros2cli import run
-from qc_ros2cli import topic
-from qc_ros2cli.cli import CliError
-from qc_ros2cli.cli import Parser
+from qc_ros2cli import node, param, run, topic
+from qc_ros2cli.cli import CliError, Parser
 
 #: Command modules; each has ``register(commands)`` adding its parser with a ``func`` default.
 COMMANDS = (node, param, run, topic)

@@ -3,10 +3,7 @@
 import sys
 
 from qc_ros2cli.cli import add_verbs
-from qc_ros2cli.ros import add_node_arguments
-from qc_ros2cli.ros import CliNode
-from qc_ros2cli.ros import node_names
-from qc_ros2cli.ros import spin_for
+from qc_ros2cli.ros import CliNode, add_node_arguments, node_names, spin_for
 
 
 def register(commands):

@@ -2,24 +2,22 @@
 
 import sys
 
-from rcl_interfaces.msg import Parameter
-from rcl_interfaces.msg import ParameterType
-from rcl_interfaces.msg import ParameterValue
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 import rcl_interfaces.srv
 from rclpy.parameter import get_parameter_value
 import yaml
 
-from qc_ros2cli.cli import add_verbs
-from qc_ros2cli.cli import CliError
-from qc_ros2cli.cli import nonnegative_float
-from qc_ros2cli.ros import absolute_node_name
-from qc_ros2cli.ros import add_node_arguments
-from qc_ros2cli.ros import CliNode
-from qc_ros2cli.ros import DEFAULT_TIMEOUT
-from qc_ros2cli.ros import node_names
-from qc_ros2cli.ros import spin_for
-from qc_ros2cli.ros import spin_until
-from qc_ros2cli.ros import wait_for_node
+from qc_ros2cli.cli import CliError, add_verbs, nonnegative_float
+from qc_ros2cli.ros import (
+    DEFAULT_TIMEOUT,
+    CliNode,
+    absolute_node_name,
+    add_node_arguments,
+    node_names,
+    spin_for,
+    spin_until,
+    wait_for_node,
+)
 
 # ParameterType -> (`param get` label, `param list --param-type` name, ParameterValue field)
 _TYPES = {
@@ -196,7 +194,7 @@ def _insert(tree, dotted_name, value):
 def _wait_for_target(node, args):
     """The target node's full name, once it is in the graph (else 'Node not found')."""
     name = absolute_node_name(args.node_name)
-    wait_for_node(node, name, args.timeout)
+    wait_for_node(node, name, args.timeout, args.include_hidden_nodes)
     return name
 
 

@@ -4,18 +4,16 @@ import time
 
 import yaml
 
-from qc_ros2cli.cli import CliError
-from qc_ros2cli.cli import nonnegative_float
-from qc_ros2cli.cli import nonnegative_int
-from qc_ros2cli.cli import positive_float
-from qc_ros2cli.ros import add_node_arguments
-from qc_ros2cli.ros import add_qos_arguments
-from qc_ros2cli.ros import CliNode
-from qc_ros2cli.ros import qos_from_args
-from qc_ros2cli.ros import spin_once
-from qc_ros2cli.ros import spin_until
-from qc_ros2cli.yaml_msg import get_message
-from qc_ros2cli.yaml_msg import set_message_fields
+from qc_ros2cli.cli import CliError, nonnegative_float, nonnegative_int, positive_float
+from qc_ros2cli.ros import (
+    CliNode,
+    add_node_arguments,
+    add_qos_arguments,
+    qos_from_args,
+    spin_once,
+    spin_until,
+)
+from qc_ros2cli.yaml_msg import get_message, set_message_fields
 
 _DEFAULT_PROFILE = 'default'
 
@@ -57,7 +55,7 @@ def add_parser(verbs):
         help='Keep publishing node alive for N seconds after the last msg (default: 0.1)')
     parser.add_argument('-n', '--node-name', help='Name of the created publishing node')
     add_qos_arguments(parser, 'publish', _DEFAULT_PROFILE)
-    add_node_arguments(parser)
+    add_node_arguments(parser, spin_time=False)
     parser.set_defaults(func=main)
 
 
@@ -74,7 +72,7 @@ def main(args):
     stamp_setters = []
     try:
         set_message_fields(msg, values, stamp_setters)
-    except Exception as e:  # any bad value: reported the ros2cli way
+    except (AttributeError, AssertionError, TypeError, ValueError) as e:
         raise CliError(f'Failed to populate field: {e}') from None
 
     times = 1 if args.once else args.times

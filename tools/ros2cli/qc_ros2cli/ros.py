@@ -13,28 +13,32 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSDurabilityPolicy
-from rclpy.qos import QoSHistoryPolicy
-from rclpy.qos import QoSPresetProfiles
-from rclpy.qos import QoSReliabilityPolicy
+from rclpy.qos import (
+    QoSDurabilityPolicy,
+    QoSHistoryPolicy,
+    QoSPresetProfiles,
+    QoSReliabilityPolicy,
+)
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 
-from qc_ros2cli.cli import CliError
-from qc_ros2cli.cli import nonnegative_int
-from qc_ros2cli.cli import positive_float
+from qc_ros2cli.cli import CliError, nonnegative_int, positive_float
 
 #: Seconds a listing command spins before it reads the graph (ros2cli's ``--spin-time``).
-DEFAULT_SPIN_TIME = 1.0
+#: Without a daemon the graph is discovered afresh by every command. With Fast DDS on localhost
+#: a peer shows up either within ~0.1 s or (often) only with its next periodic discovery
+#: message, up to 3 s later: a listing is complete only after one such period.
+DEFAULT_SPIN_TIME = 3.2
 #: Seconds a command waits for the node or topic it names to show up.
 DEFAULT_TIMEOUT = 10.0
 _POLL = 0.05
 
 
-def add_node_arguments(parser):
+def add_node_arguments(parser, spin_time=True):
     """Add the options ros2cli gives every command that talks to the graph."""
-    parser.add_argument(
-        '--spin-time', type=positive_float, default=DEFAULT_SPIN_TIME,
-        help='Spin time in seconds to wait for discovery (default: %(default)s)')
+    if spin_time:
+        parser.add_argument(
+            '--spin-time', type=positive_float, default=DEFAULT_SPIN_TIME,
+            help='Spin time in seconds to wait for discovery (default: %(default)s)')
     parser.add_argument(
         '-s', '--use-sim-time', action='store_true',
         help='Enable ROS simulation time')
@@ -108,9 +112,9 @@ def node_names(node, include_hidden=False):
     return sorted(names)
 
 
-def wait_for_node(node, full_name, timeout):
+def wait_for_node(node, full_name, timeout, include_hidden=False):
     """Poll the graph until ``full_name`` is there; raise ``CliError('Node not found')``."""
-    if not spin_until(node, lambda: full_name in node_names(node, True), timeout):
+    if not spin_until(node, lambda: full_name in node_names(node, include_hidden), timeout):
         raise CliError('Node not found')
 
 
@@ -166,7 +170,8 @@ def qos_given(args):
 
 def qos_from_args(args, default_profile):
     """The QoS profile the ``--qos-*`` options describe, on top of a preset."""
-    profile = copy.deepcopy(
+    # A shallow copy: the presets are shared objects; their Durations are never mutated.
+    profile = copy.copy(
         QoSPresetProfiles.get_from_short_key(args.qos_profile or default_profile))
     if args.qos_history is not None:
         profile.history = QoSHistoryPolicy.get_from_short_key(args.qos_history)

@@ -3,17 +3,20 @@
 ``echo``, ``hz`` and ``pub`` live in their own modules.
 """
 
-from qc_ros2cli import echo
-from qc_ros2cli import hz
-from qc_ros2cli import pub
-from qc_ros2cli.cli import add_verbs
-from qc_ros2cli.cli import CliError
-from qc_ros2cli.ros import add_node_arguments
-from qc_ros2cli.ros import CliNode
-from qc_ros2cli.ros import expand_topic
-from qc_ros2cli.ros import spin_for
-from qc_ros2cli.ros import topic_names_and_types
-from qc_ros2cli.ros import topic_types
+import time
+
+from qc_ros2cli import echo, hz, pub
+from qc_ros2cli.cli import CliError, add_verbs
+from qc_ros2cli.ros import (
+    DEFAULT_TIMEOUT,
+    CliNode,
+    add_node_arguments,
+    expand_topic,
+    spin_for,
+    spin_until,
+    topic_names_and_types,
+    topic_types,
+)
 
 
 def register(commands):
@@ -77,13 +80,14 @@ def list_verb(args):
 
 
 def info_verb(args):
-    """Print a topic's type and its publisher and subscription counts."""
+    """Print a topic's type and its publisher and subscription counts (waits for the topic)."""
     with CliNode(args) as node:
         name = expand_topic(node, args.topic_name)
-        spin_for(node, args.spin_time)
-        types = topic_types(node, name)
-        if not types:
+        start = time.monotonic()
+        if not spin_until(node, lambda: topic_types(node, name), DEFAULT_TIMEOUT):
             raise CliError(f"Unknown topic '{args.topic_name}'")
+        spin_for(node, args.spin_time - (time.monotonic() - start))  # for complete counts
+        types = topic_types(node, name)
         print(f"Type: {types[0] if len(types) == 1 else ', '.join(types)}")
         print(f'Publisher count: {node.count_publishers(name)}')
         print(f'Subscription count: {node.count_subscribers(name)}')

@@ -10,13 +10,15 @@ import importlib
 import sys
 
 import numpy
-from rosidl_parser.definition import AbstractNestedType
-from rosidl_parser.definition import AbstractString
-from rosidl_parser.definition import AbstractWString
-from rosidl_parser.definition import Array
-from rosidl_parser.definition import BasicType
-from rosidl_parser.definition import BoundedSequence
-from rosidl_parser.definition import NamespacedType
+from rosidl_parser.definition import (
+    AbstractNestedType,
+    AbstractString,
+    AbstractWString,
+    Array,
+    BasicType,
+    BoundedSequence,
+    NamespacedType,
+)
 import yaml
 
 from qc_ros2cli.cli import CliError
