@@ -2,9 +2,10 @@
 
 Run as two processes, ``--role echo`` and ``--role ping``; the pinger prints round trips/s as JSON.
 The message is a ``std_msgs/Float64MultiArray`` of 8 doubles on reliable QoS. ``--style``:
-``waitset`` takes raw CDR through one reusable rclpy wait set (the floor of Python overhead);
-``spinner`` uses the nodes' own spin loop (qc_common.spin.LockstepSpinner); ``executor`` the stock
-SingleThreadedExecutor with message objects.
+``waitset`` takes raw CDR through one reusable rclpy wait set, blocking for each message (the
+baseline); ``spinner`` uses the nodes' own spin loop (qc_common.spin.LockstepSpinner, polling
+as the plant and controller do); ``executor`` the stock SingleThreadedExecutor with message
+objects.
 """
 
 import argparse
@@ -18,6 +19,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray
 
+from qc_common.node_main import CRITICAL_PATH_POLL_SEC
 from qc_common.qos import STREAM_QOS
 from qc_common.spin import LockstepSpinner
 
@@ -65,7 +67,7 @@ def main():
                     return
                 on_message(taken[0])
     elif args.style == 'spinner':
-        spinner = LockstepSpinner(node, hot_group)
+        spinner = LockstepSpinner(node, hot_group, CRITICAL_PATH_POLL_SEC)
 
         def spin_some():
             spinner.spin_some(0.1)

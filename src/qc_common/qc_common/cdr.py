@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import math
 import struct
 
-__all__ = ['DecodedJointState', 'JointStateLayout', 'all_finite', 'decode_joint_state',
+__all__ = ['DecodedJointState', 'JointStateLayout', 'all_finite', 'decode_expected',
+           'decode_joint_state',
            'encode_time', 'read_stamp_ns']
 
 _CDR_LE = b'\x00\x01\x00\x00'
@@ -89,6 +90,15 @@ class JointStateLayout:
         self._template = bytes(_CDR_LE + payload)
         self._doubles = struct.Struct('<%dd' % n)
         self._stamp = struct.Struct('<iI')
+        # what every message of this layout has in common: all after the stamp, up to the
+        # first array's values (names, counts, padding)
+        first = min(self._array_offsets.values(), default=len(self._template))
+        self._fixed = self._template[_HEADER + 8:first]
+        self._fixed_end = first
+        self._fields = tuple(self._array_offsets.get(f) for f in ('position', 'velocity',
+                                                                   'effort'))
+        self.fields = tuple(f for f in ('position', 'velocity', 'effort')
+                            if f in self._array_offsets)
 
     def encode(self, stamp_ns: int, position=(), velocity=(), effort=()) -> bytes:
         """Return the CDR bytes of one message stamped ``stamp_ns`` (nanoseconds, >= 0)."""
@@ -100,6 +110,19 @@ class JointStateLayout:
             if offset is not None:
                 self._doubles.pack_into(buf, offset, *values)
         return bytes(buf)
+
+
+    def decode(self, data: bytes):
+        """``(stamp_ns, position, velocity, effort)`` of a message of exactly this layout, or
+        None if ``data`` is anything else (decode it with ``decode_joint_state`` to see what).
+        Costs a comparison and an unpack: the lock-step nodes' fast path."""
+        if (len(data) != len(self._template) or data[:_HEADER] != _CDR_LE
+                or data[_HEADER + 8:self._fixed_end] != self._fixed):
+            return None
+        sec, nanosec = self._stamp.unpack_from(data, _HEADER)
+        arrays = [self._doubles.unpack_from(data, offset) if offset is not None else ()
+                  for offset in self._fields]
+        return (sec * 1_000_000_000 + nanosec, *arrays)
 
 
 def decode_joint_state(data: bytes) -> DecodedJointState:
@@ -170,6 +193,25 @@ def read_stamp_ns(data: bytes) -> int:
 def encode_time(stamp_ns: int) -> bytes:
     """CDR bytes of a ``builtin_interfaces/Time`` (hence of a ``rosgraph_msgs/Clock``)."""
     return _CDR_LE + struct.pack('<iI', stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+
+
+def decode_expected(layout: JointStateLayout, data: bytes, what: str):
+    """``(fields, '')`` if ``data`` is a message of ``layout`` with finite values (``fields`` as
+    ``layout.decode`` returns them), else ``(None, reason)`` naming what is wrong."""
+    fields = layout.decode(data)
+    if fields is not None:
+        if all_finite(fields[1]) and all_finite(fields[2]) and all_finite(fields[3]):
+            return fields, ''
+        return None, (f'{what} with non-finite values {list(fields[1:])}; '
+                      'all must be finite')
+    try:
+        msg = decode_joint_state(data)
+    except ValueError as exc:
+        return None, f'{what}: {exc}'
+    return None, (f'{what} with names {list(msg.name)}, position {list(msg.position)}, '
+                  f'velocity {list(msg.velocity)}, effort {list(msg.effort)}; expected '
+                  f'names {list(layout.names)} and one value each in '
+                  + ', '.join(layout.fields))
 
 
 def all_finite(values) -> bool:

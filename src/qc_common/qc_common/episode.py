@@ -16,7 +16,8 @@ from dataclasses import asdict, dataclass
 import enum
 import json
 
-__all__ = ['EpisodeFinished', 'EpisodeStarted', 'Outcome', 'parse_status']
+__all__ = ['EpisodeFinished', 'EpisodeStarted', 'Outcome', 'RoadRequest', 'parse_road_request',
+           'parse_status']
 
 
 class Outcome(enum.Enum):
@@ -84,3 +85,36 @@ def parse_status(text: str):
         raise ValueError(f'malformed episode status {text!r}: {exc}') from None
     raise ValueError(f'episode status {text!r} has unknown event {event!r}; '
                      "allowed: 'started', 'finished'")
+
+
+@dataclass(frozen=True)
+class RoadRequest:
+    """The plant asks the road for its samples up to step ``until_step`` of ``episode``.
+
+    Sent on ``road_request`` (``std_msgs/msg/String``, JSON) when an episode starts and whenever
+    fewer than half the plant's ``road_preview`` samples are left ahead, so the road is woken a
+    few times per hundred steps instead of every step. Self-contained (one writer, in order): a
+    new episode name tells the road to start over from step 0 with its current parameters::
+
+        {"episode": "run1", "dt": 0.001, "until_step": 32}
+    """
+
+    episode: str
+    dt: float
+    until_step: int
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self))
+
+
+def parse_road_request(text: str) -> RoadRequest:
+    """Parse a ``road_request`` payload; ValueError if it is not one."""
+    try:
+        fields = json.loads(text)
+        request = RoadRequest(str(fields['episode']), float(fields['dt']),
+                              int(fields['until_step']))
+    except (TypeError, KeyError, ValueError, AttributeError) as exc:
+        raise ValueError(f'malformed road request {text!r}: {exc}') from None
+    if not (request.dt > 0 and request.until_step >= 0):
+        raise ValueError(f'road request {text!r} needs dt > 0 and until_step >= 0')
+    return request

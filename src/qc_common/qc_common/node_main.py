@@ -8,9 +8,12 @@ from rclpy.executors import ExternalShutdownException
 
 from qc_common.spin import LockstepSpinner
 
-__all__ = ['check_environment', 'run_node']
+__all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'run_node']
 
 _MAX_DOMAIN_ID = 232  # the largest domain id Fast DDS's port mapping allows
+
+CRITICAL_PATH_POLL_SEC = 0.0005
+"""How long the plant and controller poll for the other's answer before blocking [s]."""
 
 
 def check_environment(environ=os.environ) -> str:
@@ -27,8 +30,11 @@ def check_environment(environ=os.environ) -> str:
     return ''
 
 
-def run_node(node_class, args=None) -> int:
+def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
     """Construct ``node_class(hot_group)`` and spin it with a LockstepSpinner until shutdown.
+
+    ``poll_sec`` is how long the spinner polls before blocking (see LockstepSpinner): nodes on
+    the lock-step loop's critical path (plant, controller) poll.
 
     A ``ValueError`` from the constructor (a bad parameter override) exits with status 2 and
     one line on stderr, not a traceback.
@@ -47,7 +53,7 @@ def run_node(node_class, args=None) -> int:
         except ValueError as exc:
             print(f'{node_class.__name__}: {exc}', file=sys.stderr)
             return 2
-        spinner = LockstepSpinner(node, hot_group)
+        spinner = LockstepSpinner(node, hot_group, poll_sec)
         spinner.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

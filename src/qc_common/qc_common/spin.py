@@ -13,6 +13,7 @@ the executor skips that group (it is marked busy while the executor runs), so ea
 taken by exactly one of the two paths.
 """
 
+import os
 import time
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -28,21 +29,30 @@ class LockstepSpinner:
     Parameters
     ----------
     node : rclpy.node.Node
-        The node to spin. Create its hot subscriptions with ``callback_group=spinner.hot_group``
-        after constructing the spinner, or pass ``hot_group`` to the node first (see
-        ``make_hot_group``).
+        The node to spin. Create its hot subscriptions with ``callback_group=hot_group``.
     hot_group : rclpy.callback_groups.CallbackGroup
-        The group whose subscriptions take the fast path.
+        The group whose subscriptions take the fast path (see ``make_hot_group``).
+    poll_sec : float
+        How long to poll the hot subscriptions before blocking in a wait [s]. A blocking
+        ``rcl_wait`` costs about 0.1 ms on this kind of machine even when it returns at once,
+        about what a lock-step peer takes to answer, so polling first halves the loop's
+        latency; it spends CPU, so only nodes on the critical path should poll.
     """
 
-    def __init__(self, node, hot_group):
+    OTHERS_PERIOD = 0.01
+    """How often, at most, a busy loop stops to serve services and timers [s]."""
+
+    def __init__(self, node, hot_group, poll_sec: float = 0.0):
         self.node = node
         self.hot_group = hot_group
+        self.poll_sec = float(poll_sec)
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(node)
         self._context = node.context
         self._wait_set = None
         self._wait_set_size = None
+        self._hot = []
+        self._next_others = 0.0
 
     @staticmethod
     def make_hot_group():
@@ -53,6 +63,7 @@ class LockstepSpinner:
         hot, other_subs = [], []
         for sub in self.node.subscriptions:
             (hot if sub.callback_group is self.hot_group else other_subs).append(sub)
+        self._hot = hot
         return hot, other_subs
 
     def _ensure_wait_set(self, n_subs, n_timers, n_clients, n_services):
@@ -63,8 +74,15 @@ class LockstepSpinner:
             self._wait_set_size = size
         return self._wait_set
 
+    def _take_hot(self) -> int:
+        """Take and handle every hot message already here, without waiting; return how many."""
+        taken = 0
+        for sub in self._hot:
+            taken += self._drain(sub)
+        return taken
+
     def spin_some(self, timeout_sec: float) -> None:
-        """Take every ready hot message, serve other ready entities, waiting up to timeout_sec.
+        """Handle what is ready, waiting up to timeout_sec for something to be.
 
         Raises
         ------
@@ -73,13 +91,31 @@ class LockstepSpinner:
         """
         if not self._context.ok():
             raise ExternalShutdownException()
+        if self._take_hot() or self._poll_hot():
+            if time.monotonic() >= self._next_others:
+                self._wait_and_serve(0.0, hot_too=False)
+            return
+        self._wait_and_serve(timeout_sec, hot_too=True)
+
+    def _poll_hot(self) -> int:
+        if self.poll_sec <= 0.0:
+            return 0
+        deadline = time.perf_counter() + self.poll_sec
+        while time.perf_counter() < deadline:
+            taken = self._take_hot()
+            if taken:
+                return taken
+            os.sched_yield()  # let this process's DDS threads, or a peer, have the core
+        return 0
+
+    def _wait_and_serve(self, timeout_sec, hot_too):
         hot, other_subs = self._entities()
         node = self.node
         timers, clients, services = list(node.timers), list(node.clients), list(node.services)
         wait_set = self._ensure_wait_set(len(hot) + len(other_subs), len(timers), len(clients),
                                          len(services))
         wait_set.clear_entities()
-        for sub in hot:
+        for sub in hot if hot_too else ():
             wait_set.add_subscription(sub.handle)
         for sub in other_subs:
             wait_set.add_subscription(sub.handle)
@@ -90,11 +126,13 @@ class LockstepSpinner:
         for service in services:
             wait_set.add_service(service.handle)
         wait_set.wait(max(0, int(timeout_sec * 1e9)))
+        self._next_others = time.monotonic() + self.OTHERS_PERIOD
 
         ready_subs = wait_set.get_ready_entities('subscription')
-        for sub in hot:
-            if sub.handle.pointer in ready_subs:
-                self._drain(sub)
+        if hot_too:
+            for sub in hot:
+                if sub.handle.pointer in ready_subs:
+                    self._drain(sub)
         others = (len(wait_set.get_ready_entities('timer'))
                   + len(wait_set.get_ready_entities('client'))
                   + len(wait_set.get_ready_entities('service'))
@@ -103,17 +141,19 @@ class LockstepSpinner:
             self._serve_others(others)
 
     @staticmethod
-    def _drain(sub):
+    def _drain(sub) -> int:
         take, msg_type, callback = sub.handle.take_message, sub.msg_type, sub.callback
+        taken = 0
         while True:
-            taken = take(msg_type, True)
-            if taken is None:
-                return
-            callback(taken[0])
+            message = take(msg_type, True)
+            if message is None:
+                return taken
+            callback(message[0])
+            taken += 1
 
     def _serve_others(self, count):
         # Mark the hot group busy so the executor's wait set leaves its subscriptions out.
-        hot, _ = self._entities()
+        hot = self._hot
         if hot and not self.hot_group.beginning_execution(hot[0]):
             return
         try:

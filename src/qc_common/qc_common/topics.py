@@ -14,6 +14,7 @@ STATE = 'state'
 ACTUATOR_FORCE = 'actuator_force'
 START_EPISODE = 'start_episode'
 EPISODE_STATUS = 'episode_status'
+ROAD_REQUEST = 'road_request'
 CLOCK = '/clock'
 
 ROAD_NAMES = ('road',)

@@ -9,8 +9,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from qc_common import topics
-from qc_common.cdr import all_finite, decode_joint_state
-from qc_common.node_main import run_node
+from qc_common.cdr import decode_expected
+from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
 from qc_common.params import accept, check_choice, check_finite_array, declare, refuse
 from qc_common.qos import STREAM_QOS
 from qc_controller.conventions import CONVENTIONS, parse_convention, state_vector
@@ -48,6 +48,7 @@ class ControllerNode(Node):
         self.add_post_set_parameters_callback(lambda _: self._commit(self._values()))
 
         self._force_layout = topics.actuator_layout()
+        self._state_layout = topics.state_layout()
         self._force_pub = self.create_publisher(
             topics.JOINT_STATE_TYPE, topics.ACTUATOR_FORCE, STREAM_QOS)
         self.create_subscription(topics.JOINT_STATE_TYPE, topics.STATE, self._on_state,
@@ -107,26 +108,19 @@ class ControllerNode(Node):
 
     # lock-step
     def _on_state(self, data):
-        try:
-            msg = decode_joint_state(data)
-        except ValueError as exc:
-            self.get_logger().warning(f'dropped state: {exc}', throttle_duration_sec=1.0)
+        fields, reason = decode_expected(self._state_layout, data, 'state')
+        if fields is None:
+            self.get_logger().warning(f'dropped {reason}', throttle_duration_sec=1.0)
             return
-        if (msg.name != topics.STATE_NAMES or len(msg.position) != 3 or len(msg.velocity) != 3
-                or not all_finite(msg.position + msg.velocity)):
-            self.get_logger().warning(
-                f'dropped state with names {list(msg.name)}, position {list(msg.position)}, '
-                f'velocity {list(msg.velocity)}; expected names {list(topics.STATE_NAMES)} '
-                'and 3 finite values each', throttle_duration_sec=1.0)
-            return
-        x = state_vector(self._convention, msg.position, msg.velocity)
+        stamp, positions, velocities, _ = fields
+        x = state_vector(self._convention, positions, velocities)
         k = self._gains
         force = -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3])
-        self._force_pub.publish(self._force_layout.encode(msg.stamp_ns, effort=(force,)))
+        self._force_pub.publish(self._force_layout.encode(stamp, effort=(force,)))
 
 
 def main(args=None):
-    return run_node(ControllerNode, args)
+    return run_node(ControllerNode, args, poll_sec=CRITICAL_PATH_POLL_SEC)
 
 
 if __name__ == '__main__':

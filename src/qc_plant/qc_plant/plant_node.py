@@ -8,9 +8,9 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from qc_common import topics
-from qc_common.cdr import all_finite, decode_joint_state, encode_time
-from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome
-from qc_common.node_main import run_node
+from qc_common.cdr import all_finite, decode_expected, encode_time
+from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, RoadRequest
+from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
 from qc_common.params import accept, check_choice, declare, refuse
 from qc_common.qos import EPISODE_QOS, STREAM_QOS
 from qc_plant.discretize import discretize
@@ -40,6 +40,7 @@ class PlantSettings:
     input_timeout: float
     divergence_limit: float
     autostart: bool
+    road_preview: int
 
 
 def settings_from(values: dict) -> PlantSettings:
@@ -54,7 +55,8 @@ def settings_from(values: dict) -> PlantSettings:
         raise ValueError(f"dt = {values['dt']!r} s must be a whole number of nanoseconds")
     return PlantSettings(vehicle, values['vehicle'], dt_ns * 1e-9, values['duration'],
                          values['real_time_factor'], values['input_timeout'],
-                         values['divergence_limit'], values['autostart'])
+                         values['divergence_limit'], values['autostart'],
+                         values['road_preview'])
 
 
 class PlantNode(Node):
@@ -77,15 +79,21 @@ class PlantNode(Node):
                 'largest |state| before an episode ends as diverged [m, m/s]', 1e-6, 1e9)
         declare(self, 'autostart', True,
                 'start the first episode once a controller and a road are connected')
+        declare(self, 'road_preview', 32,
+                'road samples asked for ahead of the current step (asked again at half)', 1,
+                LockstepEpisode.MAX_ROAD_AHEAD)
         self._settings = settings_from(self._parameter_values())
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._commit_parameters)
 
         self._state_layout = topics.state_layout()
+        self._road_layout = topics.road_layout()
+        self._force_layout = topics.actuator_layout()
         self._state_pub = self.create_publisher(
             topics.JOINT_STATE_TYPE, topics.STATE, STREAM_QOS)
         self._clock_pub = self.create_publisher(topics.CLOCK_TYPE, topics.CLOCK, STREAM_QOS)
         self._status_pub = self.create_publisher(String, topics.EPISODE_STATUS, EPISODE_QOS)
+        self._road_request_pub = self.create_publisher(String, topics.ROAD_REQUEST, EPISODE_QOS)
         self._force_sub = self.create_subscription(
             topics.JOINT_STATE_TYPE, topics.ACTUATOR_FORCE, self._on_force, STREAM_QOS,
             callback_group=hot_group, raw=True)
@@ -161,7 +169,17 @@ class PlantNode(Node):
         self._clock_pub.publish(encode_time(0))
         self._status_pub.publish(String(data=EpisodeStarted(
             name, settings.dt, settings.duration).to_json()))
+        self._road_requested = -1
+        self._request_road(self._run)
         self.get_logger().info(f'episode {name!r} started ({steps or "unlimited"} steps)')
+
+    def _request_road(self, run):
+        # Ask for the next road_preview samples once fewer than half of them are left.
+        preview = self._run_settings.road_preview
+        if self._road_requested - run.k < max(1, preview // 2) + 1:
+            self._road_requested = run.k + preview
+            self._road_request_pub.publish(String(data=RoadRequest(
+                run.name, self._run_settings.dt, self._road_requested).to_json()))
 
     def _finish(self, outcome: Outcome, reason: str = ''):
         run, self._run = self._run, None
@@ -197,36 +215,24 @@ class PlantNode(Node):
         # Matched in both directions, so no message of the first steps is lost to discovery.
         return (self._force_sub.get_publisher_count() >= 1
                 and self._road_sub.get_publisher_count() >= 1
-                and self._state_pub.get_subscription_count() >= 2
-                and self._status_pub.get_subscription_count() >= 1)
+                and self._state_pub.get_subscription_count() >= 1
+                and self._road_request_pub.get_subscription_count() >= 1)
 
     # lock-step inputs
-    def _decode(self, data, names, array, what):
-        try:
-            msg = decode_joint_state(data)
-        except ValueError as exc:
-            return None, f'{what}: {exc}'
-        values = getattr(msg, array)
-        if msg.name != names or len(values) != len(names) or not all_finite(values):
-            return None, (f'{what} with names {list(msg.name)} and {array} {list(values)}; '
-                          f'expected names {list(names)} and {len(names)} finite {array}')
-        return msg, ''
-
     def _reject(self, reason):
         self.get_logger().warning(f'dropped {reason}', throttle_duration_sec=1.0)
 
     def _on_road(self, data):
-        msg, reason = self._decode(data, topics.ROAD_NAMES, 'position', 'road_profile')
+        fields, reason = decode_expected(self._road_layout, data, 'road_profile')
+        if fields is None:
+            self._reject(reason)
+            return
         run = self._run
-        if msg is None or run is None:
-            if msg is None:
-                self._reject(reason)
+        if run is None:
             return
-        if len(msg.velocity) != 1 or not all_finite(msg.velocity):
-            self._reject(f'road_profile with velocity {list(msg.velocity)}; expected 1 finite')
-            return
+        stamp, (height,), (rate,), _ = fields
         first = not run.state_ready
-        reason = run.offer_road(msg.stamp_ns, msg.position[0], msg.velocity[0])
+        reason = run.offer_road(stamp, height, rate)
         if reason:
             self._reject(reason)
         elif first:
@@ -236,14 +242,14 @@ class PlantNode(Node):
             self._advance(run)
 
     def _on_force(self, data):
-        msg, reason = self._decode(data, topics.ACTUATOR_NAMES, 'effort', 'actuator_force')
-        run = self._run
-        if msg is None:
+        fields, reason = decode_expected(self._force_layout, data, 'actuator_force')
+        if fields is None:
             self._reject(reason)
             return
+        run = self._run
         if run is None:
             return
-        reason = run.offer_force(msg.stamp_ns, msg.effort[0])
+        reason = run.offer_force(fields[0], fields[3][0])
         if reason:
             self._reject(reason)
         elif run.step_ready:
@@ -257,6 +263,8 @@ class PlantNode(Node):
                 time.sleep(wait)
         outcome = run.advance()
         self._last_progress = time.monotonic()
+        if outcome is None:
+            self._request_road(run)
         if all_finite(run.x):  # a state that overflowed is reported, never published
             self._publish_state(run)
         if outcome is not None:
@@ -275,7 +283,7 @@ class PlantNode(Node):
 
 
 def main(args=None):
-    return run_node(PlantNode, args)
+    return run_node(PlantNode, args, poll_sec=CRITICAL_PATH_POLL_SEC)
 
 
 if __name__ == '__main__':
