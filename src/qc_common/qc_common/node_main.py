@@ -4,6 +4,7 @@ import os
 import sys
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
 from qc_common.spin import LockstepSpinner
@@ -36,8 +37,8 @@ def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
     ``poll_sec`` is how long the spinner polls before blocking (see LockstepSpinner): nodes on
     the lock-step loop's critical path (plant, controller) poll.
 
-    A ``ValueError`` from the constructor (a bad parameter override) exits with status 2 and
-    one line on stderr, not a traceback.
+    A bad parameter override (out of range, wrong type, refused by the node's checks) exits with
+    status 2 and one line on stderr, not a traceback.
     """
     error = check_environment()
     if error:
@@ -50,8 +51,8 @@ def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
         hot_group = LockstepSpinner.make_hot_group()
         try:
             node = node_class(hot_group)
-        except ValueError as exc:
-            print(f'{node_class.__name__}: {exc}', file=sys.stderr)
+        except (ValueError, ParameterException) as exc:
+            print(f'{sys.argv[0].rsplit("/", 1)[-1]}: bad parameter: {exc}', file=sys.stderr)
             return 2
         spinner = LockstepSpinner(node, hot_group, poll_sec)
         spinner.spin()
