@@ -3,12 +3,6 @@
 # road, plant and controller as separate ROS 2 processes. Arguments go to `ros2 run qc_bringup sil`.
 set -euo pipefail
 cd "$(dirname "$0")"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
-./setup.sh >&2
-set +u
-[[ -f /opt/ros/jazzy/setup.bash ]] && source /opt/ros/jazzy/setup.bash
-source .venv/bin/activate
-source install/setup.bash
-set -u
+source tools/workspace_env.sh
 export ROS_LOG_DIR=${ROS_LOG_DIR:-$PWD/log/ros}
 exec ros2 run qc_bringup sil "$@"

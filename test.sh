@@ -3,12 +3,6 @@
 # Arguments go to pytest.
 set -euo pipefail
 cd "$(dirname "$0")"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
-./setup.sh >&2
-set +u
-[[ -f /opt/ros/jazzy/setup.bash ]] && source /opt/ros/jazzy/setup.bash
-source .venv/bin/activate
-source install/setup.bash
-set -u
+source tools/workspace_env.sh
 export ROS_LOG_DIR=${ROS_LOG_DIR:-$(mktemp -d)/ros_log}
 exec python -m pytest "$@"

@@ -82,7 +82,8 @@ def ros2(env, spinner, *args, timeout=30.0):
 
 def test_gains_changed_mid_run_and_bad_values_refused(start_set, ros_node, ros_env):
     k0, k1 = [100.0, 1000.0, -100.0, -50.0], LQR_K
-    nodes = start_set(road=POTHOLE, plant={'autostart': False, 'duration': 15.0,
+    # paced, and running until stopped, so the ros2 commands below all land mid-run
+    nodes = start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.0,
                                            'real_time_factor': 1.0},
                       controller={'gains': k0})
     client = connect(ros_node)
@@ -90,21 +91,27 @@ def test_gains_changed_mid_run_and_bad_values_refused(start_set, ros_node, ros_e
     node, spinner = ros_node
     spinner.spin_until(lambda: len(client._states) > 500, 10.0)
     for bad, why in (('[.nan, 0.0, 0.0, 0.0]', 'non-finite'), ('[1.0, 2.0, 3.0]', '3 elements'),
-                     ('abc', 'type')):
+                     ('abc', 'type'), ('[1.0, 2.0, .inf, 4.0]', 'non-finite')):
         code, out = ros2(ros_env, spinner, 'param', 'set', '/controller', 'gains', bad)
         assert code != 0 and 'parameter failed' in out and why in out, out
+    for name_, bad in (('lqr_q_diag', 'abc'), ('lqr_q_diag', 'true'), ('lqr_r', 'abc')):
+        code, out = ros2(ros_env, spinner, 'param', 'set', '/controller', name_, bad)
+        assert code != 0 and 'parameter failed' in out, out
     code, out = ros2(ros_env, spinner, 'param', 'set', '/controller', 'gains', str(k1))
     assert code == 0 and 'Set parameter successful' in out, out
+    spinner.spin_until(lambda: False, 0.5)  # some steps with the new gains
     assert client.episode_finished(name) is None, 'the episode is still running'
+    client.stop_episode(name)
     result = client.wait_for_episode(name, timeout_sec=30.0)
-    assert result.outcome is Outcome.DONE and not nodes.exited()
+    assert result.outcome is Outcome.STOPPED and not nodes.exited()
     x = np.column_stack([result.positions[:, 0], result.velocities[:, 0],
                          result.positions[:, 1], result.velocities[:, 1]])
+    done = ~np.isnan(result.force)
     with_k0 = np.isclose(result.force, -x @ k0, rtol=1e-9, atol=1e-9)
     with_k1 = np.isclose(result.force, -x @ np.array(k1), rtol=1e-9, atol=1e-9)
-    assert (with_k0 | with_k1).all(), 'every force is -K x for the old or the new gains'
+    assert (with_k0 | with_k1)[done].all(), 'every force is -K x for the old or the new gains'
     switch = np.argmax(with_k1 & ~with_k0)
-    assert switch > 500 and with_k0[:switch].all() and with_k1[switch:].all()
+    assert switch > 500 and with_k0[:switch].all() and with_k1[switch:][done[switch:]].all()
     code, out = ros2(ros_env, spinner, 'param', 'get', '/controller', 'gains')
     assert code == 0 and str(k1[0]) in out, out
 

@@ -10,8 +10,21 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from qc_common import topics
-from qc_common.cdr import JointStateLayout, decode_joint_state, encode_time, read_stamp_ns
-from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, parse_status
+from qc_common.cdr import (
+    JointStateLayout,
+    decode_expected,
+    decode_joint_state,
+    encode_time,
+    read_stamp_ns,
+)
+from qc_common.episode import (
+    EpisodeFinished,
+    EpisodeStarted,
+    Outcome,
+    RoadRequest,
+    parse_road_request,
+    parse_status,
+)
 from qc_plant.discretize import discretize
 from qc_plant.lockstep import LockstepEpisode
 from qc_plant.model import quarter_car
@@ -48,6 +61,32 @@ def test_decoding_what_rclpy_writes():
     assert decoded.effort[0] == math.inf and decoded.effort[2:] == (5.0, 6.0)
 
 
+def test_layout_with_frame_id_and_tolerant_decoding():
+    tagged = JointStateLayout(['road'], frame_id='3f2a9c0d1b7e')
+    data = tagged.encode(5, (0.1,), (0.2,))
+    assert deserialize_message(data, JointState).header.frame_id == '3f2a9c0d1b7e'
+    plain = topics.road_layout()
+    assert plain.decode(data) is None  # not the plain layout: full decode path
+    fields, reason = decode_expected(plain, data, 'road', {'', '3f2a9c0d1b7e'})
+    assert reason == '' and fields[:3] == (5, (0.1,), (0.2,))
+    fields, reason = decode_expected(plain, data, 'road', {''})
+    assert fields is None and 'another episode' in reason
+    fields, reason = decode_expected(plain, plain.encode(5, (math.nan,), (0.0,)), 'road')
+    assert fields is None and 'non-finite' in reason
+    fields, reason = decode_expected(topics.actuator_layout(), data, 'actuator_force')
+    assert fields is None and "expected names ['actuator']" in reason
+
+
+def test_road_request_parsing():
+    request = RoadRequest('abc', 1_000_000, 32)
+    assert parse_road_request(request.to_json()) == request
+    for bad in ('{}', '{"episode_id": "a", "dt_ns": 0, "until_step": 3}',
+                '{"episode_id": "a", "dt_ns": 1e999, "until_step": 3}',
+                '{"episode_id": "a", "dt_ns": 1000, "until_step": -1}', '[1]'):
+        with pytest.raises(ValueError):
+            parse_road_request(bad)
+
+
 def test_clock_encoding():
     msg = deserialize_message(encode_time(3_000_000_005), Clock)
     assert (msg.clock.sec, msg.clock.nanosec) == (3, 5)
@@ -61,7 +100,7 @@ def test_malformed_bytes_raise_value_error(data):
 
 
 def test_episode_messages_round_trip():
-    started = EpisodeStarted('run 1', 0.001, 5.0)
+    started = EpisodeStarted('run 1', 0.001, 5.0, 'abc123')
     finished = EpisodeFinished('run 1', Outcome.DIVERGED, 10, 10, 0.01, 0.2, 'x too large')
     assert parse_status(started.to_json()) == started
     assert parse_status(finished.to_json()) == finished

@@ -10,6 +10,7 @@ exactly as a user or the tuner would.
 import argparse
 import math
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -64,8 +65,8 @@ def format_run(title, result, onset, settles=True) -> str:
              f'  {"signal":<12} {"peak":>10} {"t_peak":>8} {"trough":>10} {"t_trough":>8} '
              f'{"settle2%":>8} {"rise":>8}',
              f'  {"":<12} {"[mm]":>10} {"[s]":>8} {"[mm]":>10} {"[s]":>8} {"[s]":>8} {"[s]":>8}']
-    for name, signal in (('z1', z1), ('z1 - z2', z1 - z2)):
-        m = response_metrics(t, signal, onset, settles=settles)
+    for name, values in (("z1", z1), ("z1 - z2", z1 - z2)):
+        m = response_metrics(t, values, onset, settles=settles)
         lines.append(f'  {name:<12} {_figure(m.peak, 1e3):>10} {_figure(m.peak_time):>8} '
                      f'{_figure(m.trough, 1e3):>10} {_figure(m.trough_time):>8} '
                      f'{_figure(m.settling_time):>8} {_figure(m.rise_time):>8}')
@@ -77,14 +78,20 @@ def format_run(title, result, onset, settles=True) -> str:
     return '\n'.join(lines)
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt()
+
+
 def main(argv=None):
     args = _parse_args(sys.argv[1:] if argv is None else argv)
+    signal.signal(signal.SIGTERM, _interrupt)  # stop the node processes on SIGTERM too
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     log_dir = args.log_dir or tempfile.mkdtemp(prefix='qc_sil_')
     os.makedirs(log_dir, exist_ok=True)
     os.environ.setdefault('ROS_LOG_DIR', os.path.join(log_dir, 'ros'))
 
     import rclpy
+    from rclpy.executors import ExternalShutdownException
 
     from qc_common.sil_client import SilClient, SilError
     from qc_common.spin import LockstepSpinner
@@ -92,11 +99,12 @@ def main(argv=None):
     started = time.monotonic()
     plant = {'autostart': False, 'duration': args.duration, 'dt': args.dt}
     nodes = SetProcesses(args.namespace, plant=plant, log_dir=log_dir)
-    rclpy.init(args=[])
-    node = rclpy.create_node('sil_runner')
-    spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
-    client = SilClient(node, spinner, args.namespace)
+    client = spinner = node = None
     try:
+        rclpy.init(args=[])
+        node = rclpy.create_node('sil_runner')
+        spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
+        client = SilClient(node, spinner, args.namespace)
         try:
             client.wait_until_connected(args.connect_timeout)
         except SilError as exc:
@@ -121,12 +129,13 @@ def main(argv=None):
     except SilError as exc:
         print(f'sil: {exc}', file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         return 130
     finally:
-        client.close()
-        spinner.shutdown()
-        node.destroy_node()
+        for release in (client and client.close, spinner and spinner.shutdown,
+                        node and node.destroy_node):
+            if release:
+                release()
         rclpy.try_shutdown()
         nodes.stop()
 

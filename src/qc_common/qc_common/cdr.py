@@ -5,7 +5,7 @@ objects and letting rclpy serialise them costs more than the middleware itself (
 ``shared/notes/middleware-speed.md``), so the nodes publish pre-laid CDR bytes with
 ``publish(bytes)`` and take raw bytes from ``raw=True`` subscriptions. The bytes are exactly what
 rclpy would produce (plain CDR, XCDR1, little endian), so every other ROS 2 tool reads them as
-ordinary JointState messages; ``tests/test_joint_state_cdr.py`` checks that against
+ordinary JointState messages; ``tests/test_wire_and_episode.py`` checks that against
 ``rclpy.serialization``.
 
 Layout (offsets after the 4-byte encapsulation header, each field aligned to its size)::
@@ -52,6 +52,8 @@ class JointStateLayout:
         Joint names, in order.
     position, velocity, effort : bool
         Whether the message carries that array (one value per name) or leaves it empty.
+    frame_id : str
+        The header's frame_id, the same in every message of the layout.
 
     Examples
     --------
@@ -61,8 +63,9 @@ class JointStateLayout:
     (42.0,)
     """
 
-    def __init__(self, names, position=True, velocity=True, effort=False):
+    def __init__(self, names, position=True, velocity=True, effort=False, frame_id=''):
         self.names = tuple(str(n) for n in names)
+        self.frame_id = str(frame_id)
         n = len(self.names)
         payload = bytearray()
 
@@ -71,8 +74,9 @@ class JointStateLayout:
             payload.extend(struct.pack('<' + fmt, *values))
 
         put('iI', 0, 0, size=4)
-        put('I', 1, size=4)
-        payload.extend(b'\x00')  # empty frame_id: length 1, the terminating NUL
+        frame = self.frame_id.encode('utf-8') + b'\x00'
+        put('I', len(frame), size=4)
+        payload.extend(frame)
         put('I', n, size=4)
         for name in self.names:
             raw = name.encode('utf-8') + b'\x00'
@@ -195,23 +199,32 @@ def encode_time(stamp_ns: int) -> bytes:
     return _CDR_LE + struct.pack('<iI', stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
 
 
-def decode_expected(layout: JointStateLayout, data: bytes, what: str):
-    """``(fields, '')`` if ``data`` is a message of ``layout`` with finite values (``fields`` as
-    ``layout.decode`` returns them), else ``(None, reason)`` naming what is wrong."""
+def decode_expected(layout: JointStateLayout, data: bytes, what: str, frame_ids=None):
+    """``(fields, '')`` if ``data`` is a message of ``layout``'s names and arrays with finite
+    values (``fields`` as ``layout.decode`` returns them), else ``(None, reason)`` naming what
+    is wrong. The frame_id may be anything unless ``frame_ids`` (a collection) is given.
+    Messages of exactly ``layout`` take the fast path; others (another frame_id, big-endian
+    CDR) are decoded in full."""
     fields = layout.decode(data)
-    if fields is not None:
-        if all_finite(fields[1]) and all_finite(fields[2]) and all_finite(fields[3]):
-            return fields, ''
-        return None, (f'{what} with non-finite values {list(fields[1:])}; '
-                      'all must be finite')
-    try:
-        msg = decode_joint_state(data)
-    except ValueError as exc:
-        return None, f'{what}: {exc}'
-    return None, (f'{what} with names {list(msg.name)}, position {list(msg.position)}, '
-                  f'velocity {list(msg.velocity)}, effort {list(msg.effort)}; expected '
-                  f'names {list(layout.names)} and one value each in '
-                  + ', '.join(layout.fields))
+    if fields is None:
+        try:
+            msg = decode_joint_state(data)
+        except ValueError as exc:
+            return None, f'{what}: {exc}'
+        counts = {f: len(getattr(msg, f)) for f in ('position', 'velocity', 'effort')}
+        if msg.name != layout.names or any(
+                counts[f] != (len(layout.names) if f in layout.fields else 0) for f in counts):
+            return None, (f'{what} with names {list(msg.name)}, position {list(msg.position)}, '
+                          f'velocity {list(msg.velocity)}, effort {list(msg.effort)}; expected '
+                          f'names {list(layout.names)} and one value each in '
+                          + ', '.join(layout.fields))
+        if frame_ids is not None and msg.frame_id not in frame_ids:
+            return None, (f'{what} with frame_id {msg.frame_id!r}, from another episode; '
+                          f'expected one of {sorted(frame_ids)}')
+        fields = (msg.stamp_ns, msg.position, msg.velocity, msg.effort)
+    if all_finite(fields[1]) and all_finite(fields[2]) and all_finite(fields[3]):
+        return fields, ''
+    return None, f'{what} with non-finite values {list(fields[1:])}; all must be finite'
 
 
 def all_finite(values) -> bool:

@@ -1,12 +1,17 @@
 """Episode messages: how a run is started and how its end is reported, as plain data.
 
 An episode is started by a ``std_msgs/msg/String`` on ``start_episode`` whose ``data`` is the
-episode's name (any text; empty lets the plant choose one). The plant reports on
+episode's name (any text; empty lets the plant choose one), and ended early by one on
+``stop_episode`` (``data``: its name, or empty for whichever is running). The plant reports on
 ``episode_status`` (``std_msgs/msg/String``, JSON in ``data``)::
 
-    {"episode": "run1", "event": "started", "dt": 0.001, "duration": 5.0}
+    {"episode": "run1", "event": "started", "dt": 0.001, "duration": 5.0,
+     "episode_id": "3f2a9c0d1b7e"}
     {"episode": "run1", "event": "finished", "outcome": "done", "steps": 5000, "states": 5001,
      "sim_time": 5.0, "wall_time": 1.42, "reason": ""}
+
+``episode_id`` is unique to each start (names may repeat); the road tags its samples for the
+episode with it (``header.frame_id``), so none is taken into another episode.
 
 ``steps`` counts the integration steps done; ``states`` the ``state`` messages published
 (k = 0 .. steps, so ``steps + 1``, less a last state that overflowed and so was not published).
@@ -27,7 +32,7 @@ class Outcome(enum.Enum):
     DIVERGED = 'diverged'            # a state left the divergence bound
     INPUT_TIMEOUT = 'input_timeout'  # the force or road sample for a step never came
     PREEMPTED = 'preempted'          # a new start request arrived first
-    STOPPED = 'stopped'              # the plant was shut down mid-episode
+    STOPPED = 'stopped'              # a stop request ended it (how a duration-0 run ends)
 
 
 @dataclass(frozen=True)
@@ -37,6 +42,7 @@ class EpisodeStarted:
     episode: str
     dt: float
     duration: float
+    episode_id: str
     event: str = 'started'
 
     def to_json(self) -> str:
@@ -75,13 +81,13 @@ def parse_status(text: str):
         event = fields.get('event')
         if event == 'started':
             return EpisodeStarted(str(fields['episode']), float(fields['dt']),
-                                  float(fields['duration']))
+                                  float(fields['duration']), str(fields['episode_id']))
         if event == 'finished':
             return EpisodeFinished(str(fields['episode']), Outcome(fields['outcome']),
                                    int(fields['steps']), int(fields['states']),
                                    float(fields['sim_time']),
                                    float(fields['wall_time']), str(fields.get('reason', '')))
-    except (TypeError, KeyError, AttributeError, json.JSONDecodeError) as exc:
+    except (TypeError, KeyError, AttributeError, ValueError, OverflowError) as exc:
         raise ValueError(f'malformed episode status {text!r}: {exc}') from None
     raise ValueError(f'episode status {text!r} has unknown event {event!r}; '
                      "allowed: 'started', 'finished'")
@@ -89,18 +95,19 @@ def parse_status(text: str):
 
 @dataclass(frozen=True)
 class RoadRequest:
-    """The plant asks the road for its samples up to step ``until_step`` of ``episode``.
+    """The plant asks the road for its samples up to step ``until_step`` of an episode.
 
     Sent on ``road_request`` (``std_msgs/msg/String``, JSON) when an episode starts and whenever
     fewer than half the plant's ``road_preview`` samples are left ahead, so the road is woken a
     few times per hundred steps instead of every step. Self-contained (one writer, in order): a
-    new episode name tells the road to start over from step 0 with its current parameters::
+    new ``episode_id`` tells the road to start over from step 0 with its current parameters and
+    to tag the samples with that id::
 
-        {"episode": "run1", "dt": 0.001, "until_step": 32}
+        {"episode_id": "3f2a9c0d1b7e", "dt_ns": 1000000, "until_step": 32}
     """
 
-    episode: str
-    dt: float
+    episode_id: str
+    dt_ns: int
     until_step: int
 
     def to_json(self) -> str:
@@ -111,10 +118,10 @@ def parse_road_request(text: str) -> RoadRequest:
     """Parse a ``road_request`` payload; ValueError if it is not one."""
     try:
         fields = json.loads(text)
-        request = RoadRequest(str(fields['episode']), float(fields['dt']),
+        request = RoadRequest(str(fields['episode_id']), int(fields['dt_ns']),
                               int(fields['until_step']))
-    except (TypeError, KeyError, ValueError, AttributeError) as exc:
+    except (TypeError, KeyError, ValueError, AttributeError, OverflowError) as exc:
         raise ValueError(f'malformed road request {text!r}: {exc}') from None
-    if not (request.dt > 0 and request.until_step >= 0):
-        raise ValueError(f'road request {text!r} needs dt > 0 and until_step >= 0')
+    if not (request.dt_ns > 0 and request.until_step >= 0):
+        raise ValueError(f'road request {text!r} needs dt_ns > 0 and until_step >= 0')
     return request

@@ -6,10 +6,13 @@ import sys
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from qc_common.spin import LockstepSpinner
 
 __all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'run_node']
+
+RCLError = _rclpy.RCLError
 
 _MAX_DOMAIN_ID = 232  # the largest domain id Fast DDS's port mapping allows
 
@@ -44,7 +47,12 @@ def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
     if error:
         print(error, file=sys.stderr)
         return 2
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RCLError as exc:  # e.g. malformed --ros-args or a missing --params-file
+        print(f'{sys.argv[0].rsplit("/", 1)[-1]}: bad arguments: {exc}'.splitlines()[0],
+              file=sys.stderr)
+        return 2
     node = None
     spinner = None
     try:

@@ -19,7 +19,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import String
 
 from qc_common import topics
-from qc_common.cdr import decode_joint_state, read_stamp_ns
+from qc_common.cdr import decode_expected, decode_joint_state, read_stamp_ns
 from qc_common.episode import EpisodeFinished, Outcome, parse_status
 from qc_common.qos import EPISODE_QOS, STREAM_QOS
 
@@ -72,6 +72,7 @@ class SilClient:
         self.spinner = spinner
         self.namespace = namespace.rstrip('/')
         prefix = self.namespace + '/'
+        self._force_layout = topics.actuator_layout()
         self._states = []
         self._episode_start = 0  # index in _states of the last state stamped 0
         self._forces = {}
@@ -88,21 +89,36 @@ class SilClient:
             String, prefix + topics.EPISODE_STATUS, self._on_status, EPISODE_QOS)
         self._start_pub = node.create_publisher(String, prefix + topics.START_EPISODE,
                                                 EPISODE_QOS)
+        self._stop_pub = node.create_publisher(String, prefix + topics.STOP_EPISODE,
+                                               EPISODE_QOS)
         self._params = {name: AsyncParameterClient(node, prefix + name) for name in NODE_NAMES}
         self._names = (f'{node.get_name()}_{i}' for i in itertools.count(1))
 
     def _on_state(self, data):
-        if read_stamp_ns(data) == 0:
+        try:
+            stamp = read_stamp_ns(data)
+        except ValueError as exc:
+            self._warn(f'dropped state: {exc}')
+            return
+        if stamp == 0:
             self._episode_start = len(self._states)
         self._states.append(data)
 
     def _on_force(self, data):
-        msg = decode_joint_state(data)
-        if msg.effort:
-            self._forces[msg.stamp_ns] = msg.effort[0]
+        fields, reason = decode_expected(self._force_layout, data, 'actuator_force')
+        if fields is None:
+            self._warn(f'dropped {reason}')
+            return
+        self._forces[fields[0]] = fields[3][0]
 
     def _on_status(self, msg):
-        self._statuses.append(parse_status(msg.data))
+        try:
+            self._statuses.append(parse_status(msg.data))
+        except ValueError as exc:
+            self._warn(f'dropped {exc}')
+
+    def _warn(self, text):
+        self.node.get_logger().warning(text, throttle_duration_sec=1.0)
 
     def _spin_until(self, done, timeout_sec, what):
         if not self.spinner.spin_until(done, timeout_sec):
@@ -114,7 +130,8 @@ class SilClient:
             return (all(c.services_are_ready() for c in self._params.values())
                     and all(sub.get_publisher_count() >= 1 for sub in self._data_subs)
                     and self._status_sub.get_publisher_count() >= 1
-                    and self._start_pub.get_subscription_count() >= 1)
+                    and self._start_pub.get_subscription_count() >= 1
+                    and self._stop_pub.get_subscription_count() >= 1)
         self._spin_until(connected, timeout_sec, 'road, plant and controller not all connected')
         for name in NODE_NAMES:  # a service's reply path can match later than its requests
             self.get_parameters(name, ['use_sim_time'], timeout_sec)
@@ -164,6 +181,10 @@ class SilClient:
         self._start_pub.publish(String(data=name))
         return name
 
+    def stop_episode(self, name: str = '') -> None:
+        """Ask the plant to end episode ``name`` (empty: whichever runs) as stopped."""
+        self._stop_pub.publish(String(data=name))
+
     def episode_finished(self, name: str):
         """The plant's report on episode ``name`` if it has ended, else None."""
         return next((s for s in self._statuses
@@ -179,6 +200,9 @@ class SilClient:
         self.spinner.spin_until(
             lambda: len(self._states) - self._episode_start >= published, 5.0)
         decoded = [decode_joint_state(d) for d in self._states[self._episode_start:]]
+        if len(decoded) != published:
+            raise SilError(f'episode {name!r}: received {len(decoded)} of the {published} states '
+                           'the plant published (was the client kept spinning?)')
         # the controller answers the last state too, after the plant has finished
         self.spinner.spin_until(lambda: all(m.stamp_ns in self._forces for m in decoded[-5:]),
                                 2.0)
@@ -195,3 +219,4 @@ class SilClient:
         for entity in self._data_subs + [self._status_sub]:
             self.node.destroy_subscription(entity)
         self.node.destroy_publisher(self._start_pub)
+        self.node.destroy_publisher(self._stop_pub)

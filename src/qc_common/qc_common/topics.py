@@ -13,6 +13,7 @@ ROAD_PROFILE = 'road_profile'
 STATE = 'state'
 ACTUATOR_FORCE = 'actuator_force'
 START_EPISODE = 'start_episode'
+STOP_EPISODE = 'stop_episode'
 EPISODE_STATUS = 'episode_status'
 ROAD_REQUEST = 'road_request'
 CLOCK = '/clock'
@@ -22,9 +23,10 @@ STATE_NAMES = ('sprung_mass', 'unsprung_mass', 'road')
 ACTUATOR_NAMES = ('actuator',)
 
 
-def road_layout() -> JointStateLayout:
-    """``road_profile``: position zr [m], velocity zr' [m/s]."""
-    return JointStateLayout(ROAD_NAMES, position=True, velocity=True, effort=False)
+def road_layout(episode_id: str = '') -> JointStateLayout:
+    """``road_profile``: position zr [m], velocity zr' [m/s]; frame_id the episode's id."""
+    return JointStateLayout(ROAD_NAMES, position=True, velocity=True, effort=False,
+                            frame_id=episode_id)
 
 
 def state_layout() -> JointStateLayout:

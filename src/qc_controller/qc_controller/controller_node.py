@@ -71,14 +71,15 @@ class ControllerNode(Node):
         return Parameter('gains', Parameter.Type.DOUBLE_ARRAY, [float(k) for k in K])
 
     def _redesign(self, params):
+        # Runs before rclpy checks types: anything odd is left for the on-set check to refuse.
         names = {p.name for p in params}
         values = self._values(params)
-        if ('gains' not in names and names & set(_DESIGN_INPUTS)
-                and self._design_active(values) and not self._check(values)):
-            try:
+        try:
+            if ('gains' not in names and names & set(_DESIGN_INPUTS)
+                    and self._design_active(values) and not self._check(values)):
                 return list(params) + [self._designed_gains(values)]
-            except ValueError:
-                pass  # the on-set callback refuses the request with the reason
+        except (TypeError, ValueError):
+            pass
         return params
 
     def _check(self, values) -> str:
@@ -97,7 +98,10 @@ class ControllerNode(Node):
         return ''
 
     def _validate(self, params):
-        reason = self._check(self._values(params))
+        try:
+            reason = self._check(self._values(params))
+        except (TypeError, ValueError) as exc:  # e.g. a string where numbers belong
+            reason = f'{[p.name for p in params]}: {exc}'
         return refuse(reason) if reason else accept()
 
     def _commit(self, values):

@@ -85,6 +85,14 @@ class LockstepEpisode:
         return ''
 
     @property
+    def has_force(self) -> bool:
+        return self._force is not None
+
+    @property
+    def has_next_road(self) -> bool:
+        return bool(self._road_ahead)
+
+    @property
     def step_ready(self) -> bool:
         return self._force is not None and bool(self._road_ahead)
 

@@ -3,6 +3,7 @@
 from dataclasses import dataclass
 import itertools
 import time
+import uuid
 
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -48,15 +49,23 @@ def settings_from(values: dict) -> PlantSettings:
     reason = check_choice('vehicle', values['vehicle'], sorted(PRESETS))
     if reason:
         raise ValueError(reason)
-    overrides = {name: values[name] for name in PHYSICAL_FIELDS if values[name] > 0.0}
+    overrides = {name: values[name] for name in PHYSICAL_FIELDS if values[name] >= 0.0}
     vehicle = vehicle_preset(values['vehicle']).with_overrides(**overrides)
     dt_ns = round(values['dt'] * 1e9)
     if abs(dt_ns - values['dt'] * 1e9) > 1e-3:
         raise ValueError(f"dt = {values['dt']!r} s must be a whole number of nanoseconds")
+    if 0.0 < values['real_time_factor'] < MIN_REAL_TIME_FACTOR:
+        raise ValueError(f"real_time_factor = {values['real_time_factor']!r} must be 0 (as fast "
+                         f'as possible) or within [{MIN_REAL_TIME_FACTOR}, 1000]')
     return PlantSettings(vehicle, values['vehicle'], dt_ns * 1e-9, values['duration'],
                          values['real_time_factor'], values['input_timeout'],
                          values['divergence_limit'], values['autostart'],
                          values['road_preview'])
+
+
+MIN_REAL_TIME_FACTOR = 0.01
+"""Slowest pacing: the plant sleeps between steps inside its loop, so keep those sleeps short."""
+NUDGE_AFTER = 0.5  # [s]
 
 
 class PlantNode(Node):
@@ -67,8 +76,8 @@ class PlantNode(Node):
         super().__init__('plant')
         declare(self, 'vehicle', 'table1', 'vehicle preset', choices=sorted(PRESETS))
         for name in PHYSICAL_FIELDS:
-            declare(self, name, 0.0, _PHYSICAL_DESCRIPTIONS[name] + '; 0 takes the preset value',
-                    0.0, 1e9)
+            declare(self, name, -1.0,
+                    _PHYSICAL_DESCRIPTIONS[name] + '; negative takes the preset value', -1.0, 1e9)
         declare(self, 'dt', 0.001, 'integration step and sample time [s]', 1e-5, 0.1)
         declare(self, 'duration', 5.0, 'episode length [s]; 0 runs until stopped', 0.0, 1e6)
         declare(self, 'real_time_factor', 0.0,
@@ -78,7 +87,8 @@ class PlantNode(Node):
         declare(self, 'divergence_limit', 10.0,
                 'largest |state| before an episode ends as diverged [m, m/s]', 1e-6, 1e9)
         declare(self, 'autostart', True,
-                'start the first episode once a controller and a road are connected')
+                'start the first episode once a controller and a road are connected',
+                read_only=True)
         declare(self, 'road_preview', 32,
                 'road samples asked for ahead of the current step (asked again at half)', 1,
                 LockstepEpisode.MAX_ROAD_AHEAD)
@@ -88,6 +98,7 @@ class PlantNode(Node):
 
         self._state_layout = topics.state_layout()
         self._road_layout = topics.road_layout()
+        self._road_frames = {''}
         self._force_layout = topics.actuator_layout()
         self._state_pub = self.create_publisher(
             topics.JOINT_STATE_TYPE, topics.STATE, STREAM_QOS)
@@ -102,12 +113,17 @@ class PlantNode(Node):
             callback_group=hot_group, raw=True)
         self.create_subscription(String, topics.START_EPISODE, self._on_start_request,
                                  EPISODE_QOS)
+        self.create_subscription(String, topics.STOP_EPISODE, self._on_stop_request,
+                                 EPISODE_QOS)
         self.create_timer(0.05, self._supervise)
 
         self._run = None
         self._run_settings = None
         self._pending = None  # (name, monotonic time requested) of an episode not yet started
         self._states_published = 0
+        self._road_requested = -1  # the last road step asked for in this episode
+        self._episode_id = ''
+        self._nudged = False
         self._episode_numbers = itertools.count(1)
         self._autostart_pending = self._settings.autostart
         self._wall_start = 0.0
@@ -139,11 +155,23 @@ class PlantNode(Node):
     def _on_start_request(self, msg):
         self.request_episode(msg.data.strip())
 
+    def _on_stop_request(self, msg):
+        name = msg.data.strip()
+        if self._run is not None and name in ('', self._run.name):
+            self._finish(Outcome.STOPPED, 'stop requested')
+        elif self._pending is not None and name in ('', self._pending[0]):
+            self._report(EpisodeFinished(self._pending[0], Outcome.STOPPED, 0, 0, 0.0, 0.0,
+                                         'stop requested'))
+            self._pending = None
+
     def request_episode(self, name: str = ''):
         """Start an episode as soon as road and controller are connected (ending a running one
         as preempted); if they are not within input_timeout, report it as an input timeout."""
         if self._run is not None:
             self._finish(Outcome.PREEMPTED, f'start of episode {name!r} requested')
+        if self._pending is not None:
+            self._report(EpisodeFinished(self._pending[0], Outcome.PREEMPTED, 0, 0, 0.0, 0.0,
+                                         f'start of episode {name!r} requested'))
         self._autostart_pending = False
         self._pending = (name or f'episode_{next(self._episode_numbers)}', time.monotonic())
         self._start_pending()
@@ -160,15 +188,19 @@ class PlantNode(Node):
         self._pending = None
         settings = self._settings
         model = quarter_car(settings.vehicle)
-        steps = round(settings.duration / settings.dt) if settings.duration > 0 else None
+        steps = max(1, round(settings.duration / settings.dt)) if settings.duration > 0 else None
         self._run = LockstepEpisode(name, discretize(model, settings.dt), steps,
                                     settings.divergence_limit)
+        self._episode_id = uuid.uuid4().hex[:12]
+        self._road_layout = topics.road_layout(self._episode_id)
+        self._road_frames = {'', self._episode_id}
+        self._nudged = False
         self._run_settings = settings
         self._states_published = 0
         self._wall_start = self._last_progress = time.monotonic()
         self._clock_pub.publish(encode_time(0))
         self._status_pub.publish(String(data=EpisodeStarted(
-            name, settings.dt, settings.duration).to_json()))
+            name, settings.dt, settings.duration, self._episode_id).to_json()))
         self._road_requested = -1
         self._request_road(self._run)
         self.get_logger().info(f'episode {name!r} started ({steps or "unlimited"} steps)')
@@ -176,10 +208,14 @@ class PlantNode(Node):
     def _request_road(self, run):
         # Ask for the next road_preview samples once fewer than half of them are left.
         preview = self._run_settings.road_preview
-        if self._road_requested - run.k < max(1, preview // 2) + 1:
-            self._road_requested = run.k + preview
-            self._road_request_pub.publish(String(data=RoadRequest(
-                run.name, self._run_settings.dt, self._road_requested).to_json()))
+        last = run.steps if run.steps is not None else run.k + preview
+        if self._road_requested < last and self._road_requested - run.k < preview // 2 + 1:
+            self._road_requested = min(run.k + preview, last)
+            self._send_road_request(run)
+
+    def _send_road_request(self, run):
+        self._road_request_pub.publish(String(data=RoadRequest(
+            self._episode_id, run.dt_ns, self._road_requested).to_json()))
 
     def _finish(self, outcome: Outcome, reason: str = ''):
         run, self._run = self._run, None
@@ -203,13 +239,25 @@ class PlantNode(Node):
         elif self._autostart_pending and self._peers_connected():
             self.request_episode()
         run = self._run
-        if run is not None and time.monotonic() - self._last_progress > \
-                self._run_settings.input_timeout:
-            missing = 'road sample' if not run.state_ready else (
-                'actuator force and road sample' if not run.step_ready else 'input')
+        if run is None:
+            return
+        stalled = time.monotonic() - self._last_progress
+        if stalled > self._run_settings.input_timeout:
+            missing = ['road sample'] if not run.state_ready else (
+                (['actuator force'] if not run.has_force else [])
+                + (['road sample'] if not run.has_next_road else []))
             self._finish(Outcome.INPUT_TIMEOUT,
-                         f'no {missing} for step {run.k} within '
+                         f'no {" and ".join(missing)} for step {run.k} within '
                          f'{self._run_settings.input_timeout} s')
+        elif run.k == 0 and stalled > NUDGE_AFTER and not self._nudged:
+            # A peer that matched our endpoints before we matched theirs can miss the first
+            # messages (discovery is not symmetric): say them once more.
+            self._nudged = True
+            self.get_logger().warning(f'no answer to step 0 after {NUDGE_AFTER} s; '
+                                      'sending the road request and state 0 again')
+            self._send_road_request(run)
+            if run.state_ready:
+                self._publish_state(run, count=False)
 
     def _peers_connected(self) -> bool:
         # Matched in both directions, so no message of the first steps is lost to discovery.
@@ -223,7 +271,8 @@ class PlantNode(Node):
         self.get_logger().warning(f'dropped {reason}', throttle_duration_sec=1.0)
 
     def _on_road(self, data):
-        fields, reason = decode_expected(self._road_layout, data, 'road_profile')
+        fields, reason = decode_expected(self._road_layout, data, 'road_profile',
+                                         self._road_frames)
         if fields is None:
             self._reject(reason)
             return
@@ -271,11 +320,11 @@ class PlantNode(Node):
             self._finish(outcome, 'a state left the divergence limit'
                          if outcome is Outcome.DIVERGED else '')
 
-    def _publish_state(self, run):
+    def _publish_state(self, run, count=True):
         stamp = run.stamp_ns()
         positions, velocities = run.state_fields()
         self._state_pub.publish(self._state_layout.encode(stamp, positions, velocities))
-        self._states_published += 1
+        self._states_published += count
         # /clock at every step is a second DDS write on the loop's critical path; skip it while
         # no node follows sim time (a late subscriber gets the next step's clock).
         if self._clock_pub.get_subscription_count():

@@ -2,8 +2,9 @@
 
 The plant needs the sample for t_{k+1} to integrate step k, and asks for samples ahead of time on
 ``road_request`` (up to step n of episode E, sample time dt). The road answers with every sample
-not yet sent, stamped t_j = j dt, in order; a new episode name starts over from t_0 with the road
-parameters as they are then (so parameter changes apply from the next episode).
+not yet sent, stamped t_j = j dt and tagged with E's id in ``frame_id``, in order; a new episode
+starts over from t_0 with the road parameters as they are then (so parameter changes apply from
+the next episode).
 """
 
 from rclpy.node import Node
@@ -17,6 +18,9 @@ from qc_common.qos import EPISODE_QOS, STREAM_QOS
 from qc_road.profiles import PROFILES, RoadProfile
 
 _FIELDS = ('profile', 'amplitude', 'start_time', 'length', 'frequency')
+
+MAX_BURST = 4096
+"""Most samples sent for one request (a bound on a runaway request)."""
 
 
 class RoadNode(Node):
@@ -39,7 +43,7 @@ class RoadNode(Node):
         self.add_post_set_parameters_callback(self._commit)
 
         self._layout = topics.road_layout()
-        self._episode = None      # name of the episode being served
+        self._episode = None      # id of the episode being served
         self._episode_road = None
         self._dt_ns = 0
         self._next_step = 0       # the step of the next sample to send
@@ -69,18 +73,24 @@ class RoadNode(Node):
         except ValueError as exc:
             self.get_logger().warning(f'dropped {exc}', throttle_duration_sec=1.0)
             return
-        if request.episode != self._episode:
-            self._episode, self._episode_road = request.episode, self._road
-            self._dt_ns = round(request.dt * 1e9)
+        if request.episode_id != self._episode:
+            self._episode, self._episode_road = request.episode_id, self._road
+            self._layout = topics.road_layout(request.episode_id)
+            self._dt_ns = request.dt_ns
             self._next_step = 0
-        steps = range(self._next_step, request.until_step + 1)
+        if request.until_step - self._next_step >= MAX_BURST:
+            self.get_logger().warning(
+                f'road request for steps {self._next_step}..{request.until_step} cut to '
+                f'{MAX_BURST} samples', throttle_duration_sec=1.0)
+        until = min(request.until_step, self._next_step + MAX_BURST - 1)
+        steps = range(self._next_step, until + 1)
         if not steps:
             return
         stamps = [k * self._dt_ns for k in steps]
         heights, rates = self._episode_road.sample([stamp * 1e-9 for stamp in stamps])
         for stamp, height, rate in zip(stamps, heights.tolist(), rates.tolist()):
             self._pub.publish(self._layout.encode(stamp, (height,), (rate,)))
-        self._next_step = request.until_step + 1
+        self._next_step = until + 1
 
 
 def main(args=None):
