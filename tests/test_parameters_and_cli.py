@@ -41,7 +41,8 @@ def test_refused_parameters_keep_old_values(start_set, ros_node, ros_env):
             ('/controller', 'state_convention', 'relative', "'absolute', 'deflection'"),
             ('/controller', 'lqr_q_diag', '[1.0, -1.0, 1.0, 1.0]', 'must all be >= 0')):
         code, out = ros2(ros_env, spinner, 'param', 'set', node, name, value)
-        assert code != 0 and says in out, (node, name, out)
+        # (the message, not the exit code: real ros2cli exits 0 on a refused set)
+        assert 'parameter failed' in out and says in out, (node, name, out)
     assert client.get_parameters('plant', ['dt', 'vehicle']) == {'dt': 0.001,
                                                                  'vehicle': 'table1'}
     assert client.get_parameters('road', ['profile'])['profile'] == 'pothole'

@@ -19,6 +19,10 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 ROS2 = ROOT / '.venv' / 'bin' / 'ros2'
+
+pytestmark = pytest.mark.skipif(
+    not ROS2.exists(), reason='ROS 2 from apt brings the real ros2 command, so ./setup.sh '
+    'installs no pip-only one to test')
 PYTHON = ROOT / '.venv' / 'bin' / 'python'
 DEMO = Path(__file__).with_name('ros2cli_demo_node.py')
 DISCOVERY_TIMEOUT = 10.0

@@ -11,11 +11,9 @@
   <exec_depend>qc_plant</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-control</exec_depend>
+  <!-- python-control (LQR design) has no rosdep key: ./setup.sh installs it from PyPI -->
 
   <test_depend>python3-pytest</test_depend>
 
