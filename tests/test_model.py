@@ -53,7 +53,7 @@ def test_overrides_and_bad_vehicle_values():
         VehicleParameters(1.0, 59.0, 1.0, 1.0, 1.0, float('nan'))
     with pytest.raises(TypeError, match='unknown vehicle parameters'):
         car.with_overrides(mass=1.0)
-    with pytest.raises(ValueError, match="allowed: \\['paper_as_published', 'table1'\\]"):
+    with pytest.raises(ValueError, match="allowed: 'paper_as_published', 'table1'"):
         vehicle_preset('sedan')
 
 

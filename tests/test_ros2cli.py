@@ -25,7 +25,7 @@ pytestmark = pytest.mark.skipif(
     'installs no pip-only one to test')
 PYTHON = ROOT / '.venv' / 'bin' / 'python'
 DEMO = Path(__file__).with_name('ros2cli_demo_node.py')
-DISCOVERY_TIMEOUT = 10.0
+DISCOVERY_TIMEOUT = 30.0  # an upper bound: a loaded 2-core machine discovers slowly
 
 pytestmark = pytest.mark.skipif(not ROS2.exists(), reason='no .venv/bin/ros2 (run ./setup.sh)')
 

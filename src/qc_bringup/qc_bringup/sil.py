@@ -20,6 +20,7 @@ import numpy as np
 from qc_bringup.processes import SetProcesses
 from qc_bringup.response_metrics import response_metrics
 from qc_bringup.scenarios import CONTROLLERS, ROADS
+from qc_plant.plant_node import DT_RANGE
 
 __all__ = ['format_run', 'main']
 
@@ -48,8 +49,9 @@ def _parse_args(argv):
                          + ', '.join(allowed))
     if not (math.isfinite(args.duration) and args.duration > 0):
         parser.error(f'--duration {args.duration} must be a number of seconds > 0')
-    if not (math.isfinite(args.dt) and 1e-5 <= args.dt <= 0.1):
-        parser.error(f'--dt {args.dt} must be within [1e-05, 0.1] s')
+    low, high = DT_RANGE
+    if not (math.isfinite(args.dt) and low <= args.dt <= high):
+        parser.error(f'--dt {args.dt} must be within [{low}, {high}] s')
     return args
 
 

@@ -9,7 +9,10 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 
-__all__ = ['accept', 'check_choice', 'check_finite_array', 'declare', 'refuse']
+from qc_common.choices import not_allowed
+
+__all__ = ['accept', 'check_choice', 'check_finite_array', 'declare', 'parameter_values',
+           'refuse']
 
 
 def declare(node, name, default, description, low=None, high=None, read_only=False,
@@ -33,6 +36,14 @@ def declare(node, name, default, description, low=None, high=None, read_only=Fal
     return node.declare_parameter(name, default, descriptor).value
 
 
+def parameter_values(node, changes=()) -> dict:
+    """Every declared parameter's value, with ``changes`` (a set request) applied on top:
+    what the node's parameters would be if the request were accepted."""
+    values = {name: param.value for name, param in node.get_parameters_by_prefix('').items()}
+    values.update({p.name: p.value for p in changes})
+    return values
+
+
 def refuse(reason: str) -> SetParametersResult:
     return SetParametersResult(successful=False, reason=reason)
 
@@ -43,9 +54,7 @@ def accept() -> SetParametersResult:
 
 def check_choice(name, value, choices) -> str:
     """'' if value is one of choices, else a reason naming the value and the allowed ones."""
-    if value in choices:
-        return ''
-    return f'{name} = {value!r} is not allowed; allowed: ' + ', '.join(map(repr, choices))
+    return '' if value in choices else not_allowed(name, value, choices)
 
 
 def check_finite_array(name, values, length) -> str:

@@ -11,7 +11,14 @@ from rclpy.parameter import Parameter
 from qc_common import topics
 from qc_common.cdr import decode_expected
 from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
-from qc_common.params import accept, check_choice, check_finite_array, declare, refuse
+from qc_common.params import (
+    accept,
+    check_choice,
+    check_finite_array,
+    declare,
+    parameter_values,
+    refuse,
+)
 from qc_common.qos import STREAM_QOS
 from qc_controller.conventions import CONVENTIONS, parse_convention, state_vector
 from qc_controller.lqr import lqr_gains
@@ -56,9 +63,7 @@ class ControllerNode(Node):
 
     # parameters: pre-set adds the designed gains, on-set validates, post-set commits
     def _values(self, changes=()):
-        values = {name: param.value for name, param in self._parameters.items()}
-        values.update({p.name: p.value for p in changes})
-        return values
+        return parameter_values(self, changes)
 
     @staticmethod
     def _design_active(values) -> bool:
@@ -70,13 +75,16 @@ class ControllerNode(Node):
                       values['lqr_r'], parse_convention(values['state_convention']))
         return Parameter('gains', Parameter.Type.DOUBLE_ARRAY, [float(k) for k in K])
 
+    def _needs_design(self, params, values) -> bool:
+        names = {p.name for p in params}
+        return ('gains' not in names and bool(names & set(_DESIGN_INPUTS))
+                and self._design_active(values))
+
     def _redesign(self, params):
         # Runs before rclpy checks types: anything odd is left for the on-set check to refuse.
-        names = {p.name for p in params}
-        values = self._values(params)
         try:
-            if ('gains' not in names and names & set(_DESIGN_INPUTS)
-                    and self._design_active(values) and not self._check(values)):
+            values = self._values(params)
+            if self._needs_design(params, values) and not self._check(values):
                 return list(params) + [self._designed_gains(values)]
         except (TypeError, ValueError):
             pass
@@ -89,19 +97,16 @@ class ControllerNode(Node):
                   or check_finite_array('lqr_q_diag', values['lqr_q_diag'], 4))
         if not reason and min(values['lqr_q_diag']) < 0.0:
             reason = f"lqr_q_diag = {list(values['lqr_q_diag'])} must all be >= 0"
-        if reason or not self._design_active(values):
-            return reason
-        try:
-            self._designed_gains(values)
-        except ValueError as exc:
-            return str(exc)
-        return ''
+        return reason
 
     def _validate(self, params):
         try:
-            reason = self._check(self._values(params))
+            values = self._values(params)
+            reason = self._check(values)
+            if not reason and self._needs_design(params, values):
+                self._designed_gains(values)  # the pre-set design failed: this says why
         except (TypeError, ValueError) as exc:  # e.g. a string where numbers belong
-            reason = f'{[p.name for p in params]}: {exc}'
+            reason = str(exc)
         return refuse(reason) if reason else accept()
 
     def _commit(self, values):

@@ -2,6 +2,7 @@
 
 import enum
 
+from qc_common.choices import not_allowed
 from qc_plant.model import StateSpace, deflection_coordinates
 
 __all__ = ['StateConvention', 'design_model', 'parse_convention', 'state_vector']
@@ -22,8 +23,7 @@ def parse_convention(name: str) -> StateConvention:
     try:
         return StateConvention(name)
     except ValueError:
-        raise ValueError(f'state_convention = {name!r} is not allowed; allowed: '
-                         + ', '.join(map(repr, CONVENTIONS))) from None
+        raise ValueError(not_allowed('state_convention', name, CONVENTIONS)) from None
 
 
 def state_vector(convention: StateConvention, positions, velocities):

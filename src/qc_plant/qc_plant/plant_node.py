@@ -12,7 +12,7 @@ from qc_common import topics
 from qc_common.cdr import all_finite, decode_expected, encode_time
 from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, RoadRequest
 from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
-from qc_common.params import accept, check_choice, declare, refuse
+from qc_common.params import accept, check_choice, declare, parameter_values, refuse
 from qc_common.qos import EPISODE_QOS, STREAM_QOS
 from qc_plant.discretize import discretize
 from qc_plant.lockstep import LockstepEpisode
@@ -63,6 +63,8 @@ def settings_from(values: dict) -> PlantSettings:
                          values['road_preview'])
 
 
+DT_RANGE = (1e-5, 0.1)
+"""Allowed sample times [s]."""
 MIN_REAL_TIME_FACTOR = 0.01
 """Slowest pacing: the plant sleeps between steps inside its loop, so keep those sleeps short."""
 NUDGE_AFTER = 0.5  # [s]
@@ -78,7 +80,7 @@ class PlantNode(Node):
         for name in PHYSICAL_FIELDS:
             declare(self, name, -1.0,
                     _PHYSICAL_DESCRIPTIONS[name] + '; negative takes the preset value', -1.0, 1e9)
-        declare(self, 'dt', 0.001, 'integration step and sample time [s]', 1e-5, 0.1)
+        declare(self, 'dt', 0.001, 'integration step and sample time [s]', *DT_RANGE)
         declare(self, 'duration', 5.0, 'episode length [s]; 0 runs until stopped', 0.0, 1e6)
         declare(self, 'real_time_factor', 0.0,
                 'sim seconds per wall second; 0 runs as fast as possible', 0.0, 1000.0)
@@ -92,7 +94,7 @@ class PlantNode(Node):
         declare(self, 'road_preview', 32,
                 'road samples asked for ahead of the current step (asked again at half)', 1,
                 LockstepEpisode.MAX_ROAD_AHEAD)
-        self._settings = settings_from(self._parameter_values())
+        self._settings = settings_from(parameter_values(self))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._commit_parameters)
 
@@ -133,20 +135,15 @@ class PlantNode(Node):
             f'dt {self._settings.dt} s, duration {self._settings.duration} s')
 
     # parameters
-    def _parameter_values(self, changes=()):
-        values = {name: param.value for name, param in self._parameters.items()}
-        values.update({p.name: p.value for p in changes})
-        return values
-
     def _validate_parameters(self, params):
         try:
-            settings_from(self._parameter_values(params))
+            settings_from(parameter_values(self, params))
         except ValueError as exc:
             return refuse(str(exc))
         return accept()
 
     def _commit_parameters(self, params):
-        self._settings = settings_from(self._parameter_values())
+        self._settings = settings_from(parameter_values(self))
         self.get_logger().info(
             'parameters changed (' + ', '.join(f'{p.name}={p.value}' for p in params)
             + '); they apply from the next episode')

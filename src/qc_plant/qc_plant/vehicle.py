@@ -3,6 +3,8 @@
 from dataclasses import dataclass, fields, replace
 import math
 
+from qc_common.choices import not_allowed
+
 __all__ = ['PRESETS', 'PHYSICAL_FIELDS', 'VehicleParameters', 'vehicle_preset']
 
 
@@ -79,4 +81,4 @@ def vehicle_preset(name: str) -> VehicleParameters:
     try:
         return PRESETS[name]
     except KeyError:
-        raise ValueError(f'unknown vehicle preset {name!r}; allowed: {sorted(PRESETS)}') from None
+        raise ValueError(not_allowed('vehicle', name, sorted(PRESETS))) from None

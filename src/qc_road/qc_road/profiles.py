@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 
+from qc_common.choices import not_allowed
+
 __all__ = ['PROFILES', 'RoadProfile']
 
 PROFILES = ('flat', 'pothole', 'bump', 'rough')
@@ -38,8 +40,7 @@ class RoadProfile:
 
     def __post_init__(self):
         if self.profile not in PROFILES:
-            raise ValueError(f'profile = {self.profile!r} is not allowed; allowed: '
-                             + ', '.join(map(repr, PROFILES)))
+            raise ValueError(not_allowed('profile', self.profile, PROFILES))
         for name in ('amplitude', 'start_time', 'length', 'frequency'):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f'{name} = {getattr(self, name)!r} must be finite')
@@ -70,13 +71,12 @@ class RoadProfile:
             height, rate = np.zeros_like(t), np.zeros_like(t)
         elif self.profile == 'pothole':
             height, rate = np.where(on, a, 0.0), np.zeros_like(t)
-        elif self.profile == 'bump':
-            on = on & (tau <= self.length)
-            w = math.pi / self.length
-            height = np.where(on, a * np.sin(w * tau), 0.0)
-            rate = np.where(on, a * w * np.cos(w * tau), 0.0)
-        else:  # rough
-            w = 2.0 * math.pi * self.frequency
+        else:  # a sine from start_time: half a period long for the bump, endless when rough
+            if self.profile == 'bump':
+                on = on & (tau <= self.length)
+                w = math.pi / self.length
+            else:
+                w = 2.0 * math.pi * self.frequency
             height = np.where(on, a * np.sin(w * tau), 0.0)
             rate = np.where(on, a * w * np.cos(w * tau), 0.0)
         if height.ndim == 0:
