@@ -25,6 +25,7 @@ __all__ = ['DecodedJointState', 'JointStateLayout', 'all_finite', 'decode_expect
 _CDR_LE = b'\x00\x01\x00\x00'
 _CDR_BE = b'\x00\x00\x00\x00'
 _HEADER = 4
+_ARRAYS = ('position', 'velocity', 'effort')
 
 
 def _align(offset: int, size: int) -> int:
@@ -82,39 +83,32 @@ class JointStateLayout:
             raw = name.encode('utf-8') + b'\x00'
             put('I', len(raw), size=4)
             payload.extend(raw)
-        self._array_offsets = {}
-        for field, present in (('position', position), ('velocity', velocity),
-                               ('effort', effort)):
-            count = n if present else 0
-            put('I', count, size=4)
-            if count:
+        offsets = []  # byte offset of each array's values, None for an empty array
+        for present in (position, velocity, effort):
+            put('I', n if present else 0, size=4)
+            offsets.append(None)
+            if present and n:
                 payload.extend(b'\x00' * (_align(len(payload), 8) - len(payload)))
-                self._array_offsets[field] = _HEADER + len(payload)
-                payload.extend(b'\x00' * (8 * count))
+                offsets[-1] = _HEADER + len(payload)
+                payload.extend(b'\x00' * (8 * n))
+        self._offsets = tuple(offsets)
+        self.fields = tuple(f for f, o in zip(_ARRAYS, offsets) if o is not None)
         self._template = bytes(_CDR_LE + payload)
         self._doubles = struct.Struct('<%dd' % n)
         self._stamp = struct.Struct('<iI')
         # what every message of this layout has in common: all after the stamp, up to the
         # first array's values (names, counts, padding)
-        first = min(self._array_offsets.values(), default=len(self._template))
-        self._fixed = self._template[_HEADER + 8:first]
-        self._fixed_end = first
-        self._fields = tuple(self._array_offsets.get(f) for f in ('position', 'velocity',
-                                                                   'effort'))
-        self.fields = tuple(f for f in ('position', 'velocity', 'effort')
-                            if f in self._array_offsets)
+        self._fixed_end = min((o for o in offsets if o is not None), default=len(self._template))
+        self._fixed = self._template[_HEADER + 8:self._fixed_end]
 
     def encode(self, stamp_ns: int, position=(), velocity=(), effort=()) -> bytes:
         """Return the CDR bytes of one message stamped ``stamp_ns`` (nanoseconds, >= 0)."""
         buf = bytearray(self._template)
         self._stamp.pack_into(buf, _HEADER, stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
-        for field, values in (('position', position), ('velocity', velocity),
-                              ('effort', effort)):
-            offset = self._array_offsets.get(field)
+        for offset, values in zip(self._offsets, (position, velocity, effort)):
             if offset is not None:
                 self._doubles.pack_into(buf, offset, *values)
         return bytes(buf)
-
 
     def decode(self, data: bytes):
         """``(stamp_ns, position, velocity, effort)`` of a message of exactly this layout, or
@@ -125,7 +119,7 @@ class JointStateLayout:
             return None
         sec, nanosec = self._stamp.unpack_from(data, _HEADER)
         arrays = [self._doubles.unpack_from(data, offset) if offset is not None else ()
-                  for offset in self._fields]
+                  for offset in self._offsets]
         return (sec * 1_000_000_000 + nanosec, *arrays)
 
 
