@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             'sil = qc_bringup.sil:main',
+            'record = qc_bringup.record:main',
         ],
     },
 )

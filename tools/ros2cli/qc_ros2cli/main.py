@@ -8,11 +8,11 @@ status 0 on SIGINT/SIGTERM.
 import os
 import sys
 
-from qc_ros2cli import node, param, run, topic
+from qc_ros2cli import bag, node, param, run, topic
 from qc_ros2cli.cli import CliError, Parser
 
 #: Command modules; each has ``register(commands)`` adding its parser with a ``func`` default.
-COMMANDS = (node, param, run, topic)
+COMMANDS = (bag, node, param, run, topic)
 
 
 def build_parser():

@@ -1,0 +1,296 @@
+"""``record``: record topics into a rosbag2 bag (storage ``mcap``), like ``ros2 bag record``.
+
+    ros2 run qc_bringup record state road_profile actuator_force -o recordings/run1
+    ros2 run qc_bringup record -a --use-sim-time
+
+Subscribes with ``raw=True`` (the CDR bytes are written unchanged) as soon as a topic has a
+publisher (so its type and offered QoS are known), asking for what every publisher offers
+(reliable if all are, transient local if all are) with the lock-step streams' depth. Message
+receive times are the log (and publish) times. The node is spun by a LockstepSpinner with the
+subscriptions in its hot group, so it keeps up with the loop. SIGINT or SIGTERM: takes what is
+still queued, closes the MCAP file with its summary, writes ``metadata.yaml`` and exits 0. A bad
+argument exits 2 with one line on stderr.
+"""
+
+import argparse
+import datetime
+import importlib
+import os
+import shlex
+import signal
+import sys
+import time
+
+__all__ = ['main']
+
+PROG = 'record'
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def build_parser(prog=PROG):
+    parser = _Parser(prog=prog, description='Record ROS data to a bag (storage mcap)')
+    parser.add_argument('topics', nargs='*', default=[], metavar='topics',
+                        help='List of topics to record.')
+    parser.add_argument('-a', '--all', action='store_true',
+                        help='Record all topics (hidden ones too with --include-hidden-topics); '
+                             'topics appearing later are added when discovered.')
+    parser.add_argument('--include-hidden-topics', action='store_true',
+                        help='With -a, also record hidden topics.')
+    parser.add_argument('-o', '--output', default=None,
+                        help='Destination of the bagfile to create (default: '
+                             'recordings/rosbag2_YYYY_MM_DD-HH_MM_SS).')
+    parser.add_argument('-s', '--storage', default='mcap', choices=['mcap'],
+                        help="Storage identifier (only 'mcap').")
+    parser.add_argument('--use-sim-time', action='store_true',
+                        help='Use simulation time (/clock) for message timestamps.')
+    parser.add_argument('--polling-interval', type=int, default=100, metavar='MS',
+                        help='Time in ms between checks for new topics (default 100).')
+    parser.add_argument('--custom-data', nargs='*', default=[], metavar='KEY=VALUE',
+                        help='Store KEY=VALUE pairs in metadata.yaml custom_data.')
+    parser.add_argument('--compression', default='zstd', choices=['zstd', 'lz4', 'none'],
+                        help='MCAP chunk compression (default zstd).')
+    parser.add_argument('--flush-period', type=float, default=0.5, metavar='SEC',
+                        help='End the MCAP chunk at least this often (default 0.5 s).')
+    return parser
+
+
+def _default_output():
+    stamp = datetime.datetime.now().strftime('%Y_%m_%d-%H_%M_%S')
+    return os.path.join('recordings', f'rosbag2_{stamp}')
+
+
+def _hidden(name):
+    return any(token.startswith('_') for token in name.split('/'))
+
+
+def _offered_profiles(endpoints):
+    from qc_bringup.bag_writer import qos_profile_dict
+
+    profiles = []
+    for info in endpoints:
+        q = info.qos_profile
+        profiles.append(qos_profile_dict(
+            history=q.history.name, depth=q.depth, reliability=q.reliability.name,
+            durability=q.durability.name, deadline_ns=q.deadline.nanoseconds,
+            lifespan_ns=q.lifespan.nanoseconds, liveliness=q.liveliness.name,
+            liveliness_lease_duration_ns=q.liveliness_lease_duration.nanoseconds,
+            avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions))
+    return profiles
+
+
+def _request_qos(endpoints):
+    """What rosbag2 asks for: reliable / transient local only if every publisher offers it."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from qc_common.qos import STREAM_QOS
+
+    reliable = all(e.qos_profile.reliability == ReliabilityPolicy.RELIABLE for e in endpoints)
+    latched = all(e.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for e in endpoints)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=STREAM_QOS.depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class Recorder:
+    """The recorder node's logic: discover topics, subscribe raw, write every message."""
+
+    def __init__(self, node, spinner, writer, topics, record_all, include_hidden,
+                 use_sim_time, polling_interval_sec):
+        self.node = node
+        self.spinner = spinner
+        self.writer = writer
+        self.wanted = list(topics)
+        self.record_all = record_all
+        self.include_hidden = include_hidden
+        self.use_sim_time = use_sim_time
+        self.subscriptions = {}
+        self._warned = set()
+        self._clock = node.get_clock()
+        self.discover()
+        node.create_timer(polling_interval_sec, self.discover)
+        node.create_timer(min(0.25, writer.flush_period / 2), writer.flush_if_due)
+
+    def _now_ns(self):
+        if self.use_sim_time:
+            return self._clock.now().nanoseconds
+        return time.time_ns()
+
+    def discover(self):
+        """Subscribe to every wanted topic that now has a publisher."""
+        known = dict(self.node.get_topic_names_and_types())
+        if self.record_all:
+            names = [n for n in known if self.include_hidden or not _hidden(n)]
+        else:
+            names = [n for n in self.wanted if n in known]
+        for name in names:
+            if name in self.subscriptions:
+                continue
+            endpoints = self.node.get_publishers_info_by_topic(name)
+            if not endpoints:
+                continue
+            types = sorted({e.topic_type for e in endpoints})
+            if len(types) != 1:
+                self._warn_once(name, f'{name}: publishers disagree on the type ({types}); '
+                                      'not recorded')
+                continue
+            self._subscribe(name, types[0], endpoints)
+
+    def _warn_once(self, key, text):
+        if key not in self._warned:
+            self._warned.add(key)
+            self.node.get_logger().warning(text)
+
+    def _subscribe(self, name, type_name, endpoints):
+        from qc_bringup.bag_writer import BagWriterError
+
+        try:
+            msg_type = _message_class(type_name)
+        except (AttributeError, ImportError, ValueError) as exc:
+            self._warn_once(name, f'{name}: type {type_name} not available ({exc}); not recorded')
+            return
+        try:
+            self.writer.add_topic(name, type_name, _offered_profiles(endpoints))
+        except BagWriterError as exc:
+            self._warn_once(name, f'{name}: {exc}; not recorded')
+            return
+        writer, now = self.writer, self._now_ns
+
+        def on_message(data, topic=name):
+            writer.write(topic, data, now())
+
+        self.subscriptions[name] = self.node.create_subscription(
+            msg_type, name, on_message, _request_qos(endpoints),
+            callback_group=self.spinner.hot_group, raw=True)
+        self.node.get_logger().info(f'Subscribed to topic {name}')
+
+
+def _message_class(type_name):
+    """The Python class of 'pkg/msg/Name'."""
+    package, namespace, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{namespace}'), name)
+
+
+def _parse_custom(pairs):
+    custom = {}
+    for pair in pairs:
+        key, sep, value = pair.partition('=')
+        if not sep or not key:
+            raise ValueError(f'--custom-data expects KEY=VALUE, got {pair!r}')
+        custom[key] = value
+    return custom
+
+
+def main(argv=None):
+    """Entry point of ``ros2 run qc_bringup record``; returns the exit status."""
+    from rclpy.utilities import remove_ros_args
+
+    full_argv = sys.argv if argv is None else [PROG] + list(argv)
+    args_only = remove_ros_args(full_argv)[1:]
+    parser = build_parser()
+    args = parser.parse_args(args_only)
+    if not args.topics and not args.all:
+        parser.error('no topics given: name topics to record or use -a/--all')
+    if args.topics and args.all:
+        parser.error('give either topics or -a/--all, not both')
+    if args.polling_interval <= 0:
+        parser.error(f'--polling-interval must be positive, got {args.polling_interval}')
+    if not args.flush_period > 0:
+        parser.error(f'--flush-period must be positive, got {args.flush_period}')
+    try:
+        custom = _parse_custom(args.custom_data)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return _run(args, custom, full_argv)
+
+
+def _run(args, custom, full_argv):
+    import rclpy
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
+
+    from qc_bringup.bag_writer import BagWriter, BagWriterError
+    from qc_common.node_main import check_environment
+    from qc_common.spin import LockstepSpinner
+
+    error = check_environment()
+    if error:
+        print(f'{PROG}: error: {error}', file=sys.stderr)
+        return 2
+    stop = []
+
+    def on_signal(signum, frame):
+        stop.append(signum)
+
+    try:
+        rclpy.init(args=full_argv, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as exc:
+        print(f'{PROG}: error: bad arguments: {exc}'.splitlines()[0], file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = spinner = writer = None
+    try:
+        overrides = [Parameter('use_sim_time', value=True)] if args.use_sim_time else []
+        node = rclpy.create_node('rosbag2_recorder', parameter_overrides=overrides)
+        try:
+            topics = [node.resolve_topic_name(t) for t in args.topics]
+        except (InvalidTopicNameException, _rclpy.RCLError) as exc:
+            reason = str(exc).split(', at ')[0]
+            print(f'{PROG}: error: invalid topic name: {reason}'.splitlines()[0],
+                  file=sys.stderr)
+            return 2
+        output = args.output or _default_output()
+        custom = {
+            'qc.record.command_line': shlex.join(full_argv),
+            'qc.record.topics': ' '.join(topics) if topics else '(all)',
+            'qc.record.use_sim_time': str(bool(args.use_sim_time)).lower(),
+            'qc.record.started': datetime.datetime.now(datetime.timezone.utc).isoformat(),
+            **custom}
+        try:
+            writer = BagWriter(output, compression=args.compression,
+                               flush_period=args.flush_period, custom_data=custom)
+        except BagWriterError as exc:
+            print(f'{PROG}: error: {exc}', file=sys.stderr)
+            return 2
+        hot_group = LockstepSpinner.make_hot_group()
+        spinner = LockstepSpinner(node, hot_group)
+        recorder = Recorder(node, spinner, writer, topics, args.all, args.include_hidden_topics,
+                            args.use_sim_time, args.polling_interval / 1000.0)
+        node.get_logger().info(f'Recording to {writer.path}')
+        while not stop:
+            spinner.spin_some(0.05)
+        # Take what is already queued before closing, until nothing comes for 0.2 s (max 3 s).
+        deadline = time.monotonic() + 3.0
+        quiet_since, last = time.monotonic(), writer.message_count
+        while time.monotonic() < deadline and time.monotonic() - quiet_since < 0.2:
+            spinner.spin_some(0.02)
+            if writer.message_count != last:
+                quiet_since, last = time.monotonic(), writer.message_count
+        del recorder
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if writer is not None:
+            writer.close()
+            print(f'{PROG}: wrote {writer.message_count} messages to {writer.path}',
+                  file=sys.stderr)
+        if spinner is not None:
+            spinner.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
