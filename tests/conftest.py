@@ -11,6 +11,14 @@ import pytest
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
+
+def _project_environment():
+    from qc_common.node_main import check_environment
+    assert check_environment() == ''
+
+
+_project_environment()  # the test process's own clients use the nodes' DDS settings too
+
 # Domains 10..99 are this suite's; the ros2cli tests use their own range.
 _DOMAINS = itertools.cycle(range(10 + os.getpid() % 40, 100))
 

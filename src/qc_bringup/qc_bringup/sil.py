@@ -87,7 +87,12 @@ def _interrupt(signum, frame):
 def main(argv=None):
     args = _parse_args(sys.argv[1:] if argv is None else argv)
     signal.signal(signal.SIGTERM, _interrupt)  # stop the node processes on SIGTERM too
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from qc_common.node_main import check_environment
+
+    error = check_environment()
+    if error:
+        print(f'sil: {error}', file=sys.stderr)
+        return 2
     log_dir = args.log_dir or tempfile.mkdtemp(prefix='qc_sil_')
     os.makedirs(log_dir, exist_ok=True)
     os.environ.setdefault('ROS_LOG_DIR', os.path.join(log_dir, 'ros'))

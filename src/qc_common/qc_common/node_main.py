@@ -10,7 +10,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from qc_common.spin import LockstepSpinner
 
-__all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'run_node']
+__all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'fastdds_profile', 'run_node']
 
 RCLError = _rclpy.RCLError
 
@@ -20,12 +20,22 @@ CRITICAL_PATH_POLL_SEC = 0.0005
 """How long the plant and controller poll for the other's answer before blocking [s]."""
 
 
+def fastdds_profile() -> str:
+    """Path of the project's Fast DDS profile (prompt repair of lost reliable samples)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    return os.path.join(get_package_share_directory('qc_common'), 'config', 'fastdds.xml')
+
+
 def check_environment(environ=os.environ) -> str:
     """Apply the project's safe defaults; return '' or a one-line error about the environment.
 
-    Discovery stays on this host unless the user chose otherwise (contract section 2).
+    Discovery stays on this host unless the user chose otherwise (contract section 2), and Fast
+    DDS uses the project's profile unless the user named another.
     """
     environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') == 'rmw_fastrtps_cpp':
+        environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', fastdds_profile())
     domain = environ.get('ROS_DOMAIN_ID', '').strip()
     if domain:
         if not domain.isdigit() or int(domain) > _MAX_DOMAIN_ID:
