@@ -20,6 +20,7 @@ setup(
         'console_scripts': [
             'sil = qc_bringup.sil:main',
             'record = qc_bringup.record:main',
+            'replay = qc_bringup.replay:main',
         ],
     },
 )

@@ -12,27 +12,22 @@ still queued, closes the MCAP file with its summary, writes ``metadata.yaml`` an
 argument exits 2 with one line on stderr.
 """
 
-import argparse
 import datetime
-import importlib
 import os
 import shlex
 import signal
 import sys
 import time
 
+from qc_bringup.bag_cli import ArgumentParser, init_ros, message_class
+
 __all__ = ['main']
 
 PROG = 'record'
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        self.exit(2, f'{self.prog}: error: {message}\n')
-
-
 def build_parser(prog=PROG):
-    parser = _Parser(prog=prog, description='Record ROS data to a bag (storage mcap)')
+    parser = ArgumentParser(prog=prog, description='Record ROS data to a bag (storage mcap)')
     parser.add_argument('topics', nargs='*', default=[], metavar='topics',
                         help='List of topics to record.')
     parser.add_argument('-a', '--all', action='store_true',
@@ -149,7 +144,7 @@ class Recorder:
         from qc_bringup.bag_writer import BagWriterError
 
         try:
-            msg_type = _message_class(type_name)
+            msg_type = message_class(type_name)
         except (AttributeError, ImportError, ValueError) as exc:
             self._warn_once(name, f'{name}: type {type_name} not available ({exc}); not recorded')
             return
@@ -167,12 +162,6 @@ class Recorder:
             msg_type, name, on_message, _request_qos(endpoints),
             callback_group=self.spinner.hot_group, raw=True)
         self.node.get_logger().info(f'Subscribed to topic {name}')
-
-
-def _message_class(type_name):
-    """The Python class of 'pkg/msg/Name'."""
-    package, namespace, name = type_name.split('/')
-    return getattr(importlib.import_module(f'{package}.{namespace}'), name)
 
 
 def _parse_custom(pairs):
@@ -214,28 +203,13 @@ def _run(args, custom, full_argv):
     from rclpy.executors import ExternalShutdownException
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.parameter import Parameter
-    from rclpy.signals import SignalHandlerOptions
 
     from qc_bringup.bag_writer import BagWriter, BagWriterError
-    from qc_common.node_main import check_environment
     from qc_common.spin import LockstepSpinner
 
-    error = check_environment()
-    if error:
-        print(f'{PROG}: error: {error}', file=sys.stderr)
+    stop = init_ros(PROG, full_argv)
+    if stop is None:
         return 2
-    stop = []
-
-    def on_signal(signum, frame):
-        stop.append(signum)
-
-    try:
-        rclpy.init(args=full_argv, signal_handler_options=SignalHandlerOptions.NO)
-    except _rclpy.RCLError as exc:
-        print(f'{PROG}: error: bad arguments: {exc}'.splitlines()[0], file=sys.stderr)
-        return 2
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
     node = spinner = writer = None
     try:
         overrides = [Parameter('use_sim_time', value=True)] if args.use_sim_time else []

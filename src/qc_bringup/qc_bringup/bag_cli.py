@@ -1,0 +1,51 @@
+"""What ``record`` and ``replay`` share: their argument errors, message classes by type name,
+and a start-up that turns SIGINT/SIGTERM into a stop request instead of an exception."""
+
+import argparse
+import importlib
+import signal
+import sys
+
+__all__ = ['ArgumentParser', 'init_ros', 'message_class']
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def message_class(type_name: str):
+    """The Python class of ``pkg/msg/Name``."""
+    package, namespace, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{namespace}'), name)
+
+
+def init_ros(prog: str, argv):
+    """Apply the project's environment defaults and ``rclpy.init`` without rclpy's signal
+    handlers; return a list that SIGINT or SIGTERM append to (the caller stops when it is not
+    empty), or None after printing one line if the environment or arguments are bad."""
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from qc_common.node_main import check_environment
+
+    error = check_environment()
+    if error:
+        print(f'{prog}: error: {error}', file=sys.stderr)
+        return None
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as exc:
+        print(f'{prog}: error: bad arguments: {exc}'.splitlines()[0], file=sys.stderr)
+        return None
+    stop = []
+
+    def on_signal(signum, frame):
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return stop
