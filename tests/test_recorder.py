@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
+from qc_bringup.record import MATCHED
 from qc_common.sil_client import SilClient
 
 DT = 0.001
@@ -23,12 +24,13 @@ DATA_TOPICS = ('/road_profile', '/state', '/actuator_force')
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 
 
-def wait_recorder_subscribed(spinner, node, topics, timeout=20.0):
-    """Spin until the recorder node subscribes to every topic in ``topics``."""
+def wait_recorder_subscribed(spinner, node, topics, recorder, timeout=20.0):
+    """Spin until the recorder node subscribes to every topic in ``topics`` and says (in its
+    log) that each subscription is matched with a publisher, so it misses no message."""
     def subscribed():
         return all(any(info.node_name == 'rosbag2_recorder'
                        for info in node.get_subscriptions_info_by_topic(topic))
-                   for topic in topics)
+                   for topic in topics) and MATCHED in recorder.log()
     assert spinner.spin_until(subscribed, timeout), 'recorder did not subscribe to ' + str(topics)
 
 
@@ -78,7 +80,8 @@ def test_recorded_episode_opens_in_independent_readers(start_set, start_node, ro
     node, spinner = ros_node
     client = SilClient(node, spinner)
     client.wait_until_connected(timeout_sec=20.0)
-    wait_recorder_subscribed(spinner, node, DATA_TOPICS + ('/clock', '/episode_status'))
+    wait_recorder_subscribed(spinner, node, DATA_TOPICS + ('/clock', '/episode_status'),
+                             recorder)
     result = client.run_episode(timeout_sec=60.0)
     received_states = list(client._states[client._episode_start:])
     assert len(received_states) == result.status.states == len(result.time) > 1000
@@ -173,7 +176,7 @@ def test_sigkilled_recorder_leaves_a_readable_file(start_set, start_node, ros_no
     node, spinner = ros_node
     client = SilClient(node, spinner, collect=False)
     client.wait_until_connected(timeout_sec=20.0)
-    wait_recorder_subscribed(spinner, node, DATA_TOPICS)
+    wait_recorder_subscribed(spinner, node, DATA_TOPICS, recorder)
     client.start_episode()
     spinner.spin_until(lambda: False, 3.0)
     killed_at = time.time_ns()

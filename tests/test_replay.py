@@ -43,7 +43,7 @@ def record_paced_episode(start_set, start_node, ros_node, bag):
     node, spinner = ros_node
     client = SilClient(node, spinner, collect=False)
     client.wait_until_connected(timeout_sec=20.0)
-    wait_recorder_subscribed(spinner, node, TOPICS)
+    wait_recorder_subscribed(spinner, node, TOPICS, recorder)
     client.run_episode(timeout_sec=60.0)
     spinner.spin_until(lambda: False, 0.5)
     assert recorder.stop() == 0, recorder.log()

@@ -24,6 +24,7 @@ from qc_bringup.bag_cli import ArgumentParser, init_ros, message_class
 __all__ = ['main']
 
 PROG = 'record'
+MATCHED = 'All topics matched with their publishers'
 
 
 def build_parser(prog=PROG):
@@ -105,6 +106,7 @@ class Recorder:
         self.use_sim_time = use_sim_time
         self.subscriptions = {}
         self._warned = set()
+        self._matched = False
         self._clock = node.get_clock()
         self.discover()
         node.create_timer(polling_interval_sec, self.discover)
@@ -134,6 +136,16 @@ class Recorder:
                                       'not recorded')
                 continue
             self._subscribe(name, types[0], endpoints)
+        self._report_matched()
+
+    def _report_matched(self):
+        # Matching lags discovery (up to seconds here): say once when every named topic's
+        # subscription is matched with a publisher, so a caller knows nothing is being missed.
+        if self._matched or self.record_all or len(self.subscriptions) < len(self.wanted):
+            return
+        if all(sub.get_publisher_count() >= 1 for sub in self.subscriptions.values()):
+            self._matched = True
+            self.node.get_logger().info(f'{MATCHED}: {", ".join(self.wanted)}')
 
     def _warn_once(self, key, text):
         if key not in self._warned:
