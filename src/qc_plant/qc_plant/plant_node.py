@@ -84,7 +84,7 @@ class PlantNode(Node):
         declare(self, 'duration', 5.0, 'episode length [s]; 0 runs until stopped', 0.0, 1e6)
         declare(self, 'real_time_factor', 0.0,
                 'sim seconds per wall second; 0 runs as fast as possible', 0.0, 1000.0)
-        declare(self, 'input_timeout', 2.0,
+        declare(self, 'input_timeout', 5.0,
                 'wall time to wait for the force or road sample of a step [s]', 0.01, 3600.0)
         declare(self, 'divergence_limit', 10.0,
                 'largest |state| before an episode ends as diverged [m, m/s]', 1e-6, 1e9)
@@ -125,7 +125,7 @@ class PlantNode(Node):
         self._states_published = 0
         self._road_requested = -1  # the last road step asked for in this episode
         self._episode_id = ''
-        self._nudged = False
+        self._next_nudge = 0.0
         self._episode_numbers = itertools.count(1)
         self._autostart_pending = self._settings.autostart
         self._wall_start = 0.0
@@ -191,7 +191,7 @@ class PlantNode(Node):
         self._episode_id = uuid.uuid4().hex[:12]
         self._road_layout = topics.road_layout(self._episode_id)
         self._road_frames = {'', self._episode_id}
-        self._nudged = False
+        self._next_nudge = 0.0
         self._run_settings = settings
         self._states_published = 0
         self._wall_start = self._last_progress = time.monotonic()
@@ -246,11 +246,11 @@ class PlantNode(Node):
             self._finish(Outcome.INPUT_TIMEOUT,
                          f'no {" and ".join(missing)} for step {run.k} within '
                          f'{self._run_settings.input_timeout} s')
-        elif run.k == 0 and stalled > NUDGE_AFTER and not self._nudged:
-            # A peer that matched our endpoints before we matched theirs can miss the first
-            # messages (discovery is not symmetric): say them once more.
-            self._nudged = True
-            self.get_logger().warning(f'no answer to step 0 after {NUDGE_AFTER} s; '
+        elif run.k == 0 and stalled > NUDGE_AFTER and time.monotonic() > self._next_nudge:
+            # A peer whose endpoints we matched before it matched ours can miss the first
+            # messages (discovery is not symmetric, and takes seconds here): say them again.
+            self._next_nudge = time.monotonic() + NUDGE_AFTER
+            self.get_logger().warning(f'no answer to step 0 after {stalled:.1f} s; '
                                       'sending the road request and state 0 again')
             self._send_road_request(run)
             if run.state_ready:
