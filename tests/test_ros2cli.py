@@ -20,14 +20,13 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 ROS2 = ROOT / '.venv' / 'bin' / 'ros2'
 
-pytestmark = pytest.mark.skipif(
-    not ROS2.exists(), reason='ROS 2 from apt brings the real ros2 command, so ./setup.sh '
-    'installs no pip-only one to test')
 PYTHON = ROOT / '.venv' / 'bin' / 'python'
 DEMO = Path(__file__).with_name('ros2cli_demo_node.py')
 DISCOVERY_TIMEOUT = 30.0  # an upper bound: a loaded 2-core machine discovers slowly
 
-pytestmark = pytest.mark.skipif(not ROS2.exists(), reason='no .venv/bin/ros2 (run ./setup.sh)')
+# Only where ROS 2 comes from apt is there no pip-only ros2 (./setup.sh then installs none).
+pytestmark = pytest.mark.skipif(not ROS2.exists(),
+                                reason='no .venv/bin/ros2: a real ros2 from apt is in use')
 
 _domain_ids = itertools.count(100)
 
