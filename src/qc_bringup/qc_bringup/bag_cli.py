@@ -6,7 +6,7 @@ import importlib
 import signal
 import sys
 
-__all__ = ['ArgumentParser', 'init_ros', 'message_class']
+__all__ = ['ArgumentParser', 'init_ros', 'message_class', 'shutdown_ros']
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -49,3 +49,16 @@ def init_ros(prog: str, argv):
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     return stop
+
+
+def shutdown_ros(node=None, spinner=None):
+    """Undo ``init_ros``: ignore further signals, release the spinner and node, shut down."""
+    import rclpy
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if spinner is not None:
+        spinner.shutdown()
+    if node is not None:
+        node.destroy_node()
+    rclpy.try_shutdown()

@@ -15,11 +15,10 @@ argument exits 2 with one line on stderr.
 import datetime
 import os
 import shlex
-import signal
 import sys
 import time
 
-from qc_bringup.bag_cli import ArgumentParser, init_ros, message_class
+from qc_bringup.bag_cli import ArgumentParser, init_ros, message_class, shutdown_ros
 
 __all__ = ['main']
 
@@ -264,17 +263,11 @@ def _run(args, custom, full_argv):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if writer is not None:
             writer.close()
             print(f'{PROG}: wrote {writer.message_count} messages to {writer.path}',
                   file=sys.stderr)
-        if spinner is not None:
-            spinner.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown_ros(node, spinner)
     return 0
 
 

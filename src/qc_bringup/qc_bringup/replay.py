@@ -17,11 +17,10 @@ argument or bag exits 2 with one line on stderr. Remapping works as for any node
 
 import argparse
 import itertools
-import signal
 import sys
 import time
 
-from qc_bringup.bag_cli import ArgumentParser, init_ros, message_class
+from qc_bringup.bag_cli import ArgumentParser, init_ros, message_class, shutdown_ros
 
 __all__ = ['main']
 
@@ -258,11 +257,7 @@ def _run(args, bag, topics, full_argv):
         print(f'{PROG}: error: {exc}'.splitlines()[0], file=sys.stderr)
         return 2
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown_ros(node)
     return 0
 
 

@@ -23,21 +23,10 @@ def register(commands):
         'bag', help='Various rosbag related sub-commands',
         description='Various rosbag related sub-commands')
     verbs = add_verbs(parser)
-    # No option prefix of its own: every argument, '-a' and '-h' too, goes to the recorder.
-    record = verbs.add_parser(
-        'record', help='Record ROS data to a bag', add_help=False, prefix_chars='+',
-        description='Record ROS data to a bag (storage mcap); options as the `record` '
-                    'executable of qc_bringup (`ros2 bag record -h`).')
-    record.add_argument('argv', nargs=argparse.REMAINDER,
-                        help='topics and options, passed to the recorder')
-    record.set_defaults(func=record_verb)
-    play = verbs.add_parser(
-        'play', help='Play back ROS data from a bag', add_help=False, prefix_chars='+',
-        description='Play back ROS data from a bag (storage mcap); options as the `replay` '
-                    'executable of qc_bringup (`ros2 bag play -h`).')
-    play.add_argument('argv', nargs=argparse.REMAINDER,
-                      help='bag path and options, passed to the player')
-    play.set_defaults(func=play_verb)
+    _add_forwarding_verb(verbs, 'record', 'Record ROS data to a bag', RECORD_EXECUTABLE,
+                         'topics and options, passed to the recorder')
+    _add_forwarding_verb(verbs, 'play', 'Play back ROS data from a bag', PLAY_EXECUTABLE,
+                         'bag path and options, passed to the player')
     info = verbs.add_parser(
         'info', help='Print information about a bag to the screen',
         description='Print information about a bag to the screen')
@@ -49,14 +38,14 @@ def register(commands):
     info.set_defaults(func=info_verb)
 
 
-def record_verb(args):
-    """Exec the recorder (does not return unless it cannot be started)."""
-    _exec(RECORD_EXECUTABLE, args.argv)
-
-
-def play_verb(args):
-    """Exec the player (does not return unless it cannot be started)."""
-    _exec(PLAY_EXECUTABLE, args.argv)
+def _add_forwarding_verb(verbs, name, summary_text, executable, what):
+    """A verb that execs qc_bringup's ``executable`` with every argument ('-a', '-h' too)."""
+    verb = verbs.add_parser(
+        name, help=summary_text, add_help=False, prefix_chars='+',
+        description=f'{summary_text} (storage mcap); options as the `{executable}` '
+                    f'executable of qc_bringup (`ros2 bag {name} -h`).')
+    verb.add_argument('argv', nargs=argparse.REMAINDER, help=what)
+    verb.set_defaults(func=lambda args: _exec(executable, args.argv))
 
 
 def info_verb(args):
