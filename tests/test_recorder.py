@@ -111,7 +111,7 @@ def test_recorded_episode_opens_in_independent_readers(start_set, start_node, ro
         assert isinstance(tm['offered_qos_profiles'], str)
         qos = yaml.safe_load(tm['offered_qos_profiles'])
         assert len(qos) == 1 and qos[0]['reliability'] == 'reliable'
-        assert qos[0]['durability'] == 'volatile'
+        assert qos[0]['durability'] == 'transient_local'  # late readers get the history
     assert topics['/state']['message_count'] == len(received_states)
     assert sum(t['message_count'] for t in topics.values()) == meta['message_count']
     start = meta['starting_time']['nanoseconds_since_epoch']

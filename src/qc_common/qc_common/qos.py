@@ -2,7 +2,7 @@
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ['EPISODE_QOS', 'LATCHED_QOS', 'STREAM_QOS']
+__all__ = ['EPISODE_QOS', 'LATCHED_QOS', 'STREAM_PUBLISHER_QOS', 'STREAM_QOS']
 
 # Lock-step data (road_profile, state, actuator_force, /clock). Reliable, and deep enough that a
 # recorder or test subscriber on a loaded machine may lag the loop by seconds (at 1 kHz) without
@@ -10,6 +10,14 @@ __all__ = ['EPISODE_QOS', 'LATCHED_QOS', 'STREAM_QOS']
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+
+# What the nodes publish the lock-step streams with: the same, but transient local, so a reader
+# that matches late (a recorder started just before an episode, when discovery takes seconds)
+# still gets every sample still held. Readers that ask for volatile, like the nodes themselves,
+# get no history and are unaffected.
+STREAM_PUBLISHER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_QOS.depth,
+                                  reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # Episode start requests and status reports: rare, every one matters.
 EPISODE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,

@@ -19,7 +19,7 @@ from qc_common.params import (
     parameter_values,
     refuse,
 )
-from qc_common.qos import STREAM_QOS
+from qc_common.qos import STREAM_PUBLISHER_QOS, STREAM_QOS
 from qc_controller.conventions import CONVENTIONS, parse_convention, state_vector
 from qc_controller.lqr import lqr_gains
 from qc_plant.vehicle import PRESETS, vehicle_preset
@@ -57,7 +57,7 @@ class ControllerNode(Node):
         self._force_layout = topics.actuator_layout()
         self._state_layout = topics.state_layout()
         self._force_pub = self.create_publisher(
-            topics.JOINT_STATE_TYPE, topics.ACTUATOR_FORCE, STREAM_QOS)
+            topics.JOINT_STATE_TYPE, topics.ACTUATOR_FORCE, STREAM_PUBLISHER_QOS)
         self.create_subscription(topics.JOINT_STATE_TYPE, topics.STATE, self._on_state,
                                  STREAM_QOS, callback_group=hot_group, raw=True)
 

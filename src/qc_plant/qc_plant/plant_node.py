@@ -13,7 +13,7 @@ from qc_common.cdr import all_finite, decode_expected, encode_time
 from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, RoadRequest
 from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
 from qc_common.params import accept, check_choice, declare, parameter_values, refuse
-from qc_common.qos import EPISODE_QOS, STREAM_QOS
+from qc_common.qos import EPISODE_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from qc_plant.discretize import discretize
 from qc_plant.lockstep import LockstepEpisode
 from qc_plant.model import quarter_car
@@ -103,7 +103,7 @@ class PlantNode(Node):
         self._road_frames = {''}
         self._force_layout = topics.actuator_layout()
         self._state_pub = self.create_publisher(
-            topics.JOINT_STATE_TYPE, topics.STATE, STREAM_QOS)
+            topics.JOINT_STATE_TYPE, topics.STATE, STREAM_PUBLISHER_QOS)
         self._clock_pub = self.create_publisher(topics.CLOCK_TYPE, topics.CLOCK, STREAM_QOS)
         self._status_pub = self.create_publisher(String, topics.EPISODE_STATUS, EPISODE_QOS)
         self._road_request_pub = self.create_publisher(String, topics.ROAD_REQUEST, EPISODE_QOS)

@@ -14,7 +14,7 @@ from qc_common import topics
 from qc_common.episode import parse_road_request
 from qc_common.node_main import run_node
 from qc_common.params import accept, declare, refuse
-from qc_common.qos import EPISODE_QOS, STREAM_QOS
+from qc_common.qos import EPISODE_QOS, STREAM_PUBLISHER_QOS
 from qc_road.profiles import PROFILES, RoadProfile
 
 _FIELDS = ('profile', 'amplitude', 'start_time', 'length', 'frequency')
@@ -48,7 +48,7 @@ class RoadNode(Node):
         self._dt_ns = 0
         self._next_step = 0       # the step of the next sample to send
         self._pub = self.create_publisher(topics.JOINT_STATE_TYPE, topics.ROAD_PROFILE,
-                                          STREAM_QOS)
+                                          STREAM_PUBLISHER_QOS)
         self.create_subscription(String, topics.ROAD_REQUEST, self._on_request, EPISODE_QOS)
 
     def _profile(self, changes=()) -> RoadProfile:
