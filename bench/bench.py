@@ -5,8 +5,12 @@
 (a) two-process ping-pong of 8 doubles on reliable QoS, with the nodes' spin loop
 (``LockstepSpinner``), a raw rclpy wait set and the stock SingleThreadedExecutor;
 (b) steps/s of road + plant + controller as three ``ros2 run`` processes (closed loop, pothole),
-timed by the plant itself; and each node's resident memory after every episode.
-Prints the figures and the ratio SIL steps/s / wait-set round trips/s (target >= 0.7).
+timed by the plant itself, in episodes alternating without and with a recorder (``ros2 run
+qc_bringup record`` of the three streams and the status) on the same node set; for the recorded
+ones, the messages it dropped (must be 0) and the bytes/s it wrote; and each node's resident
+memory after every episode.
+Prints the figures, the ratio SIL steps/s / wait-set round trips/s (target >= 0.7) and the
+recorder's cost, 1 - recorded / unrecorded steps/s (target <= 10 %).
 """
 
 import argparse
@@ -32,6 +36,13 @@ def rss_mib(pid: int) -> float:
     return float('nan')
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process and its reaped children so far [s]."""
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return sum(int(v) for v in fields[11:15]) / os.sysconf('SC_CLK_TCK')
+
+
 def pingpong(style: str, round_trips: int, env) -> float:
     script = os.path.join(HERE, 'pingpong.py')
     echo = subprocess.Popen([sys.executable, script, '--role', 'echo', '--style', style],
@@ -46,13 +57,49 @@ def pingpong(style: str, round_trips: int, env) -> float:
     return json.loads(out.strip().splitlines()[-1])['round_trips_per_s']
 
 
+RECORDED = ('/road_profile', '/state', '/actuator_force', '/episode_status')
+
+
+def _recorded_episode(client, spinner, name, env, log_dir):
+    """Run one episode with a recorder on; (status, dropped, bytes/s written)."""
+    import yaml
+
+    from qc_bringup.processes import start_node
+    from qc_bringup.record import MATCHED
+
+    bag = os.path.join(log_dir, f'bag_{name}')
+    recorder = start_node('qc_bringup', 'record', [*RECORDED, '-o', bag],
+                          os.path.join(log_dir, f'record_{name}.log'), env)
+    try:
+        deadline = time.monotonic() + 30.0
+        while MATCHED not in recorder.log() and time.monotonic() < deadline:
+            spinner.spin_some(0.05)
+        cpu_before = cpu_seconds(recorder.process.pid)
+        status = client.run_episode(name).status
+        cpu = cpu_seconds(recorder.process.pid) - cpu_before
+    finally:
+        code = recorder.stop()
+    if code != 0:
+        raise RuntimeError(f'recorder exited {code}: {recorder.log()}')
+    with open(os.path.join(bag, 'metadata.yaml')) as f:
+        meta = yaml.safe_load(f)['rosbag2_bagfile_information']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    # every state the plant published, and the controller's answer to each
+    dropped = (max(0, status.states - counts.get('/state', 0))
+               + max(0, status.states - counts.get('/actuator_force', 0)))
+    size = sum(e.stat().st_size for e in os.scandir(bag) if e.name.endswith('.mcap'))
+    return status, dropped, size / status.wall_time, cpu / status.wall_time
+
+
 def sil_rate(steps: int, episodes: int, env, log_dir: str):
     from qc_bringup.processes import SetProcesses
     from qc_common.sil_client import SilClient
     from qc_common.spin import LockstepSpinner
 
     dt = 0.001
-    rates, memory = [], []
+    rates, memory = {'off': [], 'on': []}, []
+    dropped, written, recorder_cpu = [], [], []
     with SetProcesses(road={'profile': 'pothole'},
                       plant={'autostart': False, 'dt': dt, 'duration': steps * dt},
                       controller={'lqr_q_diag': [1000.0] * 4, 'lqr_r': 1e-4},
@@ -67,21 +114,28 @@ def sil_rate(steps: int, episodes: int, env, log_dir: str):
             client.wait_until_connected(30.0)
             for i in range(episodes):
                 status = client.run_episode(f'bench_{i}').status
-                rates.append(status.steps / status.wall_time)
+                rates['off'].append(status.steps / status.wall_time)
                 memory.append({n.name: rss_mib(n.process.pid) for n in nodes.nodes})
+                status, lost, bytes_per_s, cpu = _recorded_episode(
+                    client, spinner, f'bench_rec_{i}', env, log_dir)
+                recorder_cpu.append(cpu)
+                rates['on'].append(status.steps / status.wall_time)
+                dropped.append(lost)
+                written.append(bytes_per_s)
         finally:
             client.close()
             spinner.shutdown()
             node.destroy_node()
             rclpy.shutdown(context=context)
-    return rates, memory
+    return rates, memory, dropped, written, recorder_cpu
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--steps', type=int, default=10000, help='steps per SIL episode')
-    parser.add_argument('--episodes', type=int, default=3, help='SIL episodes')
+    parser.add_argument('--episodes', type=int, default=3,
+                        help='SIL episodes without, and as many with, the recorder')
     parser.add_argument('--round-trips', type=int, default=10000)
     parser.add_argument('--repeats', type=int, default=3, help='ping-pong runs per style')
     args = parser.parse_args()
@@ -101,13 +155,21 @@ def main():
         print(f'ping-pong {style:9s}: {ping[style]:7.0f} round trips/s '
               f'(median of {args.repeats}: {", ".join(f"{r:.0f}" for r in runs)})')
     start = time.monotonic()
-    rates, memory = sil_rate(args.steps, args.episodes, env, log_dir)
-    sil = statistics.median(rates)
-    print(f'SIL lock-step     : {sil:7.0f} steps/s (median of {len(rates)} episodes of '
-          f'{args.steps} steps: {", ".join(f"{r:.0f}" for r in rates)}; '
-          f'{time.monotonic() - start:.1f} s with start-up)')
+    rates, memory, dropped, written, recorder_cpu = sil_rate(args.steps, args.episodes, env,
+                                                             log_dir)
+    sil = statistics.median(rates['off'])
+    recorded = statistics.median(rates['on'])
+    for label, runs in (('SIL lock-step     ', rates['off']),
+                        ('SIL, recorder on  ', rates['on'])):
+        print(f'{label}: {statistics.median(runs):7.0f} steps/s (median of {len(runs)} episodes '
+              f'of {args.steps} steps: {", ".join(f"{r:.0f}" for r in runs)})')
+    print(f'({time.monotonic() - start:.1f} s with start-up; episodes alternate off, on)')
     print(f'ratio SIL / wait-set ping-pong: {sil / ping["waitset"]:.2f} (target >= 0.70)')
     print(f'ratio SIL / spinner ping-pong : {sil / ping["spinner"]:.2f}')
+    print(f'recorder cost: {100 * (1 - recorded / sil):.1f} % of the lock-step rate '
+          f'(target <= 10 %); dropped {sum(dropped)} messages (target 0; per episode '
+          f'{dropped}); wrote {statistics.median(written) / 1024:.0f} KiB/s (median); recorder '
+          f'used {100 * statistics.median(recorder_cpu):.0f} % of a core')
     for i, sample in enumerate(memory):
         print(f'RSS after episode {i + 1}: '
               + ', '.join(f'{name} {mib:.1f} MiB' for name, mib in sample.items()))

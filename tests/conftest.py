@@ -23,15 +23,21 @@ _project_environment()  # the test process's own clients use the nodes' DDS sett
 _DOMAINS = itertools.cycle(range(10 + os.getpid() % 40, 100))
 
 
-@pytest.fixture
-def ros_env(tmp_path):
-    """Environment for the processes of one test: its own domain, local discovery, logs."""
+def isolated_env(log_dir):
+    """Environment for processes of their own: a domain no other test uses at the same time,
+    local discovery, logs in ``log_dir``."""
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(next(_DOMAINS))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_LOG_DIR'] = str(tmp_path / 'ros_log')
+    env['ROS_LOG_DIR'] = str(log_dir)
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+@pytest.fixture
+def ros_env(tmp_path):
+    """Environment for the processes of one test: its own domain, local discovery, logs."""
+    return isolated_env(tmp_path / 'ros_log')
 
 
 @pytest.fixture

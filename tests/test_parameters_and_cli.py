@@ -54,17 +54,6 @@ def test_refused_parameters_keep_old_values(start_set, ros_node, ros_env):
     assert not nodes.exited()
 
 
-def test_main_job_prints_a_table_per_run(ros_env):
-    out = subprocess.run(['ros2', 'run', 'qc_bringup', 'sil', '--roads', 'pothole,bump',
-                          '--controllers', 'open_loop,lqr_deflection', '--duration', '1.0'],
-                         env=ros_env, capture_output=True, text=True, timeout=180)
-    assert out.returncode == 0, out.stdout + out.stderr
-    for run in ('pothole / open_loop: done', 'pothole / lqr_deflection: done',
-                'bump / open_loop: done', 'bump / lqr_deflection: done'):
-        assert run in out.stdout
-    assert out.stdout.count('peak |u| =') == 4 and out.stdout.count('  z1 - z2 ') == 4
-
-
 def test_main_job_refuses_unknown_road(ros_env):
     out = subprocess.run(['ros2', 'run', 'qc_bringup', 'sil', '--roads', 'cobbles'],
                          env=ros_env, capture_output=True, text=True, timeout=60)

@@ -14,6 +14,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ros2run</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -21,6 +21,7 @@ setup(
             'sil = qc_bringup.sil:main',
             'record = qc_bringup.record:main',
             'replay = qc_bringup.replay:main',
+            'report = qc_bringup.report:main',
         ],
     },
 )

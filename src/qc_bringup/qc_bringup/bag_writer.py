@@ -285,10 +285,12 @@ class BagWriter:
             {'offered_qos_profiles': qos, 'topic_type_hash': type_hash})
         self._topics[name] = _Topic(name, type_name, channel_id, qos, type_hash)
 
-    def write(self, topic, data, log_time_ns):
-        """Write one message's serialized bytes, unchanged, received at ``log_time_ns``."""
+    def write(self, topic, data, log_time_ns, publish_time_ns=None):
+        """Write one message's serialized bytes, unchanged, received at ``log_time_ns`` and
+        sent at ``publish_time_ns`` (default: when received), as rosbag2 Jazzy stores them."""
         entry = self._topics[topic]
-        self._writer.add_message(entry.channel_id, log_time_ns, data, log_time_ns,
+        publish_time_ns = log_time_ns if publish_time_ns is None else publish_time_ns
+        self._writer.add_message(entry.channel_id, log_time_ns, data, publish_time_ns,
                                  entry.count)
         entry.count += 1
         self.message_count += 1

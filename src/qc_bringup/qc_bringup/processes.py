@@ -4,6 +4,7 @@ from dataclasses import dataclass
 import os
 import signal
 import subprocess
+import time
 
 __all__ = ['NodeProcess', 'SetProcesses', 'ros_args', 'start_node']
 
@@ -54,6 +55,17 @@ class NodeProcess:
     def log(self) -> str:
         with open(self.log_path, encoding='utf-8', errors='replace') as f:
             return f.read()
+
+    def wait_for_output(self, text: str, timeout_sec: float) -> bool:
+        """Wait until ``text`` appears in the process's output; False on timeout or exit."""
+        deadline = time.monotonic() + timeout_sec
+        while time.monotonic() < deadline:
+            if text in self.log():
+                return True
+            if self.process.poll() is not None:
+                return text in self.log()
+            time.sleep(0.05)
+        return False
 
 
 def start_node(package: str, executable: str, args=(), log_path=os.devnull, env=None,

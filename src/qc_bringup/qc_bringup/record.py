@@ -7,9 +7,12 @@ Subscribes with ``raw=True`` (the CDR bytes are written unchanged) as soon as a 
 publisher (so its type and offered QoS are known), asking for what every publisher offers
 (reliable if all are, transient local if all are) with the lock-step streams' depth. Message
 receive times are the log (and publish) times. The node is spun by a LockstepSpinner with the
-subscriptions in its hot group, so it keeps up with the loop. SIGINT or SIGTERM: takes what is
-still queued, closes the MCAP file with its summary, writes ``metadata.yaml`` and exits 0. A bad
-argument exits 2 with one line on stderr.
+subscriptions in its hot group. Log and publish times are the middleware's receive and source
+timestamps of each message (with ``--use-sim-time``, the sim time it was taken at), so the
+recorder may take messages in batches: after taking any, it lets more gather for ``BATCH_SEC``
+rather than waking for each. SIGINT or SIGTERM: takes what is still queued, closes the MCAP file
+with its summary, writes ``metadata.yaml`` and exits 0. A bad argument exits 2 with one line on
+stderr.
 """
 
 import datetime
@@ -24,6 +27,7 @@ __all__ = ['main']
 
 PROG = 'record'
 MATCHED = 'All topics matched with their publishers'
+BATCH_SEC = 0.02  # well inside the lock-step streams' reader depth at any loop rate here
 
 
 def build_parser(prog=PROG):
@@ -111,11 +115,6 @@ class Recorder:
         node.create_timer(polling_interval_sec, self.discover)
         node.create_timer(min(0.25, writer.flush_period / 2), writer.flush_if_due)
 
-    def _now_ns(self):
-        if self.use_sim_time:
-            return self._clock.now().nanoseconds
-        return time.time_ns()
-
     def discover(self):
         """Subscribe to every wanted topic that now has a publisher."""
         known = dict(self.node.get_topic_names_and_types())
@@ -164,10 +163,13 @@ class Recorder:
         except BagWriterError as exc:
             self._warn_once(name, f'{name}: {exc}; not recorded')
             return
-        writer, now = self.writer, self._now_ns
+        writer, clock, sim_time = self.writer, self._clock, self.use_sim_time
 
-        def on_message(data, topic=name):
-            writer.write(topic, data, now())
+        def on_message(data, info, topic=name):
+            if sim_time:
+                writer.write(topic, data, clock.now().nanoseconds)
+            else:
+                writer.write(topic, data, info['received_timestamp'], info['source_timestamp'])
 
         self.subscriptions[name] = self.node.create_subscription(
             msg_type, name, on_message, _request_qos(endpoints),
@@ -251,7 +253,10 @@ def _run(args, custom, full_argv):
                             args.use_sim_time, args.polling_interval / 1000.0)
         node.get_logger().info(f'Recording to {writer.path}')
         while not stop:
+            taken = writer.message_count
             spinner.spin_some(0.05)
+            if writer.message_count != taken:
+                time.sleep(BATCH_SEC)
         # Take what is already queued before closing, until nothing comes for 0.2 s (max 3 s).
         deadline = time.monotonic() + 3.0
         quiet_since, last = time.monotonic(), writer.message_count

@@ -21,11 +21,13 @@ class ResponseMetrics:
     settling_time : float
         From the event until the signal stays within the band around its final value (NaN if
         it never settles within the record).
-    rise_time : float
+    rise_time_10_90 : float
         From 10 % to 90 % of the way from the initial to the final value (NaN where the signal
         returns to its initial value, e.g. after a bump).
+    rise_time_0_100 : float
+        From the event (0 %) until the signal first reaches its final value (NaN as above).
     final_value : float
-        The last sample, taken as the steady state.
+        The steady-state value: the last sample.
     """
 
     peak: float
@@ -33,7 +35,8 @@ class ResponseMetrics:
     trough: float
     trough_time: float
     settling_time: float
-    rise_time: float
+    rise_time_10_90: float
+    rise_time_0_100: float
     final_value: float
 
 
@@ -64,8 +67,8 @@ def response_metrics(t, y, onset: float = 0.0, band: float = 0.02,
     --------
     >>> t = np.linspace(0.0, 10.0, 10001)
     >>> m = response_metrics(t, 1.0 - np.exp(-t))
-    >>> round(m.rise_time, 3), round(m.settling_time, 3)
-    (2.197, 3.91)
+    >>> round(m.rise_time_10_90, 3), round(m.rise_time_0_100, 3), round(m.settling_time, 3)
+    (2.197, 10.0, 3.91)
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -79,7 +82,8 @@ def response_metrics(t, y, onset: float = 0.0, band: float = 0.02,
     i_trough = int(np.argmin(np.where(after, y, np.inf)))
     if not settles:
         return ResponseMetrics(float(y[i_peak]), float(t[i_peak] - onset), float(y[i_trough]),
-                               float(t[i_trough] - onset), math.nan, math.nan, math.nan)
+                               float(t[i_trough] - onset), math.nan, math.nan, math.nan,
+                               math.nan)
     initial, final = y[0], y[-1]
     step = final - initial
     excursion = np.abs(y - final).max()
@@ -95,12 +99,13 @@ def response_metrics(t, y, onset: float = 0.0, band: float = 0.02,
             settling = math.nan  # still outside the band at the end of the record
         else:
             settling = t[outside[-1] + 1] - onset
-    rise = math.nan
+    rise_10_90 = rise_0_100 = math.nan
     if step_like:
         rising = step > 0
         t10 = _crossing(t, y, initial + 0.1 * step, rising)
         t90 = _crossing(t, y, initial + 0.9 * step, rising)
-        rise = t90 - t10
+        rise_10_90 = t90 - t10
+        rise_0_100 = _crossing(t, y, final, rising) - onset
     return ResponseMetrics(float(y[i_peak]), float(t[i_peak] - onset), float(y[i_trough]),
-                           float(t[i_trough] - onset), float(settling), float(rise),
-                           float(final))
+                           float(t[i_trough] - onset), float(settling), float(rise_10_90),
+                           float(rise_0_100), float(final))

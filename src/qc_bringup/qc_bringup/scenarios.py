@@ -7,16 +7,10 @@ __all__ = ['CONTROLLERS', 'ROADS', 'ControllerCase', 'RoadCase']
 
 @dataclass(frozen=True)
 class RoadCase:
-    """A road, as ``road`` node parameters; ``onset`` [s] is when the wheel meets it;
-    ``settles`` is False for a road whose excitation never ends."""
+    """A road, as ``road`` node parameters."""
 
     name: str
     parameters: dict
-    settles: bool = True
-
-    @property
-    def onset(self) -> float:
-        return self.parameters['start_time']
 
 
 @dataclass(frozen=True)
@@ -35,7 +29,7 @@ ROADS = {
                               'start_time': 0.5}),
     # a 2 cm undulation at 1 Hz, near the body's natural frequency (1.15 Hz)
     'rough': RoadCase('rough', {'profile': 'rough', 'amplitude': 0.02, 'frequency': 1.0,
-                                'start_time': 0.5}, settles=False),
+                                'start_time': 0.5}),
 }
 
 _NO_DESIGN = {'lqr_q_diag': [0.0] * 4, 'lqr_r': 0.0}

@@ -1,28 +1,35 @@
 """``ros2 run qc_bringup sil``: the main job.
 
-Starts road, plant and controller as three ``ros2 run`` processes talking over DDS, runs the
-paper's three roads (pothole, speed bump, rough) with each controller (open loop, LQR on the
-absolute state, LQR on the deflection state), and prints a table of time-response figures per
-run. Roads and gains are switched between episodes through the nodes' parameter services,
-exactly as a user or the tuner would.
+Starts road, plant and controller as three ``ros2 run`` processes talking over DDS, and a
+recorder; runs the paper's three roads (pothole, speed bump, rough) with each controller (open
+loop, LQR on the absolute state, LQR on the deflection state); then writes the report of the
+recording and prints its tables and the paths of its plots. Roads and gains are switched between
+episodes through the nodes' parameter services, exactly as a user or the tuner would, and every
+node's parameters are published on ``episode_settings`` before each episode, so the bag
+(``recordings/<run name>/``) alone says how each episode was made.
 """
 
 import argparse
+import datetime
 import math
 import os
+import shlex
 import signal
 import sys
 import tempfile
 import time
 
-import numpy as np
-
-from qc_bringup.processes import SetProcesses
-from qc_bringup.response_metrics import response_metrics
+from qc_bringup.processes import SetProcesses, start_node
+from qc_bringup.record import MATCHED
+from qc_bringup.report import build_report
 from qc_bringup.scenarios import CONTROLLERS, ROADS
+from qc_common import topics
 from qc_plant.plant_node import DT_RANGE
 
-__all__ = ['format_run', 'main']
+__all__ = ['main']
+
+RECORDED_TOPICS = (topics.ROAD_PROFILE, topics.STATE, topics.ACTUATOR_FORCE,
+                   topics.EPISODE_STATUS, topics.EPISODE_SETTINGS)
 
 
 def _parse_args(argv):
@@ -40,7 +47,14 @@ def _parse_args(argv):
     parser.add_argument('--log-dir', default=None, help="where the nodes' output goes")
     parser.add_argument('--connect-timeout', type=float, default=30.0,
                         help='how long to wait for the nodes to connect [s]')
+    parser.add_argument('--run-name', default=None,
+                        help='name of the recording (default sil_YYYY_MM_DD-HH_MM_SS)')
+    parser.add_argument('--recordings', default='recordings',
+                        help='directory the recording goes into (default: recordings)')
     args = parser.parse_args(argv)
+    if args.run_name is not None and (not args.run_name or '/' in args.run_name
+                                      or args.run_name in ('.', '..')):
+        parser.error(f'--run-name {args.run_name!r} must be a plain directory name')
     for option, chosen, allowed in (('--roads', args.roads, ROADS),
                                     ('--controllers', args.controllers, CONTROLLERS)):
         unknown = [name for name in chosen.split(',') if name not in allowed]
@@ -55,43 +69,40 @@ def _parse_args(argv):
     return args
 
 
-def _figure(value, unit_scale=1.0):
-    return '—' if math.isnan(value) else f'{value * unit_scale:.4g}'
-
-
-def format_run(title, result, onset, settles=True) -> str:
-    """The table of one run: z1 and z1 - z2 figures and the peak force."""
-    t = result.time
-    z1, z2 = result.positions[:, 0], result.positions[:, 1]
-    lines = [title,
-             f'  {"signal":<12} {"peak":>10} {"t_peak":>8} {"trough":>10} {"t_trough":>8} '
-             f'{"settle2%":>8} {"rise":>8}',
-             f'  {"":<12} {"[mm]":>10} {"[s]":>8} {"[mm]":>10} {"[s]":>8} {"[s]":>8} {"[s]":>8}']
-    for name, values in (("z1", z1), ("z1 - z2", z1 - z2)):
-        m = response_metrics(t, values, onset, settles=settles)
-        lines.append(f'  {name:<12} {_figure(m.peak, 1e3):>10} {_figure(m.peak_time):>8} '
-                     f'{_figure(m.trough, 1e3):>10} {_figure(m.trough_time):>8} '
-                     f'{_figure(m.settling_time):>8} {_figure(m.rise_time):>8}')
-    force = np.nanmax(np.abs(result.force)) if result.force.size else math.nan
-    lines.append(f'  peak |u| = {_figure(force)} N; {result.status.steps} steps in '
-                 f'{result.status.wall_time:.2f} s wall '
-                 f'({result.status.steps / max(result.status.wall_time, 1e-9):.0f} steps/s)')
-    lines.append('  (times from the road event; rise 10-90 %, — where not defined)')
-    return '\n'.join(lines)
-
-
 def _interrupt(signum, frame):
     raise KeyboardInterrupt()
 
 
+def _episode_line(name, result, gains) -> str:
+    status = result.status
+    return (f'{name}: {status.outcome.value}, {status.steps} steps in {status.wall_time:.2f} s '
+            f'({status.steps / max(status.wall_time, 1e-9):.0f} steps/s), '
+            f'K = [{", ".join(f"{k:.5g}" for k in gains)}]')
+
+
+def _start_recorder(args, bag, log_dir, command_line):
+    names = [f'{args.namespace.rstrip("/")}/{name}' for name in RECORDED_TOPICS]
+    custom = [f'qc.sil.command_line={command_line}', f'qc.sil.roads={args.roads}',
+              f'qc.sil.controllers={args.controllers}', f'qc.sil.dt={args.dt}',
+              f'qc.sil.duration={args.duration}', f'qc.sil.namespace={args.namespace}']
+    return start_node('qc_bringup', 'record', [*names, '-o', bag, '--custom-data', *custom],
+                      os.path.join(log_dir, 'record.log'), name='record')
+
+
 def main(argv=None):
-    args = _parse_args(sys.argv[1:] if argv is None else argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = _parse_args(argv)
     signal.signal(signal.SIGTERM, _interrupt)  # stop the node processes on SIGTERM too
     from qc_common.node_main import check_environment
 
     error = check_environment()
     if error:
         print(f'sil: {error}', file=sys.stderr)
+        return 2
+    run_name = args.run_name or datetime.datetime.now().strftime('sil_%Y_%m_%d-%H_%M_%S')
+    bag = os.path.join(args.recordings, run_name)
+    if os.path.exists(bag):
+        print(f'sil: {bag} exists already; choose another --run-name', file=sys.stderr)
         return 2
     log_dir = args.log_dir or tempfile.mkdtemp(prefix='qc_sil_')
     os.makedirs(log_dir, exist_ok=True)
@@ -104,36 +115,57 @@ def main(argv=None):
     from qc_common.spin import LockstepSpinner
 
     started = time.monotonic()
+    command_line = shlex.join(['ros2', 'run', 'qc_bringup', 'sil', *argv])
     plant = {'autostart': False, 'duration': args.duration, 'dt': args.dt}
     nodes = SetProcesses(args.namespace, plant=plant, log_dir=log_dir)
-    client = spinner = node = None
+    recorder = client = spinner = node = None
     try:
         rclpy.init(args=[])
         node = rclpy.create_node('sil_runner')
         spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
-        client = SilClient(node, spinner, args.namespace)
+        client = SilClient(node, spinner, args.namespace, collect=False)
+        recorder = _start_recorder(args, bag, log_dir, command_line)
         try:
             client.wait_until_connected(args.connect_timeout)
         except SilError as exc:
             print(f'sil: {exc}; node output is in {log_dir} '
                   f'(exited: {nodes.exited() or "none"})', file=sys.stderr)
             return 1
+        deadline = time.monotonic() + args.connect_timeout
+        while MATCHED not in recorder.log() and time.monotonic() < deadline:
+            spinner.spin_some(0.05)  # the recorder must see the settings publisher matched
+        if MATCHED not in recorder.log():
+            print(f'sil: the recorder did not match every topic within {args.connect_timeout} '
+                  f's; its output is in {recorder.log_path}', file=sys.stderr)
+            return 1
         print(f'quarter-car SIL: road, plant, controller in {args.namespace} over DDS; '
-              f'dt {args.dt} s, {args.duration} s episodes; node logs in {log_dir}\n')
+              f'dt {args.dt} s, {args.duration} s episodes; recording to {bag}; node logs in '
+              f'{log_dir}\n')
         for road_name in args.roads.split(','):
-            road = ROADS[road_name]
-            client.set_parameters('road', road.parameters)
+            client.set_parameters('road', ROADS[road_name].parameters)
             for controller_name in args.controllers.split(','):
-                controller = CONTROLLERS[controller_name]
-                client.set_parameters('controller', controller.parameters)
-                gains = client.get_parameters('controller', ['gains'])['gains']
-                result = client.run_episode(f'{road_name}_{controller_name}')
-                title = (f'{road_name} / {controller_name}: {result.outcome.value}, '
-                         f'K = [{", ".join(f"{k:.5g}" for k in gains)}]')
-                print(format_run(title, result, road.onset, road.settles) + '\n', flush=True)
+                client.set_parameters('controller', CONTROLLERS[controller_name].parameters)
+                settings = client.node_settings()
+                name = f'{road_name}_{controller_name}'
+                client.announce_settings(name, settings, command_line=command_line,
+                                         road_case=road_name, controller_case=controller_name)
+                result = client.run_episode(name)
+                print(_episode_line(name, result, settings['controller']['gains']), flush=True)
+        # the recorder takes what is still queued, then closes the bag
+        if recorder.stop() != 0:
+            print(f'sil: the recorder failed; its output is in {recorder.log_path}',
+                  file=sys.stderr)
+            return 1
+        report = build_report([bag], os.path.join(bag, 'report'))
+        print('\n' + report.markdown)
+        print('plots:\n' + '\n'.join(f'  {path}' for path in report.plots))
+        print(f'report: {report.paths[0]}; bag: {bag}')
         print(f'done in {time.monotonic() - started:.1f} s')
         return 0
     except SilError as exc:
+        print(f'sil: {exc}', file=sys.stderr)
+        return 1
+    except ValueError as exc:  # the report could not read the bag
         print(f'sil: {exc}', file=sys.stderr)
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -144,6 +176,8 @@ def main(argv=None):
             if release:
                 release()
         rclpy.try_shutdown()
+        if recorder is not None:
+            recorder.stop()
         nodes.stop()
 
 

@@ -21,8 +21,8 @@ from dataclasses import asdict, dataclass
 import enum
 import json
 
-__all__ = ['EpisodeFinished', 'EpisodeStarted', 'Outcome', 'RoadRequest', 'parse_road_request',
-           'parse_status']
+__all__ = ['EpisodeFinished', 'EpisodeSettings', 'EpisodeStarted', 'Outcome', 'RoadRequest',
+           'parse_road_request', 'parse_settings', 'parse_status']
 
 
 class Outcome(enum.Enum):
@@ -125,3 +125,47 @@ def parse_road_request(text: str) -> RoadRequest:
     if not (request.dt_ns > 0 and request.until_step >= 0):
         raise ValueError(f'road request {text!r} needs dt_ns > 0 and until_step >= 0')
     return request
+
+
+@dataclass(frozen=True)
+class EpisodeSettings:
+    """How an episode was set up: every parameter of each node, as whoever ran it read them just
+    before the start. Sent on ``episode_settings`` (``std_msgs/msg/String``, JSON, transient
+    local) so a bag alone says how each of its episodes was made::
+
+        {"episode": "pothole_lqr_absolute", "namespace": "/sil",
+         "nodes": {"road": {"profile": "pothole", ...}, "plant": {"vehicle": "table1", ...},
+                   "controller": {"gains": [291.6, ...], ...}},
+         "extra": {"seed": 7}}
+
+    ``extra`` holds what the runner adds (a tuner's seed and iteration, a command line).
+    """
+
+    episode: str
+    namespace: str
+    nodes: dict
+    extra: dict
+
+    def to_json(self) -> str:
+        def plain(value):  # parameter arrays come as array.array or numpy arrays
+            if isinstance(value, (str, bool, int, float)) or value is None:
+                return value
+            return [plain(v) for v in value]
+
+        nodes = {node: {name: plain(value) for name, value in params.items()}
+                 for node, params in self.nodes.items()}
+        return json.dumps({'episode': self.episode, 'namespace': self.namespace,
+                           'nodes': nodes, 'extra': self.extra})
+
+
+def parse_settings(text: str) -> EpisodeSettings:
+    """Parse an ``episode_settings`` payload; ValueError if it is not one."""
+    try:
+        fields = json.loads(text)
+        settings = EpisodeSettings(str(fields['episode']), str(fields.get('namespace', '')),
+                                   dict(fields['nodes']), dict(fields.get('extra', {})))
+        if not all(isinstance(params, dict) for params in settings.nodes.values()):
+            raise ValueError('every node\'s settings must be an object')
+    except (TypeError, KeyError, ValueError, AttributeError) as exc:
+        raise ValueError(f'malformed episode settings {text[:200]!r}: {exc}') from None
+    return settings

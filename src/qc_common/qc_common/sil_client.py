@@ -20,8 +20,8 @@ from std_msgs.msg import String
 
 from qc_common import topics
 from qc_common.cdr import decode_expected, decode_joint_state, read_stamp_ns
-from qc_common.episode import EpisodeFinished, Outcome, parse_status
-from qc_common.qos import EPISODE_QOS, STREAM_QOS
+from qc_common.episode import EpisodeFinished, EpisodeSettings, Outcome, parse_status
+from qc_common.qos import EPISODE_QOS, SETTINGS_QOS, STREAM_QOS
 
 __all__ = ['EpisodeResult', 'SilClient', 'SilError']
 
@@ -91,6 +91,8 @@ class SilClient:
                                                 EPISODE_QOS)
         self._stop_pub = node.create_publisher(String, prefix + topics.STOP_EPISODE,
                                                EPISODE_QOS)
+        self._settings_pub = node.create_publisher(String, prefix + topics.EPISODE_SETTINGS,
+                                                   SETTINGS_QOS)
         self._params = {name: AsyncParameterClient(node, prefix + name) for name in NODE_NAMES}
         self._names = (f'{node.get_name()}_{i}' for i in itertools.count(1))
 
@@ -161,6 +163,21 @@ class SilClient:
         return {name: Parameter.from_parameter_msg(ParameterMsg(name=name, value=value)).value
                 for name, value in zip(names, values)}
 
+    def node_settings(self, timeout_sec: float = 10.0) -> dict:
+        """Every parameter of road, plant and controller now: ``{node: {name: value}}``."""
+        settings = {}
+        for node_name in NODE_NAMES:
+            listed = self._call(node_name, lambda c: c.list_parameters(), timeout_sec)
+            settings[node_name] = self.get_parameters(node_name, sorted(listed.result.names),
+                                                      timeout_sec)
+        return settings
+
+    def announce_settings(self, episode: str, settings: dict, **extra) -> None:
+        """Publish how episode ``episode`` is set up (``node_settings()``, plus ``extra``) on
+        ``episode_settings``, for recorders; call it before ``start_episode``."""
+        self._settings_pub.publish(String(data=EpisodeSettings(
+            episode, self.namespace or '/', settings, extra).to_json()))
+
     def run_episode(self, name: str = '', timeout_sec: float = 120.0) -> EpisodeResult:
         """Start an episode, wait for its end and every state of it; return what was received.
 
@@ -220,3 +237,4 @@ class SilClient:
             self.node.destroy_subscription(entity)
         self.node.destroy_publisher(self._start_pub)
         self.node.destroy_publisher(self._stop_pub)
+        self.node.destroy_publisher(self._settings_pub)

@@ -19,6 +19,7 @@ import time
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
 
 __all__ = ['LockstepSpinner']
 
@@ -143,12 +144,16 @@ class LockstepSpinner:
     @staticmethod
     def _drain(sub) -> int:
         take, msg_type, callback = sub.handle.take_message, sub.msg_type, sub.callback
+        with_info = sub._callback_type is Subscription.CallbackType.WithMessageInfo
         taken = 0
         while True:
             message = take(msg_type, True)
             if message is None:
                 return taken
-            callback(message[0])
+            if with_info:  # (data, MessageInfo), as rclpy's executor calls such callbacks
+                callback(*message)
+            else:
+                callback(message[0])
             taken += 1
 
     def _serve_others(self, count):

@@ -16,6 +16,8 @@ START_EPISODE = 'start_episode'
 STOP_EPISODE = 'stop_episode'
 EPISODE_STATUS = 'episode_status'
 ROAD_REQUEST = 'road_request'
+# JSON of every node's parameters for an episode, from whoever runs it (main job, tuner)
+EPISODE_SETTINGS = 'episode_settings'
 CLOCK = '/clock'
 
 ROAD_NAMES = ('road',)

@@ -13,11 +13,11 @@ from qc_common.cdr import all_finite, decode_expected, encode_time
 from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, RoadRequest
 from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
 from qc_common.params import accept, check_choice, declare, parameter_values, refuse
-from qc_common.qos import EPISODE_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
+from qc_common.qos import EPISODE_QOS, STATUS_PUBLISHER_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from qc_plant.discretize import discretize
 from qc_plant.lockstep import LockstepEpisode
 from qc_plant.model import quarter_car
-from qc_plant.vehicle import PHYSICAL_FIELDS, PRESETS, VehicleParameters, vehicle_preset
+from qc_plant.vehicle import PHYSICAL_FIELDS, PRESETS, VehicleParameters, vehicle_from_parameters
 
 _PHYSICAL_DESCRIPTIONS = {
     'sprung_mass': 'M1, body mass on this wheel [kg]',
@@ -49,8 +49,7 @@ def settings_from(values: dict) -> PlantSettings:
     reason = check_choice('vehicle', values['vehicle'], sorted(PRESETS))
     if reason:
         raise ValueError(reason)
-    overrides = {name: values[name] for name in PHYSICAL_FIELDS if values[name] >= 0.0}
-    vehicle = vehicle_preset(values['vehicle']).with_overrides(**overrides)
+    vehicle = vehicle_from_parameters(values)
     dt_ns = round(values['dt'] * 1e9)
     if abs(dt_ns - values['dt'] * 1e9) > 1e-3:
         raise ValueError(f"dt = {values['dt']!r} s must be a whole number of nanoseconds")
@@ -105,7 +104,8 @@ class PlantNode(Node):
         self._state_pub = self.create_publisher(
             topics.JOINT_STATE_TYPE, topics.STATE, STREAM_PUBLISHER_QOS)
         self._clock_pub = self.create_publisher(topics.CLOCK_TYPE, topics.CLOCK, STREAM_QOS)
-        self._status_pub = self.create_publisher(String, topics.EPISODE_STATUS, EPISODE_QOS)
+        self._status_pub = self.create_publisher(String, topics.EPISODE_STATUS,
+                                                 STATUS_PUBLISHER_QOS)
         self._road_request_pub = self.create_publisher(String, topics.ROAD_REQUEST, EPISODE_QOS)
         self._force_sub = self.create_subscription(
             topics.JOINT_STATE_TYPE, topics.ACTUATOR_FORCE, self._on_force, STREAM_QOS,

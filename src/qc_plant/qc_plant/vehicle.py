@@ -5,7 +5,8 @@ import math
 
 from qc_common.choices import not_allowed
 
-__all__ = ['PRESETS', 'PHYSICAL_FIELDS', 'VehicleParameters', 'vehicle_preset']
+__all__ = ['PRESETS', 'PHYSICAL_FIELDS', 'VehicleParameters', 'vehicle_from_parameters',
+           'vehicle_preset']
 
 
 @dataclass(frozen=True)
@@ -82,3 +83,11 @@ def vehicle_preset(name: str) -> VehicleParameters:
         return PRESETS[name]
     except KeyError:
         raise ValueError(not_allowed('vehicle', name, sorted(PRESETS))) from None
+
+
+def vehicle_from_parameters(values: dict) -> VehicleParameters:
+    """The car the plant's parameters describe: preset ``values['vehicle']`` with every physical
+    value that is >= 0 (negative means "keep the preset's"); ValueError names what is wrong."""
+    overrides = {name: float(values[name]) for name in PHYSICAL_FIELDS
+                 if name in values and values[name] >= 0.0}
+    return vehicle_preset(values['vehicle']).with_overrides(**overrides)

@@ -51,6 +51,17 @@ class RoadProfile:
         if self.frequency < 0:
             raise ValueError(f'frequency = {self.frequency!r} Hz must be >= 0')
 
+    @property
+    def settles(self) -> bool:
+        """False for a road whose excitation never ends (``rough``): a response to it has no
+        final value, settling or rise time."""
+        return self.profile != 'rough'
+
+    @classmethod
+    def from_parameters(cls, values: dict) -> 'RoadProfile':
+        """The profile of a ``road`` node's parameter values (other keys are ignored)."""
+        return cls(**{name: values[name] for name in cls.__dataclass_fields__ if name in values})
+
     def sample(self, t):
         """Road height [m] and its rate [m/s] at time(s) ``t`` [s].
 

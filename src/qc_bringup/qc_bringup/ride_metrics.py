@@ -1,0 +1,139 @@
+"""Ride comfort and road holding of a quarter-car run: ISO 2631-1 weighted acceleration, VDV,
+suspension travel and dynamic tyre load (ROS-free).
+
+Written here because no well-kept Python library implements the ISO 2631-1 weighting filters;
+the weighting's analogue transfer function is discretised by scipy (first-order hold), so it is
+exact for an acceleration that varies linearly between samples.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from scipy import signal
+
+__all__ = ['RideMetrics', 'STANDARD_GRAVITY', 'body_acceleration', 'dynamic_tire_load',
+           'peak_force', 'ride_metrics', 'vibration_dose_value', 'wk_transfer_function',
+           'wk_weighted']
+
+STANDARD_GRAVITY = 9.80665  # [m/s^2]
+
+# ISO 2631-1:1997 Annex A, Table A.2, weighting Wk (vertical whole-body vibration, seated):
+# band limits f1, f2 [Hz] (Q = 1/sqrt 2), a-v transition f3, f4, Q4, upward step f5, Q5, f6, Q6.
+_WK = dict(f1=0.4, f2=100.0, f3=12.5, f4=12.5, q4=0.63, f5=2.37, q5=0.91, f6=3.35, q6=0.91)
+
+
+def wk_transfer_function():
+    """``(num, den)``: polynomial coefficients in s (highest power first) of ISO 2631-1's Wk,
+    the product of the band limitation (high- and low-pass), the acceleration-velocity
+    transition and the upward step."""
+    w = {k: 2.0 * math.pi * v for k, v in _WK.items() if k.startswith('f')}
+    q1 = 1.0 / math.sqrt(2.0)
+    high_pass = ([1.0, 0.0, 0.0], [1.0, w['f1'] / q1, w['f1'] ** 2])
+    low_pass = ([w['f2'] ** 2], [1.0, w['f2'] / q1, w['f2'] ** 2])
+    transition = ([w['f4'] ** 2 / w['f3'], w['f4'] ** 2],
+                  [1.0, w['f4'] / _WK['q4'], w['f4'] ** 2])
+    upward_step = ([1.0, w['f5'] / _WK['q5'], w['f5'] ** 2],
+                   [1.0, w['f6'] / _WK['q6'], w['f6'] ** 2])
+    num, den = np.array([1.0]), np.array([1.0])
+    for b, a in (high_pass, low_pass, transition, upward_step):
+        num, den = np.polymul(num, b), np.polymul(den, a)
+    return num, den
+
+
+def wk_weighted(acceleration, dt: float) -> np.ndarray:
+    """The Wk-weighted acceleration [m/s^2] of ``acceleration`` sampled every ``dt`` [s],
+    filtered from rest."""
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f'dt = {dt!r} s must be a finite number > 0')
+    num, den = wk_transfer_function()
+    num_d, den_d, _ = signal.cont2discrete((num, den), dt, method='foh')
+    return signal.lfilter(np.ravel(num_d), den_d, np.asarray(acceleration, dtype=float))
+
+
+def vibration_dose_value(weighted_acceleration, dt: float) -> float:
+    """VDV [m/s^1.75]: the fourth root of the time integral of the weighted acceleration's
+    fourth power (ISO 2631-1, 6.3.2)."""
+    a = np.asarray(weighted_acceleration, dtype=float)
+    return float((np.sum(a ** 4) * dt) ** 0.25)
+
+
+def body_acceleration(vehicle, positions, velocities, force) -> np.ndarray:
+    """z1'' [m/s^2] at each sample, from eq. 4 with the force applied from that sample on."""
+    p, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
+    travel, travel_rate = p[:, 0] - p[:, 1], v[:, 0] - v[:, 1]
+    return (-vehicle.suspension_stiffness * travel - vehicle.suspension_damping * travel_rate
+            + np.asarray(force, dtype=float)) / vehicle.sprung_mass
+
+
+def dynamic_tire_load(vehicle, positions, velocities) -> np.ndarray:
+    """The tyre's force on the road beyond the static load [N] (positive: pressing harder),
+    ``-(k2 (z2 - zr) + b2 (z2' - zr'))`` at each sample."""
+    p, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
+    return -(vehicle.tire_stiffness * (p[:, 1] - p[:, 2])
+             + vehicle.tire_damping * (v[:, 1] - v[:, 2]))
+
+
+def peak_force(force) -> float:
+    """Largest |u| [N] of the known (finite) forces; NaN if none is known."""
+    force = np.asarray(force, dtype=float)
+    known = force[np.isfinite(force)]
+    return float(np.max(np.abs(known))) if known.size else math.nan
+
+
+def _rms(values) -> float:
+    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else math.nan
+
+
+@dataclass(frozen=True)
+class RideMetrics:
+    """Ride figures of one run, over the whole record.
+
+    Attributes
+    ----------
+    rms_body_acceleration : float
+        RMS of z1'' [m/s^2].
+    rms_weighted_acceleration : float
+        RMS of the ISO 2631-1 Wk-weighted z1'' [m/s^2].
+    vdv : float
+        Vibration dose value of the Wk-weighted z1'' [m/s^1.75].
+    rms_suspension_travel : float
+        RMS of z1 - z2 [m].
+    rms_dynamic_tire_load : float
+        RMS of the dynamic tyre load [N].
+    dynamic_tire_load_share : float
+        That RMS over the static tyre load (M1 + M2) g.
+    peak_force : float
+        Largest |u| [N] (NaN if no force was recorded).
+    """
+
+    rms_body_acceleration: float
+    rms_weighted_acceleration: float
+    vdv: float
+    rms_suspension_travel: float
+    rms_dynamic_tire_load: float
+    dynamic_tire_load_share: float
+    peak_force: float
+
+
+def ride_metrics(vehicle, dt: float, positions, velocities, force) -> RideMetrics:
+    """Ride figures of a run sampled every ``dt`` [s] on ``vehicle`` (VehicleParameters).
+
+    ``positions``, ``velocities``: ``(n, 3)`` arrays of z1, z2, zr and their rates; ``force``:
+    ``(n,)`` actuator force [N], NaN where not known (taken as 0 for the acceleration).
+    """
+    force = np.asarray(force, dtype=float)
+    known = np.isfinite(force)
+    acceleration = body_acceleration(vehicle, positions, velocities, np.where(known, force, 0.0))
+    weighted = wk_weighted(acceleration, dt)
+    tire_load = dynamic_tire_load(vehicle, positions, velocities)
+    static_load = (vehicle.sprung_mass + vehicle.unsprung_mass) * STANDARD_GRAVITY
+    p = np.asarray(positions, dtype=float)
+    return RideMetrics(
+        rms_body_acceleration=_rms(acceleration),
+        rms_weighted_acceleration=_rms(weighted),
+        vdv=vibration_dose_value(weighted, dt),
+        rms_suspension_travel=_rms(p[:, 0] - p[:, 1]),
+        rms_dynamic_tire_load=_rms(tire_load),
+        dynamic_tire_load_share=_rms(tire_load) / static_load,
+        peak_force=peak_force(force))
