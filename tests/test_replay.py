@@ -286,3 +286,36 @@ def test_info_of_a_missing_bag_is_one_line(ros_env, tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0
     assert proc.stderr.strip().splitlines() == [f"bag '{tmp_path / 'nope'}': does not exist"]
+
+
+def test_replayed_states_drive_a_live_controller_to_the_recorded_forces(start_set, start_node,
+                                                                         ros_node, tmp_path):
+    from sensor_msgs.msg import JointState
+
+    from qc_bringup.processes import ros_args
+    from qc_common.cdr import read_stamp_ns
+    from qc_common.qos import STREAM_PUBLISHER_QOS
+
+    bag = tmp_path / 'paced'
+    record_paced_episode(start_set, start_node, ros_node, bag)  # and stops that node set
+    meta = load_metadata(bag)
+    messages = read_mcap_directly(bag / meta['relative_file_paths'][0])
+    states = [d for t, _, _, d in messages if t == '/state']
+    recorded = {read_stamp_ns(d): d for t, _, _, d in messages if t == '/actuator_force'}
+    assert len(recorded) > 900
+
+    # a fresh controller with the recorded gains, fed only the recorded states
+    start_node('qc_controller', 'controller', ros_args(parameters={'gains': LQR_K}))
+    node, spinner = ros_node
+    # transient local: a force published before this reader is matched is still delivered
+    forces = node.create_subscription(JointState, '/actuator_force', lambda _: None,
+                                      STREAM_PUBLISHER_QOS, raw=True)
+    assert spinner.spin_until(lambda: forces.get_publisher_count() >= 1, 20.0)
+    player = start_node('qc_bringup', 'replay', [str(bag), '--topics', '/state',
+                                                 '--wait-for-subscribers', '20'])
+    received = collect({'/actuator_force': forces}, player)
+    assert player.process.wait(timeout=30) == 0, player.log()
+    assert len(received) == len(states)  # one answer to every state
+    live = {read_stamp_ns(d): d for _, _, d, _ in received}
+    assert set(live) == set(recorded)
+    assert all(live[stamp] == recorded[stamp] for stamp in recorded)  # byte for byte

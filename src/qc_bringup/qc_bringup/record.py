@@ -108,6 +108,7 @@ class Recorder:
         self.include_hidden = include_hidden
         self.use_sim_time = use_sim_time
         self.subscriptions = {}
+        self._pending = []  # (log time, publish time, topic, data) taken, not yet written
         self._warned = set()
         self._matched = False
         self._clock = node.get_clock()
@@ -163,18 +164,30 @@ class Recorder:
         except BagWriterError as exc:
             self._warn_once(name, f'{name}: {exc}; not recorded')
             return
-        writer, clock, sim_time = self.writer, self._clock, self.use_sim_time
+        pending, clock, sim_time = self._pending, self._clock, self.use_sim_time
 
         def on_message(data, info, topic=name):
             if sim_time:
-                writer.write(topic, data, clock.now().nanoseconds)
+                now = clock.now().nanoseconds
+                pending.append((now, now, topic, data))
             else:
-                writer.write(topic, data, info['received_timestamp'], info['source_timestamp'])
+                pending.append((info['received_timestamp'], info['source_timestamp'], topic,
+                                data))
 
         self.subscriptions[name] = self.node.create_subscription(
             msg_type, name, on_message, _request_qos(endpoints),
             callback_group=self.spinner.hot_group, raw=True)
         self.node.get_logger().info(f'Subscribed to topic {name}')
+
+    def take(self, timeout_sec) -> int:
+        """Take what has arrived (waiting up to ``timeout_sec`` for something) and write it in
+        order of arrival (a batch holds several topics); return how many were written."""
+        self.spinner.spin_some(timeout_sec)
+        batch = sorted(self._pending, key=lambda m: m[0])
+        self._pending.clear()
+        for log_time, publish_time, topic, data in batch:
+            self.writer.write(topic, data, log_time, publish_time)
+        return len(batch)
 
 
 def _parse_custom(pairs):
@@ -253,17 +266,14 @@ def _run(args, custom, full_argv):
                             args.use_sim_time, args.polling_interval / 1000.0)
         node.get_logger().info(f'Recording to {writer.path}')
         while not stop:
-            taken = writer.message_count
-            spinner.spin_some(0.05)
-            if writer.message_count != taken:
+            if recorder.take(0.05):
                 time.sleep(BATCH_SEC)
         # Take what is already queued before closing, until nothing comes for 0.2 s (max 3 s).
         deadline = time.monotonic() + 3.0
-        quiet_since, last = time.monotonic(), writer.message_count
+        quiet_since = time.monotonic()
         while time.monotonic() < deadline and time.monotonic() - quiet_since < 0.2:
-            spinner.spin_some(0.02)
-            if writer.message_count != last:
-                quiet_since, last = time.monotonic(), writer.message_count
+            if recorder.take(0.02):
+                quiet_since = time.monotonic()
         del recorder
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
