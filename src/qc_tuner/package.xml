@@ -12,6 +12,7 @@
   <exec_depend>qc_road</exec_depend>
   <exec_depend>qc_controller</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
