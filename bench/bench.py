@@ -71,9 +71,7 @@ def _recorded_episode(client, spinner, name, env, log_dir):
     recorder = start_node('qc_bringup', 'record', [*RECORDED, '-o', bag],
                           os.path.join(log_dir, f'record_{name}.log'), env)
     try:
-        deadline = time.monotonic() + 30.0
-        while MATCHED not in recorder.log() and time.monotonic() < deadline:
-            spinner.spin_some(0.05)
+        recorder.wait_for_output(MATCHED, 30.0, spinner.spin_some)
         cpu_before = cpu_seconds(recorder.process.pid)
         status = client.run_episode(name).status
         cpu = cpu_seconds(recorder.process.pid) - cpu_before

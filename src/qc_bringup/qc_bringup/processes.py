@@ -56,15 +56,17 @@ class NodeProcess:
         with open(self.log_path, encoding='utf-8', errors='replace') as f:
             return f.read()
 
-    def wait_for_output(self, text: str, timeout_sec: float) -> bool:
-        """Wait until ``text`` appears in the process's output; False on timeout or exit."""
+    def wait_for_output(self, text: str, timeout_sec: float, pause=time.sleep) -> bool:
+        """Wait until ``text`` appears in the process's output; False on timeout or exit.
+        ``pause(seconds)`` is called between looks (e.g. a spinner's ``spin_some``, so the
+        caller's node keeps being served meanwhile)."""
         deadline = time.monotonic() + timeout_sec
         while time.monotonic() < deadline:
             if text in self.log():
                 return True
             if self.process.poll() is not None:
                 return text in self.log()
-            time.sleep(0.05)
+            pause(0.05)
         return False
 
 

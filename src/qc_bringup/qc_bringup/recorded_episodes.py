@@ -101,20 +101,6 @@ class RecordedEpisode:
             return self.started.dt
         return float(self.time[1] - self.time[0]) if self.time.size > 1 else math.nan
 
-    def describe(self) -> str:
-        """One line: episode, outcome, road and controller as recorded."""
-        parts = [self.name]
-        if self.finished is not None:
-            parts.append(self.finished.outcome.value)
-        road = self.road
-        if road is not None:
-            parts.append(describe_road(road))
-        gains = self.gains
-        if gains is not None:
-            parts.append(f'{self.state_convention.value} K = '
-                         f'[{", ".join(f"{k:.4g}" for k in gains)}]')
-        return ', '.join(parts)
-
 
 def describe_road(road: RoadProfile) -> str:
     """The road in a few words, e.g. ``pothole 0.1 m at 0.5 s``."""
@@ -157,22 +143,27 @@ def _segments(messages):
     return segments
 
 
-def _strings(bag, topic):
-    """The ``data`` of every std_msgs/String message on ``topic``, in order."""
-    info = bag.topics.get(topic)
-    if info is None or info.type != _STRING_TYPE:
-        return []
+def _set_topics(bag, namespace):
+    """The names of a set's topics that the bag holds with the expected types."""
+    wanted = {_STATE: 'sensor_msgs/msg/JointState', _FORCE: 'sensor_msgs/msg/JointState',
+              _STATUS: _STRING_TYPE, _SETTINGS: _STRING_TYPE}
+    return [_topic(namespace, name) for name, type_name in wanted.items()
+            if getattr(bag.topics.get(_topic(namespace, name)), 'type', None) == type_name]
+
+
+def _strings(messages):
+    """The ``data`` of std_msgs/String CDR messages, in order."""
     texts = []
-    for _, _, _, data in bag.messages(topics=[topic]):
+    for data in messages:
         # CDR string: 4-byte encapsulation, uint32 length (with the NUL), bytes
         length = int.from_bytes(data[4:8], 'little' if data[1] == 1 else 'big')
         texts.append(bytes(data[8:8 + length - 1]).decode('utf-8', errors='replace'))
     return texts
 
 
-def _joint_states(bag, topic):
+def _joint_states(messages):
     decoded = []
-    for _, _, _, data in bag.messages(topics=[topic]):
+    for data in messages:
         try:
             message = decode_joint_state(data)
         except ValueError:
@@ -181,17 +172,21 @@ def _joint_states(bag, topic):
     return decoded
 
 
-def _set_episodes(bag, namespace):
-    state_segments = _segments(_joint_states(bag, _topic(namespace, _STATE)))
-    force_segments = _segments(_joint_states(bag, _topic(namespace, _FORCE)))
+def _set_episodes(bag, namespace, by_topic):
+    """The episodes of the set in ``namespace``; ``by_topic``: {topic: [CDR bytes]}."""
+    def messages(name):
+        return by_topic.get(_topic(namespace, name), [])
+
+    state_segments = _segments(_joint_states(messages(_STATE)))
+    force_segments = _segments(_joint_states(messages(_FORCE)))
     statuses = []
-    for text in _strings(bag, _topic(namespace, _STATUS)):
+    for text in _strings(messages(_STATUS)):
         try:
             statuses.append(parse_status(text))
         except ValueError:
             pass
     settings = {}
-    for text in _strings(bag, _topic(namespace, _SETTINGS)):
+    for text in _strings(messages(_SETTINGS)):
         try:
             parsed = parse_settings(text)
         except ValueError:
@@ -231,4 +226,9 @@ def read_episodes(path) -> list:
     if not namespaces:
         raise ValueError(f"bag '{path}' has no sensor_msgs/msg/JointState 'state' topic; "
                          f'its topics: {", ".join(bag.topics) or "none"}')
-    return [episode for namespace in namespaces for episode in _set_episodes(bag, namespace)]
+    by_topic = {}  # one pass over the bag for every set's topics
+    wanted = [topic for namespace in namespaces for topic in _set_topics(bag, namespace)]
+    for topic, _, _, data in bag.messages(topics=wanted):
+        by_topic.setdefault(topic, []).append(data)
+    return [episode for namespace in namespaces
+            for episode in _set_episodes(bag, namespace, by_topic)]

@@ -131,10 +131,8 @@ def main(argv=None):
             print(f'sil: {exc}; node output is in {log_dir} '
                   f'(exited: {nodes.exited() or "none"})', file=sys.stderr)
             return 1
-        deadline = time.monotonic() + args.connect_timeout
-        while MATCHED not in recorder.log() and time.monotonic() < deadline:
-            spinner.spin_some(0.05)  # the recorder must see the settings publisher matched
-        if MATCHED not in recorder.log():
+        # spinning meanwhile: the recorder must see the settings publisher matched
+        if not recorder.wait_for_output(MATCHED, args.connect_timeout, spinner.spin_some):
             print(f'sil: the recorder did not match every topic within {args.connect_timeout} '
                   f's; its output is in {recorder.log_path}', file=sys.stderr)
             return 1
