@@ -64,14 +64,13 @@ def _recorded_episode(client, spinner, name, env, log_dir):
     """Run one episode with a recorder on; (status, dropped, bytes/s written)."""
     import yaml
 
-    from qc_bringup.processes import start_node
-    from qc_bringup.record import MATCHED
+    from qc_common.processes import RECORDER_READY, start_node
 
     bag = os.path.join(log_dir, f'bag_{name}')
     recorder = start_node('qc_bringup', 'record', [*RECORDED, '-o', bag],
                           os.path.join(log_dir, f'record_{name}.log'), env)
     try:
-        recorder.wait_for_output(MATCHED, 30.0, spinner.spin_some)
+        recorder.wait_for_output(RECORDER_READY, 30.0, spinner.spin_some)
         cpu_before = cpu_seconds(recorder.process.pid)
         status = client.run_episode(name).status
         cpu = cpu_seconds(recorder.process.pid) - cpu_before
@@ -91,7 +90,7 @@ def _recorded_episode(client, spinner, name, env, log_dir):
 
 
 def sil_rate(steps: int, episodes: int, env, log_dir: str):
-    from qc_bringup.processes import SetProcesses
+    from qc_common.processes import SetProcesses
     from qc_common.sil_client import SilClient
     from qc_common.spin import LockstepSpinner
 

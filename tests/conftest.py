@@ -60,7 +60,7 @@ def ros_node(ros_env):
 @pytest.fixture
 def start_set(ros_env, tmp_path):
     """Start road, plant and controller of a namespace with ``ros2 run``; all stopped after."""
-    from qc_bringup.processes import SetProcesses
+    from qc_common.processes import SetProcesses
 
     started = []
 
@@ -78,7 +78,7 @@ def start_set(ros_env, tmp_path):
 @pytest.fixture
 def start_node(ros_env, tmp_path):
     """Start one executable with ``ros2 run``; stopped after the test."""
-    from qc_bringup import processes
+    from qc_common import processes
 
     started = []
 

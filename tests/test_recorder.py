@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from qc_bringup.record import MATCHED
+from qc_common.processes import RECORDER_READY
 from qc_common.sil_client import SilClient
 
 DT = 0.001
@@ -30,7 +30,7 @@ def wait_recorder_subscribed(spinner, node, topics, recorder, timeout=20.0):
     def subscribed():
         return all(any(info.node_name == 'rosbag2_recorder'
                        for info in node.get_subscriptions_info_by_topic(topic))
-                   for topic in topics) and MATCHED in recorder.log()
+                   for topic in topics) and RECORDER_READY in recorder.log()
     assert spinner.spin_until(subscribed, timeout), 'recorder did not subscribe to ' + str(topics)
 
 

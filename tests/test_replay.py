@@ -292,8 +292,8 @@ def test_replayed_states_drive_a_live_controller_to_the_recorded_forces(start_se
                                                                          ros_node, tmp_path):
     from sensor_msgs.msg import JointState
 
-    from qc_bringup.processes import ros_args
     from qc_common.cdr import read_stamp_ns
+    from qc_common.processes import ros_args
     from qc_common.qos import STREAM_PUBLISHER_QOS
 
     bag = tmp_path / 'paced'

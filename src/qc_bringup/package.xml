@@ -11,6 +11,7 @@
   <exec_depend>qc_road</exec_depend>
   <exec_depend>qc_plant</exec_depend>
   <exec_depend>qc_controller</exec_depend>
+  <exec_depend>qc_tuner</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ros2run</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -22,11 +22,11 @@ import sys
 import time
 
 from qc_bringup.bag_cli import ArgumentParser, init_ros, message_class, shutdown_ros
+from qc_common.processes import RECORDER_READY
 
 __all__ = ['main']
 
 PROG = 'record'
-MATCHED = 'All topics matched with their publishers'
 BATCH_SEC = 0.02  # well inside the lock-step streams' reader depth at any loop rate here
 
 
@@ -54,7 +54,43 @@ def build_parser(prog=PROG):
                         help='MCAP chunk compression (default zstd).')
     parser.add_argument('--flush-period', type=float, default=0.5, metavar='SEC',
                         help='End the MCAP chunk at least this often (default 0.5 s).')
+    parser.add_argument('--qos-profile-overrides-path', default=None, metavar='FILE',
+                        help='YAML of the QoS to ask for per topic, as rosbag2 takes it '
+                             '({topic: {durability: volatile, ...}}).')
     return parser
+
+
+_QOS_CHOICES = {'history': ('keep_last', 'keep_all'),
+                'reliability': ('reliable', 'best_effort'),
+                'durability': ('volatile', 'transient_local')}
+
+
+def load_qos_overrides(path) -> dict:
+    """``{topic: {policy: value}}`` from a rosbag2 QoS overrides file; ValueError naming what
+    is wrong."""
+    import yaml
+
+    try:
+        with open(path, encoding='utf-8') as f:
+            overrides = yaml.safe_load(f) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f'--qos-profile-overrides-path {path!r}: {exc}') from None
+    if not isinstance(overrides, dict):
+        raise ValueError(f'--qos-profile-overrides-path {path!r}: expected topic: {{...}}')
+    for topic, policies in overrides.items():
+        if not isinstance(policies, dict):
+            raise ValueError(f'QoS override of {topic!r} must be a mapping, got {policies!r}')
+        for policy, value in policies.items():
+            if policy == 'depth':
+                if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                    raise ValueError(f'QoS override {topic}: depth = {value!r} must be >= 1')
+            elif policy not in _QOS_CHOICES:
+                raise ValueError(f'QoS override {topic}: {policy!r} is not supported; '
+                                 f'supported: depth, {", ".join(_QOS_CHOICES)}')
+            elif str(value).lower() not in _QOS_CHOICES[policy]:
+                raise ValueError(f'QoS override {topic}: {policy} = {value!r} is not allowed; '
+                                 f'allowed: {", ".join(_QOS_CHOICES[policy])}')
+    return overrides
 
 
 def _default_output():
@@ -81,26 +117,34 @@ def _offered_profiles(endpoints):
     return profiles
 
 
-def _request_qos(endpoints):
-    """What rosbag2 asks for: reliable / transient local only if every publisher offers it."""
+def _request_qos(endpoints, override=None):
+    """What rosbag2 asks for: reliable / transient local only if every publisher offers it,
+    then the topic's ``override`` (``load_qos_overrides``)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     from qc_common.qos import STREAM_QOS
 
     reliable = all(e.qos_profile.reliability == ReliabilityPolicy.RELIABLE for e in endpoints)
     latched = all(e.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for e in endpoints)
-    return QoSProfile(
+    profile = QoSProfile(
         history=HistoryPolicy.KEEP_LAST, depth=STREAM_QOS.depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+    policies = {'history': HistoryPolicy, 'reliability': ReliabilityPolicy,
+                'durability': DurabilityPolicy}
+    for policy, value in (override or {}).items():
+        setattr(profile, policy,
+                value if policy == 'depth' else policies[policy][str(value).upper()])
+    return profile
 
 
 class Recorder:
     """The recorder node's logic: discover topics, subscribe raw, write every message."""
 
     def __init__(self, node, spinner, writer, topics, record_all, include_hidden,
-                 use_sim_time, polling_interval_sec):
+                 use_sim_time, polling_interval_sec, qos_overrides=None):
         self.node = node
+        self.qos_overrides = qos_overrides or {}
         self.spinner = spinner
         self.writer = writer
         self.wanted = list(topics)
@@ -144,7 +188,7 @@ class Recorder:
             return
         if all(sub.get_publisher_count() >= 1 for sub in self.subscriptions.values()):
             self._matched = True
-            self.node.get_logger().info(f'{MATCHED}: {", ".join(self.wanted)}')
+            self.node.get_logger().info(f'{RECORDER_READY}: {", ".join(self.wanted)}')
 
     def _warn_once(self, key, text):
         if key not in self._warned:
@@ -175,7 +219,7 @@ class Recorder:
                                 data))
 
         self.subscriptions[name] = self.node.create_subscription(
-            msg_type, name, on_message, _request_qos(endpoints),
+            msg_type, name, on_message, _request_qos(endpoints, self.qos_overrides.get(name)),
             callback_group=self.spinner.hot_group, raw=True)
         self.node.get_logger().info(f'Subscribed to topic {name}')
 
@@ -218,12 +262,14 @@ def main(argv=None):
         parser.error(f'--flush-period must be positive, got {args.flush_period}')
     try:
         custom = _parse_custom(args.custom_data)
+        overrides = (load_qos_overrides(args.qos_profile_overrides_path)
+                     if args.qos_profile_overrides_path else {})
     except ValueError as exc:
         parser.error(str(exc))
-    return _run(args, custom, full_argv)
+    return _run(args, custom, overrides, full_argv)
 
 
-def _run(args, custom, full_argv):
+def _run(args, custom, qos_overrides, full_argv):
     import rclpy
     from rclpy.exceptions import InvalidTopicNameException
     from rclpy.executors import ExternalShutdownException
@@ -263,7 +309,7 @@ def _run(args, custom, full_argv):
         hot_group = LockstepSpinner.make_hot_group()
         spinner = LockstepSpinner(node, hot_group)
         recorder = Recorder(node, spinner, writer, topics, args.all, args.include_hidden_topics,
-                            args.use_sim_time, args.polling_interval / 1000.0)
+                            args.use_sim_time, args.polling_interval / 1000.0, qos_overrides)
         node.get_logger().info(f'Recording to {writer.path}')
         while not stop:
             if recorder.take(0.05):

@@ -19,17 +19,14 @@ import sys
 import tempfile
 import time
 
-from qc_bringup.processes import SetProcesses, start_node
-from qc_bringup.record import MATCHED
 from qc_bringup.report import build_report
 from qc_bringup.scenarios import CONTROLLERS, ROADS
 from qc_common import topics
+from qc_common.processes import RECORDER_READY, SetProcesses, start_node
 from qc_plant.plant_node import DT_RANGE
 
 __all__ = ['main']
 
-RECORDED_TOPICS = (topics.ROAD_PROFILE, topics.STATE, topics.ACTUATOR_FORCE,
-                   topics.EPISODE_STATUS, topics.EPISODE_SETTINGS)
 
 
 def _parse_args(argv):
@@ -81,7 +78,7 @@ def _episode_line(name, result, gains) -> str:
 
 
 def _start_recorder(args, bag, log_dir, command_line):
-    names = [f'{args.namespace.rstrip("/")}/{name}' for name in RECORDED_TOPICS]
+    names = topics.in_namespace(args.namespace)
     custom = [f'qc.sil.command_line={command_line}', f'qc.sil.roads={args.roads}',
               f'qc.sil.controllers={args.controllers}', f'qc.sil.dt={args.dt}',
               f'qc.sil.duration={args.duration}', f'qc.sil.namespace={args.namespace}']
@@ -132,7 +129,7 @@ def main(argv=None):
                   f'(exited: {nodes.exited() or "none"})', file=sys.stderr)
             return 1
         # spinning meanwhile: the recorder must see the settings publisher matched
-        if not recorder.wait_for_output(MATCHED, args.connect_timeout, spinner.spin_some):
+        if not recorder.wait_for_output(RECORDER_READY, args.connect_timeout, spinner.spin_some):
             print(f'sil: the recorder did not match every topic within {args.connect_timeout} '
                   f's; its output is in {recorder.log_path}', file=sys.stderr)
             return 1

@@ -11,6 +11,7 @@ the middleware, exactly as between the nodes themselves::
 
 from dataclasses import dataclass
 import itertools
+import time
 
 import numpy as np
 from rcl_interfaces.msg import Parameter as ParameterMsg
@@ -64,10 +65,12 @@ class SilClient:
 
     The client's subscriptions join the spinner's hot group, so it keeps up with the loop. With
     ``collect=False`` it takes no ``state`` or ``actuator_force`` (episodes return only their
-    status), so it adds no load to the loop.
+    status), so it adds no load to the loop; with ``forces=False`` it takes ``state`` only
+    (episodes return NaN forces), sparing the loop a second reader of ``actuator_force``.
     """
 
-    def __init__(self, node, spinner, namespace: str = '', collect: bool = True):
+    def __init__(self, node, spinner, namespace: str = '', collect: bool = True,
+                 forces: bool = True):
         self.node = node
         self.spinner = spinner
         self.namespace = namespace.rstrip('/')
@@ -77,14 +80,14 @@ class SilClient:
         self._episode_start = 0  # index in _states of the last state stamped 0
         self._forces = {}
         self._statuses = []
-        self._data_subs = []
-        if collect:
-            self._data_subs = [
-                node.create_subscription(
-                    topics.JOINT_STATE_TYPE, prefix + topic, callback, STREAM_QOS,
-                    callback_group=spinner.hot_group, raw=True)
-                for topic, callback in ((topics.STATE, self._on_state),
-                                        (topics.ACTUATOR_FORCE, self._on_force))]
+        self._finished_seen = {}  # episode name -> when its end report was first seen
+        streams = ((topics.STATE, self._on_state),
+                   (topics.ACTUATOR_FORCE, self._on_force))[:(2 if forces else 1) if collect else 0]
+        self._data_subs = [
+            node.create_subscription(topics.JOINT_STATE_TYPE, prefix + topic, callback,
+                                     STREAM_QOS, callback_group=spinner.hot_group, raw=True)
+            for topic, callback in streams]
+        self._forces_sub = self._data_subs[1] if len(self._data_subs) > 1 else None
         self._status_sub = node.create_subscription(
             String, prefix + topics.EPISODE_STATUS, self._on_status, EPISODE_QOS)
         self._start_pub = node.create_publisher(String, prefix + topics.START_EPISODE,
@@ -151,8 +154,18 @@ class SilClient:
         """Set parameters of one node of the set, all or none; SilError with the node's reason
         if refused."""
         params = [Parameter(name, value=value) for name, value in values.items()]
-        result = self._call(node_name, lambda c: c.set_parameters_atomically(params),
-                            timeout_sec).result
+        self.check_set(node_name, values, self._call(
+            node_name, lambda c: c.set_parameters_atomically(params), timeout_sec))
+
+    def request_parameters(self, node_name: str, values: dict):
+        """Ask one node of the set to take ``values`` (all or none) without waiting; returns the
+        future, for ``check_set`` once it is done."""
+        return self._params[node_name].set_parameters_atomically(
+            [Parameter(name, value=value) for name, value in values.items()])
+
+    def check_set(self, node_name: str, values: dict, response) -> None:
+        """SilError with the node's reason if its answer to setting ``values`` is a refusal."""
+        result = getattr(response, 'result', response)
         if not result.successful:
             raise SilError(f'{self.namespace}/{node_name} refused {values}: {result.reason}')
 
@@ -195,6 +208,7 @@ class SilClient:
         self._episode_start = 0
         self._forces.clear()
         self._statuses.clear()
+        self._finished_seen.clear()
         self._start_pub.publish(String(data=name))
         return name
 
@@ -211,24 +225,46 @@ class SilClient:
         """Wait for the end of episode ``name`` and every state of it; return the data."""
         self._spin_until(lambda: self.episode_finished(name) is not None, timeout_sec,
                          f'episode {name!r} did not finish')
-        status = self.episode_finished(name)
-        published = status.states if self._data_subs else 0
         # state and status are different topics: the last states may still be in flight.
-        self.spinner.spin_until(
-            lambda: len(self._states) - self._episode_start >= published, 5.0)
+        self.spinner.spin_until(lambda: self._all_states_in(self.episode_finished(name)), 5.0)
+        result = self.poll_episode(name, states_grace_sec=0.0)
+        if self._forces_sub is not None:  # the controller answers the last state too, later
+            stamps = [round(t * 1e9) for t in result.time[-5:]]
+            self.spinner.spin_until(lambda: all(s in self._forces for s in stamps), 2.0)
+            result = self.poll_episode(name, states_grace_sec=0.0)
+        return result
+
+    def poll_episode(self, name: str, states_grace_sec: float = 5.0):
+        """Episode ``name``'s data once it has ended and all its states are in, else None
+        (without waiting: spin between calls).
+
+        Raises
+        ------
+        SilError
+            If states the plant published are still missing ``states_grace_sec`` after its end
+            report (they were lost).
+        """
+        status = self.episode_finished(name)
+        if status is None:
+            return None
+        if not self._all_states_in(status):
+            seen = self._finished_seen.setdefault(name, time.monotonic())
+            if time.monotonic() - seen < states_grace_sec:
+                return None
+            received = len(self._states) - self._episode_start
+            raise SilError(f'episode {name!r}: received {received} of the {status.states} '
+                           'states the plant published (was the client kept spinning?)')
         decoded = [decode_joint_state(d) for d in self._states[self._episode_start:]]
-        if len(decoded) != published:
-            raise SilError(f'episode {name!r}: received {len(decoded)} of the {published} states '
-                           'the plant published (was the client kept spinning?)')
-        # the controller answers the last state too, after the plant has finished
-        self.spinner.spin_until(lambda: all(m.stamp_ns in self._forces for m in decoded[-5:]),
-                                2.0)
         return EpisodeResult(
             status,
             np.array([m.stamp_ns * 1e-9 for m in decoded]),
             np.array([m.position for m in decoded], dtype=float).reshape(-1, 3),
             np.array([m.velocity for m in decoded], dtype=float).reshape(-1, 3),
             np.array([self._forces.get(m.stamp_ns, np.nan) for m in decoded]))
+
+    def _all_states_in(self, status) -> bool:
+        published = status.states if self._data_subs else 0
+        return len(self._states) - self._episode_start >= published
 
     def close(self) -> None:
         """Remove the client's subscriptions and publisher from the node (its parameter

@@ -20,6 +20,14 @@ ROAD_REQUEST = 'road_request'
 EPISODE_SETTINGS = 'episode_settings'
 CLOCK = '/clock'
 
+EPISODE_TOPICS = (ROAD_PROFILE, STATE, ACTUATOR_FORCE, EPISODE_STATUS, EPISODE_SETTINGS)
+"""What a recording of a set's episodes holds (the main job's, the tuner's best episode)."""
+
+
+def in_namespace(namespace: str, names=EPISODE_TOPICS) -> list:
+    """``names`` under ``namespace`` (``''`` or ``/``: the root)."""
+    return [f'{namespace.rstrip("/")}/{name}' for name in names]
+
 ROAD_NAMES = ('road',)
 STATE_NAMES = ('sprung_mass', 'unsprung_mass', 'road')
 ACTUATOR_NAMES = ('actuator',)

@@ -6,7 +6,10 @@ import signal
 import subprocess
 import time
 
-__all__ = ['NodeProcess', 'SetProcesses', 'ros_args', 'start_node']
+__all__ = ['NodeProcess', 'RECORDER_READY', 'SetProcesses', 'ros_args', 'start_node']
+
+RECORDER_READY = 'All topics matched with their publishers'
+"""What ``record`` prints once every topic it was given has a publisher matched."""
 
 
 def ros_args(namespace: str = '', parameters=None, param_files=()) -> list:

@@ -1,0 +1,87 @@
+"""The offline backend: tuning episodes evaluated in-process, vectorised over many gains.
+
+It runs what the plant and controller do over the middleware, step for step: the plant's exact
+step (``qc_plant.discretize``, force held, road linear between samples), the road sampled at
+the same stamps, ``u = -K x`` in the chosen state convention, and the episode ended as diverged
+when a state leaves the divergence limit. The ITSE then comes from the same ``qc_tuner.itse``
+the middleware backend uses, so the two agree to rounding (the tests hold them to 1e-9).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from qc_plant.discretize import discretize
+from qc_plant.model import DEFLECTION_TRANSFORM, quarter_car
+from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.itse import error_signal, itse
+
+__all__ = ['OfflineEpisodes', 'offline_itse', 'simulate']
+
+
+@dataclass(frozen=True)
+class OfflineEpisodes:
+    """Episodes of many gains at once; states are ``(n, 4, p)``: step, [z1, z1', z2, z2'],
+    gains row."""
+
+    time: np.ndarray         # (n,) sim time of each state [s]
+    road_height: np.ndarray  # (n,) [m]
+    road_rate: np.ndarray    # (n,) [m/s]
+    states: np.ndarray       # (n, 4, p)
+    diverged: np.ndarray     # (p,) bool: the plant would end these early as diverged
+
+    def signal(self, name: str) -> np.ndarray:
+        """Error signal ``name`` (``qc_tuner.itse``), ``(n, p)``."""
+        s = self.states
+        return error_signal(name, s[:, 0], s[:, 2], self.road_height[:, None], s[:, 1])
+
+
+def simulate(spec: EpisodeSpec, gains) -> OfflineEpisodes:
+    """Run the episode ``spec`` for each row of ``gains`` ``(p, 4)``."""
+    gains = np.asarray(gains, dtype=float).reshape(-1, 4)
+    step = discretize(quarter_car(spec.vehicle), spec.dt_ns * 1e-9)
+    time = np.arange(spec.steps + 1) * spec.dt_ns * 1e-9  # the stamps, as the nodes take them
+    road_height, road_rate = spec.road.sample(time)
+    # u = -K x_c with x_c = T x - zr e3 (deflection) or x: fold T into K once for all steps
+    if spec.state_convention == 'deflection':
+        state_gains, road_gain = (gains @ DEFLECTION_TRANSFORM).T, gains[:, 2]
+    else:
+        state_gains, road_gain = gains.T, np.zeros(len(gains))
+    phi, force_column = step.phi, step.gamma[:, :1]
+    road_terms = (np.multiply.outer(road_height[:-1], step.gamma[:, 1])
+                  + np.multiply.outer(road_height[1:], step.gamma[:, 2]))[:, :, None]
+    # Column-per-episode layout: one small matrix product and a few row operations per step
+    # whatever the number of episodes (a Python loop over steps is unavoidable: each needs the
+    # last).
+    states = np.zeros((spec.steps + 1, 4, len(gains)))
+    p = len(gains)
+    products, force, push = np.empty((4, p)), np.empty(p), np.empty((4, p))
+    with np.errstate(over='ignore', invalid='ignore'):
+        for k in range(spec.steps):
+            x, following = states[k], states[k + 1]
+            np.multiply(state_gains, x, out=products)
+            np.add.reduce(products, axis=0, out=force)
+            np.subtract(road_gain * road_height[k], force, out=force)
+            np.matmul(phi, x, out=following)
+            np.multiply(force_column, force, out=push)
+            following += push
+            following += road_terms[k]
+        peak = np.abs(states).max(axis=(0, 1))
+    return OfflineEpisodes(time, road_height, road_rate, states,
+                           ~(peak <= spec.divergence_limit))  # NaN counts as diverged
+
+
+CHUNK = 400
+"""Episodes simulated together at most: more no longer fit the caches and run slower."""
+
+
+def offline_itse(spec: EpisodeSpec, gains) -> np.ndarray:
+    """ITSE of the episode for each row of ``gains`` ``(p, 4)``; +inf where it diverges."""
+    gains = np.asarray(gains, dtype=float).reshape(-1, 4)
+    costs = []
+    for start in range(0, len(gains), CHUNK):
+        episodes = simulate(spec, gains[start:start + CHUNK])
+        with np.errstate(over='ignore', invalid='ignore'):
+            cost = itse(episodes.time, episodes.signal(spec.itse_signal), axis=0)
+        costs.append(np.where(episodes.diverged, np.inf, cost))
+    return np.concatenate(costs) if costs else np.empty(0)

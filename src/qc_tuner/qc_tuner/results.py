@@ -1,0 +1,48 @@
+"""The tuner's result file (YAML) and what goes into it besides the tuning itself."""
+
+import importlib.metadata
+import os
+import platform
+
+import yaml
+
+__all__ = ['read_result', 'software_versions', 'write_result']
+
+_DISTRIBUTIONS = ('qc_tuner', 'qc_plant', 'qc_controller', 'qc_road', 'qc_common', 'numpy',
+                  'scipy', 'control', 'PyYAML')
+
+
+def software_versions() -> dict:
+    """Versions of Python, ROS 2 and the libraries a result depends on."""
+    versions = {'python': platform.python_version(), 'platform': platform.platform(),
+                'ros_distro': os.environ.get('ROS_DISTRO', 'jazzy'),
+                'rmw_implementation': os.environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')}
+    for name in _DISTRIBUTIONS:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def write_result(path: str, result: dict) -> None:
+    """Write ``result`` to ``path`` (YAML; a kill mid-write leaves any earlier file whole)."""
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    temporary = f'{path}.tmp'
+    with open(temporary, 'w', encoding='utf-8') as f:
+        f.write('# qc_tuner result: best_gains are K in u = -K x (settings.state_convention)\n')
+        yaml.safe_dump(result, f, sort_keys=False, default_flow_style=None, width=100)
+    os.replace(temporary, path)
+
+
+def read_result(path: str) -> dict:
+    """A result file ``write_result`` wrote; ValueError if it is not one."""
+    try:
+        with open(path, encoding='utf-8') as f:
+            result = yaml.safe_load(f)
+        if not isinstance(result, dict) or len(result['best_gains']) != 4:
+            raise ValueError('no best_gains')
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f'{path!r} is not a tuner result: {exc}') from None
+    return result

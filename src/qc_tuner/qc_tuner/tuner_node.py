@@ -1,0 +1,268 @@
+"""``ros2 run qc_tuner tuner``: tune the controller's gains by PSO, over the middleware.
+
+Every setting is a parameter (``--ros-args -p name:=value``; ``ros2 param describe`` lists
+them); the defaults are the paper's Table 2 protocol on its pothole. The tuner sets up each
+worker set (road, plant and controller parameters), scores every particle by ITSE over one
+episode, logs one line per iteration, checkpoints after each, writes the result (YAML) to
+``output``, and re-runs the best gains on a worker while ``record`` records it.
+
+    ros2 run qc_tuner tuner --ros-args -p workers:="['/car0', '/car1']" -p output:=tune.yaml
+    ros2 run qc_tuner tuner --ros-args -p output:=tune.yaml -p resume:=true   # after a kill
+"""
+
+import math
+import os
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from qc_common import topics
+from qc_common.node_main import check_environment
+from qc_common.params import declare, parameter_values
+from qc_common.spin import LockstepSpinner
+from qc_plant.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
+from qc_road.profiles import PROFILES, RoadProfile
+from qc_tuner.episode_spec import CONVENTIONS, EpisodeSpec
+from qc_tuner.itse import ITSE_SIGNALS
+from qc_tuner.pso import BOUNDARIES, VARIANTS, PsoSettings
+from qc_tuner.results import software_versions, write_result
+from qc_tuner.search_space import SEARCH_SPACES, default_bounds
+from qc_tuner.tuning import Tuning, TuningSettings
+from qc_tuner.workers import TunerError, WorkerPool
+
+BACKENDS = ('middleware', 'offline')
+_ROAD_FIELDS = ('profile', 'amplitude', 'start_time', 'length', 'frequency')
+
+
+class TunerNode(Node):
+    """Declares the tuner's parameters; ``settings()`` reads them into checked settings."""
+
+    def __init__(self):
+        super().__init__('tuner')
+        def d(*args, **kwargs):
+            declare(self, *args, **kwargs)
+        # the swarm (Table 2)
+        d('population', 20, 'particles per swarm', 1, 100000)
+        d('iterations', 50, 'swarm iterations per run', 1, 100000)
+        d('runs', 1, 'independent runs (seeds seed, seed+1, ...); the paper made 20', 1, 10000)
+        d('variant', 'gbest_iwm', 'PSO variant', choices=VARIANTS)
+        d('c1', -1.0, 'cognitive weight; negative: the variant\'s (2, constriction 2.05)',
+          -1.0, 100.0)
+        d('c2', -1.0, 'social weight; negative: the variant\'s (2, constriction 2.05)',
+          -1.0, 100.0)
+        d('iwm_average', False, 'gbest_iwm: one w from the swarm-average pbest cost')
+        d('velocity_clamp', 0.2, 'largest |velocity| as a fraction of each range; 0: none',
+          0.0, 10.0)
+        d('boundary', 'clip', 'what a particle leaving the bounds does', choices=BOUNDARIES)
+        d('seed', 1, 'random seed of run 0; -1 picks one (and the result records it)',
+          -1, 2 ** 31 - 1)
+        d('search_space', 'gains', 'gains: K itself; lqr_weights: log10 of diag Q and R',
+          choices=SEARCH_SPACES)
+        for side in ('lower', 'upper'):
+            self.declare_parameter(f'{side}_bounds', Parameter.Type.DOUBLE_ARRAY)
+        # the episode
+        road = RoadProfile()
+        d('road.profile', road.profile, 'road of every episode', choices=PROFILES)
+        d('road.amplitude', road.amplitude, 'height of the step, bump or sine [m]', -1.0, 1.0)
+        d('road.start_time', road.start_time, 'when the wheel meets it [s]', 0.0, 1e6)
+        d('road.length', road.length, 'time over the bump [s]', 1e-3, 100.0)
+        d('road.frequency', road.frequency, 'rough road frequency [Hz]', 0.0, 1000.0)
+        d('vehicle', 'table1', 'the plant\'s vehicle preset', choices=sorted(PRESETS))
+        for name in PHYSICAL_FIELDS:
+            d(name, -1.0, f'{name} override; negative takes the preset value', -1.0, 1e9)
+        spec = EpisodeSpec()
+        d('dt', spec.dt, 'sample time of the episodes [s]', 1e-5, 0.1)
+        d('duration', spec.duration, 'episode length [s]', 1e-3, 1e4)
+        d('state_convention', spec.state_convention, 'what the gains multiply',
+          choices=CONVENTIONS)
+        d('itse_signal', spec.itse_signal, 'the error e in ITSE = int t e^2 dt',
+          choices=tuple(ITSE_SIGNALS))
+        d('divergence_limit', spec.divergence_limit,
+          'largest |state| before an episode diverges [m, m/s]', 1e-6, 1e9)
+        # where and how
+        d('backend', 'middleware', 'middleware: node sets over DDS; offline: in-process',
+          choices=BACKENDS)
+        self.declare_parameter('workers', ['/'])
+        d('connect_timeout', 30.0, 'wall time for the workers to connect [s]', 0.1, 3600.0)
+        d('answer_timeout', 5.0, 'wall time a worker has to answer a request [s]', 0.1, 600.0)
+        d('episode_timeout', 60.0, 'wall time an episode may take before its worker is '
+          'dropped [s]', 1.0, 86400.0)
+        d('output', 'tuning_result.yaml', 'result file (YAML)')
+        d('checkpoint', '', 'checkpoint file, written after every iteration; empty: '
+          '<output>.checkpoint.json')
+        d('resume', False, 'continue the run saved in checkpoint')
+        d('record_best', True, 're-run the best gains on a worker and record it')
+        d('best_episode_bag', '', 'bag of the best episode; empty: <output without .yaml>_best')
+
+    def settings(self):
+        """(TuningSettings, dict of run options); ValueError naming a bad value."""
+        v = parameter_values(self)
+        vehicle = vehicle_from_parameters(v)
+        spec = EpisodeSpec(v['vehicle'], vehicle,
+                           RoadProfile(**{f: v[f'road.{f}'] for f in _ROAD_FIELDS}),
+                           v['dt'], v['duration'], v['state_convention'], v['itse_signal'],
+                           v['divergence_limit'])
+        lower, upper = default_bounds(v['search_space'])
+        lower = v['lower_bounds'] if v['lower_bounds'] is not None else lower
+        upper = v['upper_bounds'] if v['upper_bounds'] is not None else upper
+        seed = v['seed'] if v['seed'] >= 0 else int.from_bytes(os.urandom(3), 'little')
+        pso = PsoSettings(v['population'], v['iterations'], v['variant'],
+                          None if v['c1'] < 0 else v['c1'], None if v['c2'] < 0 else v['c2'],
+                          tuple(lower), tuple(upper), v['iwm_average'],
+                          velocity_clamp=v['velocity_clamp'], boundary=v['boundary'], seed=seed)
+        settings = TuningSettings(spec, pso, v['runs'], v['search_space'])
+        if v['backend'] not in BACKENDS:
+            raise ValueError(f"backend = {v['backend']!r} is not allowed; allowed: "
+                             + ', '.join(map(repr, BACKENDS)))
+        output = v['output']
+        if not output:
+            raise ValueError("output = '' must name the result file")
+        stem = output[:-5] if output.endswith('.yaml') else output
+        options = {
+            'backend': v['backend'], 'workers': [w if w != '/' else '' for w in v['workers']],
+            'connect_timeout': v['connect_timeout'], 'answer_timeout': v['answer_timeout'],
+            'episode_timeout': v['episode_timeout'], 'output': output,
+            'checkpoint': v['checkpoint'] or f'{output}.checkpoint.json',
+            'resume': v['resume'], 'record_best': v['record_best'],
+            'best_episode_bag': v['best_episode_bag'] or f'{stem}_best'}
+        return settings, options
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt()
+
+
+def main(args=None):
+    error = check_environment()
+    if error:
+        print(f'tuner: {error}', file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, _interrupt)  # leave the checkpoint, stop the recorder
+    rclpy.init(args=args)
+    node = spinner = None
+    try:
+        node = TunerNode()
+        try:
+            settings, options = node.settings()
+        except (ValueError, TypeError) as exc:
+            print(f'tuner: bad parameter: {exc}', file=sys.stderr)
+            return 2
+        spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
+        return _tune(node, spinner, settings, options)
+    except TunerError as exc:
+        print(f'tuner: {exc}', file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130
+    finally:
+        for release in (spinner and spinner.shutdown, node and node.destroy_node):
+            if release:
+                release()
+        rclpy.try_shutdown()
+
+
+def _tune(node, spinner, settings, options) -> int:
+    log = node.get_logger().info
+    started = time.monotonic()
+    for path in (options['output'], options['checkpoint']):  # fail now, not after the tuning
+        try:
+            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+            with open(f'{path}.tmp', 'w', encoding='utf-8'):
+                pass
+            os.remove(f'{path}.tmp')
+        except OSError as exc:
+            raise TunerError(f'cannot write {path!r}: {exc}') from None
+    spec = settings.episode
+    pool = None
+    if options['backend'] == 'offline':
+        from qc_tuner.offline import offline_itse
+
+        def evaluate(jobs):
+            return offline_itse(spec, [job.gains for job in jobs])
+    else:
+        pool = WorkerPool(node, spinner, options['workers'], spec, log,
+                          options['answer_timeout'], options['episode_timeout'])
+        pool.connect(options['connect_timeout'])
+        evaluate = pool.evaluate
+    checkpoint = options['checkpoint']
+    if options['resume'] and os.path.exists(checkpoint):
+        try:
+            tuning = Tuning.resume(checkpoint, settings, evaluate, log)
+        except ValueError as exc:
+            raise TunerError(str(exc)) from None
+        log(f'resuming {checkpoint} after iteration {tuning.iteration}')
+    else:
+        if options['resume']:
+            log(f'resume: no checkpoint {checkpoint} yet, starting afresh')
+        tuning = Tuning(settings, evaluate, log, checkpoint)
+    total = settings.runs * settings.pso.population * settings.pso.iterations
+    log(f'tuning {settings.search_space} by {settings.pso.variant} PSO: {settings.runs} run(s) x '
+        f'{settings.pso.iterations} iterations x {settings.pso.population} particles = {total} '
+        f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s, road '
+        f'{spec.road.profile}, e = {spec.itse_signal}), seed {settings.pso.seed}, backend '
+        f'{options["backend"]}')
+    result = tuning.run()
+    result['backend'] = options['backend']
+    result['versions'] = software_versions()
+    if pool is not None:
+        result['workers'] = {'used': [w.namespace or '/' for w in pool.workers] + [
+            d.split(':', 1)[0] for d in pool.dropped], 'dropped': pool.dropped,
+            'episodes_rerun': pool.reruns}
+        for episode in result['episodes']:
+            episode['worker'] = pool.assignments.get(episode['name'])
+    if options['record_best'] and pool is not None and math.isfinite(result['best_itse']):
+        result['best_episode'] = _record_best(node, spinner, pool, settings, options, result)
+    write_result(options['output'], result)
+    log(f'best ITSE {result["best_itse"]:.6g} with K = {result["best_gains"]} (run '
+        f'{result["best_run"]}); result in {options["output"]}; '
+        f'{time.monotonic() - started:.1f} s in all')
+    return 0
+
+
+def _record_best(node, spinner, pool, settings, options, result) -> dict:
+    """Re-run the best gains on the first worker left while ``record`` records its topics."""
+    from qc_common.processes import RECORDER_READY, start_node
+    from qc_tuner.itse import error_signal, itse
+
+    bag = options['best_episode_bag']
+    namespace = pool.workers[0].namespace
+    if os.path.exists(bag):
+        raise TunerError(f'best_episode_bag {bag!r} exists already; choose another')
+    os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
+    names = topics.in_namespace(namespace)
+    # volatile: the bag holds the re-run only, not the streams' history of the tuning episodes
+    overrides = f'{bag}.qos_overrides.yaml'
+    with open(overrides, 'w', encoding='utf-8') as f:
+        f.writelines(f'{name}: {{durability: volatile}}\n' for name in names)
+    recorder = start_node('qc_bringup', 'record',
+                          [*names, '-o', bag, '--qos-profile-overrides-path', overrides,
+                           '--custom-data', f'qc.tuner.result={options["output"]}'],
+                          f'{bag}.record.log', name='record')
+    try:
+        if not recorder.wait_for_output(RECORDER_READY, options['connect_timeout'],
+                                        spinner.spin_some):
+            raise TunerError(f'the recorder did not start; its output is in '
+                             f'{recorder.log_path}')
+
+        def announce(client):
+            client.announce_settings('tuned_best', client.node_settings(options['answer_timeout']),
+                                     tuner_best_itse=result['best_itse'], seed=result['seed'])
+        episode = pool.rerun_best('tuned_best', result['best_gains'], announce)
+    finally:
+        recorder.stop()
+    error = error_signal(settings.episode.itse_signal, *episode.positions.T,
+                         episode.velocities[:, 0])
+    rerun = itse(episode.time, error)
+    node.get_logger().info(f'best episode re-run on {namespace or "/"}: ITSE {rerun:.9g}, '
+                           f'recorded to {bag}')
+    return {'bag': bag, 'worker': namespace or '/', 'itse': rerun,
+            'outcome': episode.outcome.value}
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

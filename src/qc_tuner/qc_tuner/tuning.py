@@ -1,0 +1,202 @@
+"""A tuning: ``runs`` independent swarms searching gains, one batch of episodes per iteration,
+a checkpoint after each, a progress line, and the result (ROS-free; the backend is a callable).
+
+    tuning = Tuning(TuningSettings(...), evaluate, log=print, checkpoint='tune.ckpt.json')
+    result = tuning.run()          # or Tuning.resume('tune.ckpt.json', evaluate)
+
+``evaluate(jobs)`` takes a list of ``Job`` (a name and 4 gains) and returns their ITSE in the same
+order (+inf for an unstable or diverged one). The runs advance together, so one iteration's
+batch holds every run's swarm: the offline backend vectorises over it, the middleware backend
+spreads it over its workers. Each run's seed is ``seed + run``; the episodes of a swarm are
+deterministic, so a resumed tuning gives the identical result.
+"""
+
+from dataclasses import asdict, dataclass, field, replace
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.pso import ParticleSwarm, PsoSettings
+from qc_tuner.search_space import gains_of
+
+__all__ = ['CHECKPOINT_FORMAT', 'Job', 'Tuning', 'TuningSettings']
+
+CHECKPOINT_FORMAT = 'qc_tuner checkpoint 1'
+
+
+@dataclass(frozen=True)
+class Job:
+    """One episode to score: its name (``r<run>_i<iteration>_p<particle>``) and gains."""
+
+    name: str
+    gains: tuple
+
+
+@dataclass(frozen=True)
+class TuningSettings:
+    """Everything that decides a tuning's result (not where or how fast it runs)."""
+
+    episode: EpisodeSpec = field(default_factory=EpisodeSpec)
+    pso: PsoSettings = field(default_factory=lambda: PsoSettings(seed=1))
+    runs: int = 1
+    search_space: str = 'gains'
+
+    def __post_init__(self):
+        if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
+            raise ValueError(f'runs = {self.runs!r} must be a whole number >= 1')
+        if self.pso.seed is None:
+            raise ValueError('a tuning needs a seed (so its result can be reproduced)')
+        expected = 5 if self.search_space == 'lqr_weights' else 4
+        if self.pso.dimensions != expected:
+            raise ValueError(f'search_space {self.search_space!r} has {expected} dimensions; '
+                             f'the bounds have {self.pso.dimensions}')
+
+    def to_dict(self) -> dict:
+        """Every setting, as plain values (the result's and checkpoint's ``settings``)."""
+        pso = asdict(self.pso)
+        pso['lower'], pso['upper'] = list(pso['lower']), list(pso['upper'])
+        return {**self.episode.to_dict(), **pso, 'runs': self.runs,
+                'search_space': self.search_space}
+
+
+class Tuning:
+    """Runs the swarms of ``settings`` with ``evaluate`` (see the module docstring)."""
+
+    def __init__(self, settings: TuningSettings, evaluate, log=print, checkpoint: str = '',
+                 _swarms=None, _episodes=None, _elapsed=0.0):
+        self.settings = settings
+        self.evaluate = evaluate
+        self.log = log
+        self.checkpoint = checkpoint
+        self.swarms = _swarms or [
+            ParticleSwarm(replace(settings.pso, seed=settings.pso.seed + run))
+            for run in range(settings.runs)]
+        self.episodes = _episodes if _episodes is not None else []  # scored, in order
+        self._elapsed = _elapsed  # wall time of the iterations before a resume [s]
+
+    @classmethod
+    def resume(cls, path: str, settings: TuningSettings, evaluate, log=print) -> 'Tuning':
+        """The tuning saved in checkpoint ``path``; ValueError if it is unreadable or was made
+        with other settings (the message names the first that differs)."""
+        try:
+            with open(path, encoding='utf-8') as f:
+                saved = json.load(f)
+            if saved.get('format') != CHECKPOINT_FORMAT:
+                raise ValueError(f'format {saved.get("format")!r}, expected '
+                                 f'{CHECKPOINT_FORMAT!r}')
+            swarms = [ParticleSwarm.from_state_dict(s) for s in saved['swarms']]
+        except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f'cannot resume from checkpoint {path!r}: {exc}') from None
+        ours = json.loads(json.dumps(settings.to_dict()))
+        for name in sorted(set(ours) | set(saved['settings'])):
+            if ours.get(name) != saved['settings'].get(name):
+                raise ValueError(
+                    f'checkpoint {path!r} was made with {name} = '
+                    f'{saved["settings"].get(name)!r}, not {ours.get(name)!r}: resume with the '
+                    'same settings, or start afresh without resume')
+        return cls(settings, evaluate, log, path, swarms, saved['episodes'],
+                   float(saved['elapsed']))
+
+    @property
+    def done(self) -> bool:
+        return all(swarm.done for swarm in self.swarms)
+
+    @property
+    def iteration(self) -> int:
+        return self.swarms[0].iteration
+
+    def run(self) -> dict:
+        """Iterate until every swarm is done; return the result (``result()``)."""
+        while not self.done:
+            self.step()
+        return self.result()
+
+    def step(self) -> None:
+        """Evaluate one iteration of every swarm, move them, checkpoint, log a line."""
+        started = time.monotonic()
+        iteration = self.iteration
+        positions = [swarm.ask() for swarm in self.swarms]
+        jobs, costs, dispatched = [], {}, []
+        for run, swarm_positions in enumerate(positions):
+            gains = gains_of(self.settings.search_space, swarm_positions, self.settings.episode)
+            for particle, row in enumerate(gains):
+                job = Job(f'r{run}_i{iteration}_p{particle}', tuple(float(k) for k in row))
+                jobs.append(job)
+                if all(math.isfinite(k) for k in job.gains):
+                    dispatched.append(job)
+                else:  # no stabilising design: nothing to run
+                    costs[job.name] = math.inf
+        for job, cost in zip(dispatched, self.evaluate(dispatched)):
+            costs[job.name] = float(cost)
+        population = self.settings.pso.population
+        for run, swarm in enumerate(self.swarms):
+            swarm.tell([costs[job.name] for job in jobs[run * population:(run + 1) * population]])
+        self.episodes.extend({'name': job.name, 'gains': list(job.gains),
+                              'itse': _plain(costs[job.name])} for job in jobs)
+        seconds = time.monotonic() - started
+        self._elapsed += seconds
+        if self.checkpoint:
+            self.save(self.checkpoint)
+        self.log(self._progress_line(len(dispatched), seconds))
+
+    def _progress_line(self, episodes: int, seconds: float) -> str:
+        total = self.settings.pso.iterations
+        best = self._best_run()
+        rate = episodes / max(seconds, 1e-9)
+        eta = (total - self.iteration) * self._elapsed / max(self.iteration, 1)
+        return (f'iteration {self.iteration}/{total}: best ITSE {best.best_cost:.6g} '
+                f'K = [{", ".join(f"{k:.6g}" for k in self._best_gains(best))}] | '
+                f'{episodes} episodes in {seconds:.1f} s ({rate:.2f} episodes/s), '
+                f'ETA {_duration(eta)}')
+
+    def _best_run(self) -> ParticleSwarm:
+        return min(self.swarms, key=lambda swarm: swarm.best_cost)
+
+    def _best_gains(self, swarm) -> list:
+        return [float(k) for k in gains_of(self.settings.search_space,
+                                           swarm.best_position[None, :],
+                                           self.settings.episode)[0]]
+
+    def save(self, path: str) -> None:
+        """Write the checkpoint atomically (a kill mid-write leaves the previous one)."""
+        state = {'format': CHECKPOINT_FORMAT, 'settings': self.settings.to_dict(),
+                 'swarms': [swarm.state_dict() for swarm in self.swarms],
+                 'episodes': self.episodes, 'elapsed': self._elapsed}
+        temporary = f'{path}.tmp'
+        with open(temporary, 'w', encoding='utf-8') as f:
+            json.dump(state, f)
+        os.replace(temporary, path)
+
+    def result(self) -> dict:
+        """Best gains and ITSE over all runs, the convergence history (best ITSE after each
+        iteration, over all runs), each run's own, every setting and every scored episode."""
+        best = self._best_run()
+        runs = [{'run': run, 'seed': swarm.settings.seed,
+                 'best_gains': self._best_gains(swarm), 'best_position':
+                 [float(v) for v in swarm.best_position], 'best_itse': _plain(swarm.best_cost),
+                 'history': [_plain(c) for c in swarm.history]}
+                for run, swarm in enumerate(self.swarms)]
+        history = np.min([swarm.history for swarm in self.swarms], axis=0)
+        return {'best_gains': self._best_gains(best), 'best_itse': _plain(best.best_cost),
+                'best_run': self.swarms.index(best), 'history': [_plain(c) for c in history],
+                'seed': self.settings.pso.seed, 'settings': self.settings.to_dict(),
+                'runs': runs, 'episodes_scored': len(self.episodes),
+                'tuning_wall_time': round(self._elapsed, 3), 'episodes': self.episodes}
+
+
+def _plain(value: float):
+    """A float for YAML/JSON; +inf as the float itself (YAML writes .inf)."""
+    return float(value)
+
+
+def _duration(seconds: float) -> str:
+    seconds = int(round(seconds))
+    if seconds >= 3600:
+        return f'{seconds // 3600} h {seconds % 3600 // 60} min'
+    if seconds >= 60:
+        return f'{seconds // 60} min {seconds % 60} s'
+    return f'{seconds} s'

@@ -1,0 +1,200 @@
+"""The middleware backend: tuning episodes run on node sets (``workers``) over DDS, at once.
+
+Each worker is a road + plant + controller set in its own namespace, on this host or another of
+the same ROS domain. For each episode the pool sets the controller's ``gains`` through its
+parameter service, starts the episode on ``start_episode``, takes every ``state`` the plant
+publishes and integrates the ITSE from them. An episode is scored only if it ended ``done`` with
+every state received (``diverged`` scores +inf); any other end (an input timeout, a lost state,
+a preemption) puts it back in the queue. A worker that does not answer (its parameter service or
+its plant) is dropped, and its episode goes to another.
+"""
+
+import collections
+from dataclasses import dataclass, field
+import math
+import time
+
+from qc_common.episode import Outcome
+from qc_common.sil_client import SilClient, SilError
+from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.itse import error_signal, itse
+
+__all__ = ['TunerError', 'WorkerPool']
+
+MAX_FAILURES = 3
+"""Episodes in a row a worker may fail (input timeouts, lost states) before it is dropped."""
+
+
+class TunerError(RuntimeError):
+    """The tuning cannot go on (no worker left, bad settings); the message says why."""
+
+
+@dataclass
+class _Worker:
+    namespace: str
+    client: SilClient
+    job: object = None
+    attempt: int = 0
+    phase: str = 'idle'          # idle -> setting (gains) -> running (episode)
+    future: object = None
+    deadline: float = 0.0
+    failures: int = 0
+    episodes: int = 0
+    log: list = field(default_factory=list)
+
+
+class WorkerPool:
+    """Runs batches of tuning episodes on the node sets in ``namespaces``.
+
+    Parameters
+    ----------
+    node, spinner
+        The tuner's node and its LockstepSpinner (the pool spins it while it waits).
+    namespaces : list of str
+        One namespace per worker set (``''`` or ``/`` for a set without one).
+    spec : EpisodeSpec
+        The episode every worker is set up to run.
+    log : callable
+        Where warnings (dropped workers, re-run episodes) go.
+    answer_timeout : float
+        Wall time a worker has to answer a parameter request [s].
+    episode_timeout : float
+        Wall time an episode may take from its start request to its end report [s].
+    """
+
+    def __init__(self, node, spinner, namespaces, spec: EpisodeSpec, log=print,
+                 answer_timeout: float = 5.0, episode_timeout: float = 60.0):
+        if not namespaces:
+            raise TunerError('workers is empty: name at least one node set namespace')
+        if len(set(namespaces)) != len(namespaces):
+            raise TunerError(f'workers = {list(namespaces)} names a set twice')
+        self.spinner = spinner
+        self.spec = spec
+        self.log = log
+        self.answer_timeout = answer_timeout
+        self.episode_timeout = episode_timeout
+        self.workers = [_Worker(ns, SilClient(node, spinner, ns, forces=False))
+                        for ns in namespaces]
+        self.dropped = []
+        self.reruns = 0
+        self.assignments = {}  # episode name -> namespace that scored it
+
+    # ---- set-up -----------------------------------------------------------------------------
+
+    def connect(self, timeout_sec: float) -> dict:
+        """Wait for every worker and set it up for the episode; drop those that do not answer.
+
+        Returns the first connected worker's node settings (``SilClient.node_settings``).
+        """
+        deadline = time.monotonic() + timeout_sec
+        for worker in list(self.workers):
+            try:
+                worker.client.wait_until_connected(max(1.0, deadline - time.monotonic()))
+                for node_name, values in self.spec.node_parameters().items():
+                    worker.client.set_parameters(node_name, values, self.answer_timeout)
+            except SilError as exc:
+                self._drop(worker, str(exc))
+        if not self.workers:
+            raise TunerError(f'no worker set answered within {timeout_sec} s: '
+                             + '; '.join(self.dropped))
+        self.log(f'{len(self.workers)} worker set(s) ready: '
+                 + ', '.join(w.namespace or '/' for w in self.workers))
+        return self.workers[0].client.node_settings(self.answer_timeout)
+
+    # ---- evaluation -------------------------------------------------------------------------
+
+    def evaluate(self, jobs) -> list:
+        """ITSE of each job (``qc_tuner.tuning.Job``), in order; every job scored once."""
+        queue = collections.deque((job, 1) for job in jobs)
+        costs = {}
+        while len(costs) < len(jobs):
+            for worker in list(self.workers):
+                self._advance(worker, queue, costs)
+            if not self.workers:
+                raise TunerError('every worker set stopped answering: ' + '; '.join(self.dropped))
+            self.spinner.spin_some(0.001)
+        return [costs[job.name] for job in jobs]
+
+    def _advance(self, worker, queue, costs):
+        client, now = worker.client, time.monotonic()
+        if worker.phase == 'idle' and queue:
+            worker.job, worker.attempt = queue.popleft()
+            worker.future = client.request_parameters('controller',
+                                                      {'gains': list(worker.job.gains)})
+            worker.phase, worker.deadline = 'setting', now + self.answer_timeout
+        elif worker.phase == 'setting':
+            if worker.future.done():
+                try:
+                    client.check_set('controller', {'gains': list(worker.job.gains)},
+                                     worker.future.result())
+                except SilError as exc:
+                    raise TunerError(str(exc)) from None  # bounds let through bad gains
+                client.start_episode(worker.job.name)
+                worker.phase, worker.deadline = 'running', now + self.episode_timeout
+            elif now > worker.deadline:
+                worker.future.cancel()
+                self._requeue(worker, queue)
+                self._drop(worker, f'its controller did not answer within '
+                                   f'{self.answer_timeout} s')
+        elif worker.phase == 'running':
+            try:
+                result = client.poll_episode(worker.job.name)
+            except SilError as exc:  # states lost: run it again
+                self._fail(worker, queue, str(exc))
+                return
+            if result is not None:
+                self._score(worker, queue, costs, result)
+            elif now > worker.deadline:
+                client.stop_episode(worker.job.name)
+                self._requeue(worker, queue)
+                self._drop(worker, f'its plant did not end episode {worker.job.name!r} within '
+                                   f'{self.episode_timeout} s')
+
+    def _score(self, worker, queue, costs, result):
+        outcome = result.outcome
+        if outcome is Outcome.DONE and result.status.states == self.spec.steps + 1:
+            error = error_signal(self.spec.itse_signal, *result.positions.T,
+                                 result.velocities[:, 0])
+            cost = itse(result.time, error)
+        elif outcome is Outcome.DIVERGED:
+            cost = math.inf
+        else:
+            self._fail(worker, queue, f'episode {worker.job.name!r} ended {outcome.value} '
+                                      f'({result.status.reason or "no reason given"})')
+            return
+        costs[worker.job.name] = cost
+        self.assignments[worker.job.name] = worker.namespace or '/'
+        worker.failures, worker.episodes = 0, worker.episodes + 1
+        worker.phase, worker.job = 'idle', None
+
+    def _fail(self, worker, queue, why):
+        self.log(f'worker {worker.namespace or "/"}: {why}; the episode runs again')
+        worker.failures += 1
+        self._requeue(worker, queue)
+        if worker.failures >= MAX_FAILURES:
+            self._drop(worker, f'{worker.failures} episodes in a row failed')
+
+    def _requeue(self, worker, queue):
+        self.reruns += 1
+        queue.appendleft((worker.job, worker.attempt + 1))
+        worker.phase, worker.job = 'idle', None
+
+    def _drop(self, worker, why):
+        self.workers.remove(worker)
+        self.dropped.append(f'{worker.namespace or "/"}: {why}')
+        self.log(f'dropped worker {worker.namespace or "/"}: {why}')
+
+    def rerun_best(self, name: str, gains, announce=None):
+        """Run one more episode ``name`` with ``gains`` on the first worker left (the best
+        episode, for the record); ``announce(client)`` is called just before its start.
+        Returns the EpisodeResult."""
+        worker = self.workers[0]
+        worker.client.set_parameters('controller', {'gains': [float(k) for k in gains]},
+                                     self.answer_timeout)
+        if announce is not None:
+            announce(worker.client)
+        return worker.client.run_episode(name, self.episode_timeout)
+
+    def close(self):
+        for worker in self.workers:
+            worker.client.close()

@@ -1,0 +1,118 @@
+"""``ros2 run qc_tuner tuner`` against real node sets over DDS: the result file, ITSE equal to the
+offline backend's, the recorded best episode, a worker lost mid-run, and kill-and-resume."""
+
+import json
+import math
+import os
+import signal
+
+import numpy as np
+import pytest
+from test_report import read_bag
+
+from qc_common.processes import ros_args
+from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.offline import offline_itse
+from qc_tuner.results import read_result
+
+SMALL = {'population': 6, 'iterations': 3}
+IDLE_PLANT = {'autostart': False}
+
+
+def run_tuner(start_node, tmp_path, name, **parameters):
+    params = {**SMALL, 'output': str(tmp_path / f'{name}.yaml'), **parameters}
+    return start_node('qc_tuner', 'tuner', ros_args('', params)), params['output']
+
+
+def finish(tuner, timeout=240):
+    assert tuner.process.wait(timeout) == 0, tuner.log()[-3000:]
+    return tuner
+
+
+def assert_scored_once_and_as_offline(result, spec, count):
+    names = [e['name'] for e in result['episodes']]
+    assert len(names) == count and len(set(names)) == count
+    middleware = np.array([e['itse'] for e in result['episodes']])
+    offline = offline_itse(spec, [e['gains'] for e in result['episodes']])
+    assert np.isfinite(middleware).all()
+    np.testing.assert_allclose(middleware, offline, rtol=1e-9)
+
+
+def test_tuning_over_the_middleware(start_set, start_node, tmp_path):
+    start_set('/w0', plant=IDLE_PLANT)
+    tuner, output = run_tuner(start_node, tmp_path, 'tune', workers=['/w0'], seed=4)
+    log = finish(tuner).log()
+    result = read_result(output)
+    spec = EpisodeSpec()  # the tuner's default episode
+    assert result['settings']['dt'] == spec.dt and result['settings']['duration'] == spec.duration
+    assert result['settings']['itse_signal'] == 'z1-zr' and result['seed'] == 4
+    assert result['settings']['road'] == {'profile': 'pothole', 'amplitude': 0.1,
+                                          'start_time': 0.5, 'length': 0.5, 'frequency': 1.0}
+    assert len(result['history']) == 3 and result['episodes_scored'] == 18
+    assert_scored_once_and_as_offline(result, spec, 18)
+    best = offline_itse(spec, [result['best_gains']])[0]
+    assert result['best_itse'] == pytest.approx(best, rel=1e-9)
+    assert result['best_itse'] == min(e['itse'] for e in result['episodes'])
+    for i in (1, 2, 3):
+        line = next(t for t in log.splitlines() if f'iteration {i}/3: best ITSE' in t)
+        assert 'K = [' in line and 'episodes/s' in line and 'ETA' in line
+    assert result['versions']['numpy'] == np.__version__
+    # the best episode, run again and recorded: the same ITSE, every state, its gains
+    best_episode = result['best_episode']
+    assert best_episode['outcome'] == 'done' and best_episode['itse'] == result['best_itse']
+    messages = read_bag(best_episode['bag'])
+    assert len(messages['/w0/state']) == spec.steps + 1
+    settings = [json.loads(m.data) for m in messages['/w0/episode_settings']]
+    assert [s['episode'] for s in settings] == ['tuned_best']
+    assert settings[0]['nodes']['controller']['gains'] == result['best_gains']
+    assert settings[0]['nodes']['plant']['dt'] == spec.dt
+
+
+def test_a_worker_whose_controller_dies_is_dropped(start_set, start_node, tmp_path):
+    start_set('/w0', plant=IDLE_PLANT)
+    doomed = start_set('/w1', plant={**IDLE_PLANT, 'input_timeout': 2.0})
+    tuner, output = run_tuner(start_node, tmp_path, 'two', workers=['/w0', '/w1'],
+                              answer_timeout=2.0, record_best=False)
+    assert tuner.wait_for_output('iteration 1/3', 120), tuner.log()[-3000:]
+    controller = next(n for n in doomed.nodes if n.name == 'controller')
+    os.killpg(controller.process.pid, signal.SIGKILL)
+    log = finish(tuner).log()
+    result = read_result(output)
+    assert 'dropped worker /w1' in log
+    assert [d.split(':')[0] for d in result['workers']['dropped']] == ['/w1']
+    assert_scored_once_and_as_offline(result, EpisodeSpec(), 18)
+    workers = [e['worker'] for e in result['episodes']]
+    assert set(workers[:6]) == {'/w0', '/w1'}  # both worked before the kill
+    assert set(workers[12:]) == {'/w0'}
+
+
+def test_a_killed_tuning_resumes_to_the_identical_result(start_set, start_node, tmp_path):
+    start_set('/w0', plant=IDLE_PLANT)
+    whole, whole_output = run_tuner(start_node, tmp_path, 'whole', workers=['/w0'],
+                                    record_best=False)
+    finish(whole)
+    killed, output = run_tuner(start_node, tmp_path, 'killed', workers=['/w0'],
+                               record_best=False)
+    assert killed.wait_for_output('iteration 1/3', 120), killed.log()[-3000:]
+    os.killpg(killed.process.pid, signal.SIGKILL)
+    killed.process.wait(10)
+    assert not os.path.exists(output)
+    resumed, _ = run_tuner(start_node, tmp_path, 'killed', workers=['/w0'], record_best=False,
+                           resume=True)
+    assert 'resuming' in finish(resumed).log()
+    a, b = read_result(whole_output), read_result(output)
+    for key in ('best_gains', 'best_itse', 'history', 'runs', 'seed', 'settings'):
+        assert a[key] == b[key], key
+    assert [(e['name'], e['gains'], e['itse']) for e in a['episodes']] == \
+        [(e['name'], e['gains'], e['itse']) for e in b['episodes']]
+    assert math.isfinite(b['best_itse'])
+
+
+def test_bad_tuner_parameters_are_refused_with_a_reason(start_node, tmp_path):
+    for params, reason in (({'variant': 'swarm'}, "variant = 'swarm' is not allowed"),
+                           ({'lower_bounds': [0.0, 0.0]}, 'lower'),
+                           ({'itse_signal': 'z9'}, "itse_signal = 'z9'"),
+                           ({'dt': 0.0012345678901}, 'whole number of nanoseconds')):
+        tuner, _ = run_tuner(start_node, tmp_path, 'bad', backend='offline', **params)
+        assert tuner.process.wait(60) == 2
+        assert reason in tuner.log() and 'Traceback' not in tuner.log(), tuner.log()
