@@ -43,6 +43,19 @@ def cpu_seconds(pid: int) -> float:
     return sum(int(v) for v in fields[11:15]) / os.sysconf('SC_CLK_TCK')
 
 
+def bench_environment(prefix: str, domain: str):
+    """(log dir, environment) of a bench run: local discovery, its domain unless one is set,
+    logs in a new temporary directory; also applied to this process."""
+    log_dir = tempfile.mkdtemp(prefix=prefix)
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('ROS_DOMAIN_ID', domain)
+    env.setdefault('ROS_LOG_DIR', log_dir)
+    env['PYTHONUNBUFFERED'] = '1'
+    os.environ.update(env)
+    return log_dir, env
+
+
 def pingpong(style: str, round_trips: int, env) -> float:
     script = os.path.join(HERE, 'pingpong.py')
     echo = subprocess.Popen([sys.executable, script, '--role', 'echo', '--style', style],
@@ -137,12 +150,7 @@ def main():
     parser.add_argument('--repeats', type=int, default=3, help='ping-pong runs per style')
     args = parser.parse_args()
 
-    log_dir = tempfile.mkdtemp(prefix='qc_bench_')
-    env = dict(os.environ)
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env.setdefault('ROS_DOMAIN_ID', '42')
-    env.setdefault('ROS_LOG_DIR', log_dir)
-    os.environ.update(env)
+    log_dir, env = bench_environment('qc_bench_', '42')
 
     print(f'machine: {os.cpu_count()} cores; ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}; logs {log_dir}')
     ping = {}

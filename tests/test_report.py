@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 from reference_model import TABLE1, second_order
 from scipy import signal
+import yaml
 
 ROADS = 'pothole,rough'
-CONTROLLERS = 'open_loop,lqr_deflection'
+CONTROLLERS = 'open_loop,lqr_deflection,tuned'
 DURATION = 2.5
 DT = 0.001
 NAMESPACE = '/sil'
@@ -30,6 +31,7 @@ def main_job(tmp_path_factory):
     env = isolated_env(root / 'ros_log')
     out = subprocess.run(['ros2', 'run', 'qc_bringup', 'sil', '--roads', ROADS,
                           '--controllers', CONTROLLERS, '--duration', str(DURATION),
+                          '--tune-population', '4', '--tune-iterations', '1',
                           '--recordings', str(root / 'recordings'), '--run-name', 'job',
                           '--log-dir', str(root / 'logs')],
                          env=env, capture_output=True, text=True, timeout=300)
@@ -116,6 +118,13 @@ def test_main_job_records_every_run_with_its_settings(main_job):
         assert road['profile'] == s['episode'].split('_')[0]
         assert len(controller['gains']) == 4 and 'lqr_q_diag' in controller
         assert 'qc_bringup sil' in s['extra']['command_line']
+    # the tuning step's result is in the bag, and its gains drove the tuned runs
+    tuning = yaml.safe_load((bag / 'tuning.yaml').read_text())
+    assert tuning['episodes_scored'] == 4 and len(tuning['history']) == 1
+    assert 'iteration 1/1: best ITSE' in stdout
+    for s in settings:
+        if s['episode'].endswith('_tuned'):
+            assert s['nodes']['controller']['gains'] == tuning['best_gains']
     lqr = next(s for s in settings if s['episode'] == 'pothole_lqr_deflection')
     assert lqr['nodes']['controller']['state_convention'] == 'deflection'
     np.testing.assert_allclose(lqr['nodes']['controller']['gains'],

@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass
 
-__all__ = ['CONTROLLERS', 'ROADS', 'ControllerCase', 'RoadCase']
+__all__ = ['CONTROLLERS', 'ROADS', 'TUNED', 'ControllerCase', 'RoadCase', 'tuned_controller']
 
 
 @dataclass(frozen=True)
@@ -46,3 +46,12 @@ CONTROLLERS = {
                                                         'lqr_q_diag': [1000.0] * 4,
                                                         'lqr_r': 1e-4}),
 }
+
+TUNED = 'tuned'
+"""The controller the main job's tuning step finds (``--tune``): PSO-tuned gains as given."""
+
+
+def tuned_controller(gains, state_convention: str) -> ControllerCase:
+    """The ``tuned`` case: ``gains`` (from a tuner result) on ``state_convention``."""
+    return ControllerCase(TUNED, {**_NO_DESIGN, 'gains': [float(k) for k in gains],
+                                  'state_convention': state_convention})

@@ -1,8 +1,10 @@
 """``ros2 run qc_bringup sil``: the main job.
 
-Starts road, plant and controller as three ``ros2 run`` processes talking over DDS, and a
-recorder; runs the paper's three roads (pothole, speed bump, rough) with each controller (open
-loop, LQR on the absolute state, LQR on the deflection state); then writes the report of the
+Starts road, plant and controller as three ``ros2 run`` processes talking over DDS; tunes the
+gains on them with ``ros2 run qc_tuner tuner`` (``--tune short``: a small swarm, about half a
+minute; ``--tune paper``: the paper's 20 particles x 50 iterations); then, with a recorder, runs
+the paper's three roads (pothole, speed bump, rough) with each controller (open loop, LQR on the
+absolute state, LQR on the deflection state, and the tuned gains); then writes the report of the
 recording and prints its tables and the paths of its plots. Roads and gains are switched between
 episodes through the nodes' parameter services, exactly as a user or the tuner would, and every
 node's parameters are published on ``episode_settings`` before each episode, so the bag
@@ -14,18 +16,22 @@ import datetime
 import math
 import os
 import shlex
+import shutil
 import signal
 import sys
 import tempfile
 import time
 
 from qc_bringup.report import build_report
-from qc_bringup.scenarios import CONTROLLERS, ROADS
+from qc_bringup.scenarios import CONTROLLERS, ROADS, TUNED, tuned_controller
 from qc_common import topics
 from qc_common.processes import RECORDER_READY, SetProcesses, start_node
 from qc_plant.plant_node import DT_RANGE
 
 __all__ = ['main']
+
+TUNING = {'short': {'population': 10, 'iterations': 5}, 'paper': {'population': 20,
+                                                                  'iterations': 50}}
 
 
 
@@ -35,9 +41,17 @@ def _parse_args(argv):
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--roads', default=','.join(ROADS),
                         help=f'comma-separated roads (default: all of {", ".join(ROADS)})')
-    parser.add_argument('--controllers', default=','.join(CONTROLLERS),
+    parser.add_argument('--controllers', default=None,
                         help='comma-separated controllers (default: all of '
-                             f'{", ".join(CONTROLLERS)})')
+                             f'{", ".join(CONTROLLERS)}, and {TUNED} unless --tune none)')
+    parser.add_argument('--tune', default='short', choices=['short', 'paper', 'none'],
+                        help='tuning step first: short (10 particles x 5 iterations, default), '
+                             "paper (the paper's 20 x 50) or none")
+    parser.add_argument('--tune-population', type=int, default=None,
+                        help="particles (default: the --tune choice's)")
+    parser.add_argument('--tune-iterations', type=int, default=None,
+                        help="iterations (default: the --tune choice's)")
+    parser.add_argument('--tune-seed', type=int, default=1, help='seed of the tuning')
     parser.add_argument('--duration', type=float, default=5.0, help='episode length [s]')
     parser.add_argument('--dt', type=float, default=0.001, help='sample time [s]')
     parser.add_argument('--namespace', default='/sil', help='namespace of the node set')
@@ -52,8 +66,16 @@ def _parse_args(argv):
     if args.run_name is not None and (not args.run_name or '/' in args.run_name
                                       or args.run_name in ('.', '..')):
         parser.error(f'--run-name {args.run_name!r} must be a plain directory name')
+    if args.controllers is None:
+        args.controllers = ','.join([*CONTROLLERS] + ([TUNED] if args.tune != 'none' else []))
+    if args.tune == 'none' and TUNED in args.controllers.split(','):
+        parser.error(f'--controllers {TUNED} needs a tuning step: drop --tune none')
+    for option in ('--tune-population', '--tune-iterations'):
+        value = getattr(args, option[2:].replace('-', '_'))
+        if value is not None and value < 1:
+            parser.error(f'{option} {value} must be >= 1')
     for option, chosen, allowed in (('--roads', args.roads, ROADS),
-                                    ('--controllers', args.controllers, CONTROLLERS)):
+                                    ('--controllers', args.controllers, [*CONTROLLERS, TUNED])):
         unknown = [name for name in chosen.split(',') if name not in allowed]
         if unknown:
             parser.error(f'{option}: unknown {", ".join(unknown)}; allowed: '
@@ -84,6 +106,46 @@ def _start_recorder(args, bag, log_dir, command_line):
               f'qc.sil.duration={args.duration}', f'qc.sil.namespace={args.namespace}']
     return start_node('qc_bringup', 'record', [*names, '-o', bag, '--custom-data', *custom],
                       os.path.join(log_dir, 'record.log'), name='record')
+
+
+def _tune(args, spinner, log_dir):
+    """Run the tuner on a node set of its own (so the recorded set's streams carry no tuning
+    episodes); print its progress; return (result path, tuned case)."""
+    from qc_common.processes import ros_args
+    from qc_common.sil_client import SilError
+    from qc_tuner.results import read_result
+
+    size = dict(TUNING[args.tune])
+    for name in ('population', 'iterations'):
+        size[name] = getattr(args, f'tune_{name}') or size[name]
+    output = os.path.join(log_dir, 'tuning.yaml')
+    namespace = args.namespace.rstrip('/') + '_tuning'
+    print(f'tuning over DDS on {namespace}: {size["population"]} particles x '
+          f'{size["iterations"]} iterations, paper pothole, ITSE of z1 - zr', flush=True)
+    workers = SetProcesses(namespace, plant={'autostart': False}, log_dir=log_dir)
+    tuner = start_node('qc_tuner', 'tuner', ros_args('', {
+        **size, 'seed': args.tune_seed, 'workers': [namespace], 'output': output,
+        'record_best': False}), os.path.join(log_dir, 'tuner.log'), name='tuner')
+    printed = 0
+    try:
+        while tuner.process.poll() is None:
+            spinner.spin_some(0.2)
+            lines = tuner.log().splitlines()
+            for line in lines[printed:]:
+                if 'iteration ' in line:
+                    print('  ' + line.split('[tuner]: ', 1)[-1], flush=True)
+            printed = len(lines)
+    finally:
+        tuner.stop()
+        workers.stop()
+    if tuner.process.returncode != 0:
+        raise SilError(f'the tuner failed ({tuner.process.returncode}); its output is in '
+                       f'{tuner.log_path}')
+    result = read_result(output)
+    print(f'tuned: ITSE {result["best_itse"]:.6g}, K = '
+          f'[{", ".join(f"{k:.6g}" for k in result["best_gains"])}]\n', flush=True)
+    return output, tuned_controller(result['best_gains'],
+                                    result['settings']['state_convention'])
 
 
 def main(argv=None):
@@ -121,13 +183,17 @@ def main(argv=None):
         node = rclpy.create_node('sil_runner')
         spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
         client = SilClient(node, spinner, args.namespace, collect=False)
-        recorder = _start_recorder(args, bag, log_dir, command_line)
         try:
             client.wait_until_connected(args.connect_timeout)
         except SilError as exc:
             print(f'sil: {exc}; node output is in {log_dir} '
                   f'(exited: {nodes.exited() or "none"})', file=sys.stderr)
             return 1
+        controllers = dict(CONTROLLERS)
+        tuning = None
+        if TUNED in args.controllers.split(','):  # first: the bag holds the comparison runs
+            tuning, controllers[TUNED] = _tune(args, spinner, log_dir)
+        recorder = _start_recorder(args, bag, log_dir, command_line)
         # spinning meanwhile: the recorder must see the settings publisher matched
         if not recorder.wait_for_output(RECORDER_READY, args.connect_timeout, spinner.spin_some):
             print(f'sil: the recorder did not match every topic within {args.connect_timeout} '
@@ -139,7 +205,7 @@ def main(argv=None):
         for road_name in args.roads.split(','):
             client.set_parameters('road', ROADS[road_name].parameters)
             for controller_name in args.controllers.split(','):
-                client.set_parameters('controller', CONTROLLERS[controller_name].parameters)
+                client.set_parameters('controller', controllers[controller_name].parameters)
                 settings = client.node_settings()
                 name = f'{road_name}_{controller_name}'
                 client.announce_settings(name, settings, command_line=command_line,
@@ -151,6 +217,8 @@ def main(argv=None):
             print(f'sil: the recorder failed; its output is in {recorder.log_path}',
                   file=sys.stderr)
             return 1
+        if tuning is not None:
+            shutil.copy(tuning, os.path.join(bag, 'tuning.yaml'))
         report = build_report([bag], os.path.join(bag, 'report'))
         print('\n' + report.markdown)
         print('plots:\n' + '\n'.join(f'  {path}' for path in report.plots))

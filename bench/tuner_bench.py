@@ -1,0 +1,153 @@
+"""Benchmark of the tuner: episodes/s offline and over the middleware with 1 and 2 workers, and
+the wall time of the paper's protocol, measured in one run.
+
+    python bench/tuner_bench.py                      # episodes/s (about 2 min)
+    python bench/tuner_bench.py --paper-protocol     # + population 20 x 50 iterations, one run
+
+(a) offline: ITSE of the default episode for one swarm (20 gains) and for the paper's 20 runs at
+once (400), best of 3, in-process;
+(b) middleware: ``ros2 run qc_tuner tuner`` on 1 and on 2 worker sets (three ``ros2 run``
+processes each), population x iterations episodes; episodes/s from its per-iteration lines, and
+each episode's wall time against the plant's own time for it (the tuner's overhead);
+(c) with --paper-protocol: the paper's Table 2 protocol over the middleware (target <= 10 min),
+its best ITSE against the offline backend's for the same gains, and how much the ITSE of the
+best gains changes at dt = 1 ms. Resident memory of every process is sampled along the way.
+"""
+
+import argparse
+import os
+import re
+import statistics
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+
+from bench import bench_environment, rss_mib  # noqa: E402
+
+
+def offline_rate(batch: int, repeats: int = 3) -> float:
+    from qc_tuner.episode_spec import EpisodeSpec
+    from qc_tuner.offline import offline_itse
+    from qc_tuner.search_space import default_bounds
+
+    spec = EpisodeSpec()
+    gains = np.random.default_rng(0).uniform(*default_bounds('gains'), (batch, 4))
+    offline_itse(spec, gains[:2])  # imports and first-call costs out of the timing
+    best = min(_timed(lambda: offline_itse(spec, gains)) for _ in range(repeats))
+    return batch / best
+
+
+def _timed(call) -> float:
+    start = time.perf_counter()
+    call()
+    return time.perf_counter() - start
+
+
+def middleware_run(workers: int, params: dict, env, log_dir: str, label: str):
+    """Run the tuner on ``workers`` fresh sets; return (episodes/s per iteration, wall time,
+    plant episode wall times, RSS samples, result)."""
+    from qc_common.processes import SetProcesses, ros_args, start_node
+    from qc_tuner.results import read_result
+
+    namespaces = [f'/bench{i}' for i in range(workers)]
+    sets = [SetProcesses(ns, plant={'autostart': False}, log_dir=log_dir, env=env)
+            for ns in namespaces]
+    output = os.path.join(log_dir, f'{label}.yaml')
+    tuner = start_node('qc_tuner', 'tuner',
+                       ros_args('', {**params, 'workers': namespaces, 'output': output,
+                                     'record_best': False}),
+                       os.path.join(log_dir, f'{label}_tuner.log'), env, 'tuner')
+    memory = []
+    started = time.monotonic()
+    try:
+        while tuner.process.poll() is None:
+            time.sleep(1.0)
+            pids = {'tuner': tuner.process.pid, **{f'{s.namespace}/{n.name}': n.process.pid
+                                                  for s in sets for n in s.nodes}}
+            sample = {name: rss_mib(pid) for name, pid in pids.items()}
+            if all(mib == mib for mib in sample.values()):  # NaN once a process has exited
+                memory.append(sample)
+        wall = time.monotonic() - started
+        if tuner.process.returncode != 0:
+            raise SystemExit(f'tuner failed: {tuner.log()[-2000:]}')
+        log = tuner.log()
+        rates = [float(m) for m in re.findall(r'\(([\d.]+) episodes/s\)', log)]
+        plant_times = [float(t) for s in sets for n in s.nodes if n.name == 'plant'
+                       for t in re.findall(r'finished: done after \d+ steps in ([\d.]+) s',
+                                           n.log())]
+        return rates, wall, plant_times, memory, read_result(output)
+    finally:
+        tuner.stop()
+        for s in sets:
+            s.stop()
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--population', type=int, default=10)
+    parser.add_argument('--iterations', type=int, default=3)
+    parser.add_argument('--paper-protocol', action='store_true',
+                        help='also run population 20 x 50 iterations over the middleware')
+    parser.add_argument('--paper-workers', type=int, default=2,
+                        help='worker sets for the paper protocol (default 2)')
+    args = parser.parse_args()
+
+    log_dir, env = bench_environment('qc_tuner_bench_', '43')
+    from qc_tuner.episode_spec import EpisodeSpec
+
+    spec = EpisodeSpec()
+    print(f'machine: {os.cpu_count()} cores; default episode: {spec.steps} steps of dt '
+          f'{spec.dt} s ({spec.duration} s, {spec.road.profile} {spec.road.amplitude} m); '
+          f'logs {log_dir}')
+    offline = {batch: offline_rate(batch) for batch in (20, 400)}
+    for batch, rate in offline.items():
+        print(f'offline, {batch:3d} episodes at once: {rate:8.0f} episodes/s (best of 3)')
+    small = {'population': args.population, 'iterations': args.iterations}
+    per_worker = {}
+    for workers in (1, 2):
+        rates, wall, plant_times, memory, _ = middleware_run(workers, small, env, log_dir,
+                                                             f'w{workers}')
+        episodes = args.population * args.iterations
+        per_worker[workers] = episodes / wall
+        print(f'middleware, {workers} worker(s): {statistics.median(rates):6.2f} episodes/s '
+              f'(median of {len(rates)} iterations: {", ".join(f"{r:.2f}" for r in rates)}); '
+              f'{episodes} episodes in {wall:.1f} s with start-up; plant time per episode '
+              f'{statistics.median(plant_times):.3f} s (median)')
+        print('  RSS at the end: ' + ', '.join(f'{n} {m:.0f} MiB' for n, m in memory[-1].items()))
+    print(f'ratio 2 workers / 1 worker: {per_worker[2] / per_worker[1]:.2f}')
+    print(f'ratio offline (400 at once) / middleware (1 worker): '
+          f'{offline[400] / per_worker[1]:.0f}')
+    if args.paper_protocol:
+        paper(args.paper_workers, env, log_dir, spec)
+
+
+def paper(workers, env, log_dir, spec):
+    from dataclasses import replace
+
+    from qc_tuner.offline import offline_itse
+
+    rates, wall, _, memory, result = middleware_run(
+        workers, {'population': 20, 'iterations': 50}, env, log_dir, 'paper')
+    gains = [result['best_gains']]
+    offline = offline_itse(spec, gains)[0]
+    fine = offline_itse(replace(spec, dt=0.001), gains)[0]
+    print(f'paper protocol (20 x 50, one run, {workers} worker(s)): {wall:.0f} s '
+          f'({wall / 60:.1f} min, target <= 10 min), {statistics.median(rates):.2f} episodes/s')
+    print(f'  best ITSE {result["best_itse"]:.9g} with K = '
+          f'[{", ".join(f"{k:.6g}" for k in result["best_gains"])}]; offline backend, same '
+          f'gains: {offline:.9g} (relative difference '
+          f'{abs(offline / result["best_itse"] - 1):.1e})')
+    change = 100 * (result['best_itse'] / fine - 1)
+    print(f'  the same gains at dt = 1 ms: ITSE {fine:.9g} ({change:+.2f} % at dt = {spec.dt} s)')
+    first, last = memory[0], memory[-1]
+    print('  RSS first / last sample: ' + ', '.join(
+        f'{name} {first[name]:.0f}/{last[name]:.0f} MiB' for name in first))
+
+
+if __name__ == '__main__':
+    main()
