@@ -177,6 +177,9 @@ def _tune(node, spinner, settings, options) -> int:
             os.remove(f'{path}.tmp')
         except OSError as exc:
             raise TunerError(f'cannot write {path!r}: {exc}') from None
+    if options['record_best'] and os.path.exists(options['best_episode_bag']):
+        raise TunerError(f"best_episode_bag {options['best_episode_bag']!r} exists already; "
+                         'choose another (or record_best:=false)')
     spec = settings.episode
     pool = None
     if options['backend'] == 'offline':
@@ -231,8 +234,6 @@ def _record_best(node, spinner, pool, settings, options, result) -> dict:
 
     bag = options['best_episode_bag']
     namespace = pool.workers[0].namespace
-    if os.path.exists(bag):
-        raise TunerError(f'best_episode_bag {bag!r} exists already; choose another')
     os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
     names = topics.in_namespace(namespace)
     # volatile: the bag holds the re-run only, not the streams' history of the tuning episodes

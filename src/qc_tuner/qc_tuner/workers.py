@@ -180,6 +180,7 @@ class WorkerPool:
         worker.phase, worker.job = 'idle', None
 
     def _drop(self, worker, why):
+        # its client stays: the spinner's wait set holds its subscriptions until shutdown
         self.workers.remove(worker)
         self.dropped.append(f'{worker.namespace or "/"}: {why}')
         self.log(f'dropped worker {worker.namespace or "/"}: {why}')
