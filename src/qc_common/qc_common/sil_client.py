@@ -227,12 +227,10 @@ class SilClient:
                          f'episode {name!r} did not finish')
         # state and status are different topics: the last states may still be in flight.
         self.spinner.spin_until(lambda: self._all_states_in(self.episode_finished(name)), 5.0)
-        result = self.poll_episode(name, states_grace_sec=0.0)
         if self._forces_sub is not None:  # the controller answers the last state too, later
-            stamps = [round(t * 1e9) for t in result.time[-5:]]
+            stamps = [read_stamp_ns(d) for d in self._states[self._episode_start:][-5:]]
             self.spinner.spin_until(lambda: all(s in self._forces for s in stamps), 2.0)
-            result = self.poll_episode(name, states_grace_sec=0.0)
-        return result
+        return self.poll_episode(name, states_grace_sec=0.0)
 
     def poll_episode(self, name: str, states_grace_sec: float = 5.0):
         """Episode ``name``'s data once it has ended and all its states are in, else None

@@ -33,7 +33,7 @@ from qc_tuner.pso import BOUNDARIES, VARIANTS, PsoSettings
 from qc_tuner.results import software_versions, write_result
 from qc_tuner.search_space import SEARCH_SPACES, default_bounds
 from qc_tuner.tuning import Tuning, TuningSettings
-from qc_tuner.workers import TunerError, WorkerPool
+from qc_tuner.workers import TunerError, WorkerPool, received_itse
 
 BACKENDS = ('middleware', 'offline')
 _ROAD_FIELDS = ('profile', 'amplitude', 'start_time', 'length', 'frequency')
@@ -230,7 +230,6 @@ def _tune(node, spinner, settings, options) -> int:
 def _record_best(node, spinner, pool, settings, options, result) -> dict:
     """Re-run the best gains on the first worker left while ``record`` records its topics."""
     from qc_common.processes import RECORDER_READY, start_node
-    from qc_tuner.itse import error_signal, itse
 
     bag = options['best_episode_bag']
     namespace = pool.workers[0].namespace
@@ -256,9 +255,7 @@ def _record_best(node, spinner, pool, settings, options, result) -> dict:
         episode = pool.rerun_best('tuned_best', result['best_gains'], announce)
     finally:
         recorder.stop()
-    error = error_signal(settings.episode.itse_signal, *episode.positions.T,
-                         episode.velocities[:, 0])
-    rerun = itse(episode.time, error)
+    rerun = received_itse(settings.episode.itse_signal, episode)
     node.get_logger().info(f'best episode re-run on {namespace or "/"}: ITSE {rerun:.9g}, '
                            f'recorded to {bag}')
     return {'bag': bag, 'worker': namespace or '/', 'itse': rerun,

@@ -136,7 +136,7 @@ class Tuning:
         for run, swarm in enumerate(self.swarms):
             swarm.tell([costs[job.name] for job in jobs[run * population:(run + 1) * population]])
         self.episodes.extend({'name': job.name, 'gains': list(job.gains),
-                              'itse': _plain(costs[job.name])} for job in jobs)
+                              'itse': float(costs[job.name])} for job in jobs)
         seconds = time.monotonic() - started
         self._elapsed += seconds
         if self.checkpoint:
@@ -177,20 +177,15 @@ class Tuning:
         best = self._best_run()
         runs = [{'run': run, 'seed': swarm.settings.seed,
                  'best_gains': self._best_gains(swarm), 'best_position':
-                 [float(v) for v in swarm.best_position], 'best_itse': _plain(swarm.best_cost),
-                 'history': [_plain(c) for c in swarm.history]}
+                 [float(v) for v in swarm.best_position], 'best_itse': float(swarm.best_cost),
+                 'history': [float(c) for c in swarm.history]}
                 for run, swarm in enumerate(self.swarms)]
         history = np.min([swarm.history for swarm in self.swarms], axis=0)
-        return {'best_gains': self._best_gains(best), 'best_itse': _plain(best.best_cost),
-                'best_run': self.swarms.index(best), 'history': [_plain(c) for c in history],
+        return {'best_gains': self._best_gains(best), 'best_itse': float(best.best_cost),
+                'best_run': self.swarms.index(best), 'history': [float(c) for c in history],
                 'seed': self.settings.pso.seed, 'settings': self.settings.to_dict(),
                 'runs': runs, 'episodes_scored': len(self.episodes),
                 'tuning_wall_time': round(self._elapsed, 3), 'episodes': self.episodes}
-
-
-def _plain(value: float):
-    """A float for YAML/JSON; +inf as the float itself (YAML writes .inf)."""
-    return float(value)
 
 
 def _duration(seconds: float) -> str:

@@ -19,10 +19,15 @@ from qc_common.sil_client import SilClient, SilError
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.itse import error_signal, itse
 
-__all__ = ['TunerError', 'WorkerPool']
+__all__ = ['TunerError', 'WorkerPool', 'received_itse']
 
 MAX_FAILURES = 3
 """Episodes in a row a worker may fail (input timeouts, lost states) before it is dropped."""
+
+
+def received_itse(signal: str, result) -> float:
+    """ITSE of ``signal`` over an episode's states as received (``SilClient`` EpisodeResult)."""
+    return itse(result.time, error_signal(signal, *result.positions.T, result.velocities[:, 0]))
 
 
 class TunerError(RuntimeError):
@@ -153,9 +158,7 @@ class WorkerPool:
     def _score(self, worker, queue, costs, result):
         outcome = result.outcome
         if outcome is Outcome.DONE and result.status.states == self.spec.steps + 1:
-            error = error_signal(self.spec.itse_signal, *result.positions.T,
-                                 result.velocities[:, 0])
-            cost = itse(result.time, error)
+            cost = received_itse(self.spec.itse_signal, result)
         elif outcome is Outcome.DIVERGED:
             cost = math.inf
         else:
