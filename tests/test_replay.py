@@ -117,7 +117,14 @@ def check_info(bag, ros_env, messages):
     assert fields['Duration'] == seconds_ms(end - start) + 's'
     assert fields['Start'].endswith(f'({seconds_ms(start)})'), fields['Start']
     assert fields['End'].endswith(f'({seconds_ms(end)})'), fields['End']
-    assert 0.9 < (end - start) / 1e9 < 3.0  # a 1 s episode paced to the wall clock
+    # a 1 s episode paced to the wall clock, by the plant's send times: log times are receive
+    # times, and a recorder the plant matched late gets the streams' first messages in a burst
+    from mcap.reader import make_reader
+
+    with open(bag / meta['relative_file_paths'][0], 'rb') as f:
+        sent = [m.publish_time for _, c, m in make_reader(f).iter_messages()
+                if c.topic == '/state']
+    assert 0.9 < (max(sent) - min(sent)) / 1e9 < 3.0
     names = subprocess.run(['ros2', 'bag', 'info', '-t', str(bag)], env=ros_env,
                            capture_output=True, text=True, timeout=60)
     assert sorted(names.stdout.split()) == sorted(TOPICS)

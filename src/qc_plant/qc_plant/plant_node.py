@@ -129,6 +129,7 @@ class PlantNode(Node):
         self._episode_numbers = itertools.count(1)
         self._autostart_pending = self._settings.autostart
         self._wall_start = 0.0
+        self._pace_start = 0.0  # when state 0 went out: the real-time pacing's origin
         self._last_progress = 0.0
         self.get_logger().info(
             f'plant ready: vehicle {self._settings.preset} {self._settings.vehicle}, '
@@ -282,7 +283,9 @@ class PlantNode(Node):
         if reason:
             self._reject(reason)
         elif first:
-            self._last_progress = time.monotonic()
+            # pace from state 0, not from the start request: a slow handshake (discovery) must
+            # not make the paced loop sprint to catch up
+            self._last_progress = self._pace_start = time.monotonic()
             self._publish_state(run)
         elif run.step_ready:
             self._advance(run)
@@ -304,7 +307,7 @@ class PlantNode(Node):
     def _advance(self, run):
         factor = self._run_settings.real_time_factor
         if factor > 0.0:
-            wait = self._wall_start + run.stamp_ns(run.k + 1) * 1e-9 / factor - time.monotonic()
+            wait = self._pace_start + run.stamp_ns(run.k + 1) * 1e-9 / factor - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
         outcome = run.advance()
