@@ -154,3 +154,14 @@ def test_lqr_refuses_bad_weights():
         lqr_gains(car, [1.0, -1.0, 1.0, 1.0], 1.0)
     with pytest.raises(ValueError, match='lqr_r'):
         lqr_gains(car, [1.0] * 4, 0.0)
+
+
+def test_a_force_road_input_acts_on_the_actuator_channel_and_not_the_tyre():
+    vehicle = vehicle_preset('paper_as_published')
+    displacement = quarter_car(vehicle)
+    force = quarter_car(vehicle, 'force', 2.5)
+    np.testing.assert_array_equal(force.A, displacement.A)
+    np.testing.assert_allclose(force.E[:, 0], 2.5 * displacement.B[:, 0])
+    assert not force.E[:, 1].any()
+    with pytest.raises(ValueError, match="road_input = 'torque' is not allowed"):
+        quarter_car(vehicle, 'torque')

@@ -46,8 +46,8 @@ def test_tuning_over_the_middleware(start_set, start_node, tmp_path):
     spec = EpisodeSpec()  # the tuner's default episode
     assert result['settings']['dt'] == spec.dt and result['settings']['duration'] == spec.duration
     assert result['settings']['itse_signal'] == 'z1-zr' and result['seed'] == 4
-    assert result['settings']['road'] == {'profile': 'pothole', 'amplitude': 0.1,
-                                          'start_time': 0.5, 'length': 0.5, 'frequency': 1.0}
+    assert {'profile': 'pothole', 'amplitude': 0.1, 'start_time': 0.5}.items() \
+        <= result['settings']['road'].items()
     assert len(result['history']) == 3 and result['episodes_scored'] == 18
     assert_scored_once_and_as_offline(result, spec, 18)
     best = offline_itse(spec, [result['best_gains']])[0]

@@ -22,6 +22,7 @@ setup(
             'record = qc_bringup.record:main',
             'replay = qc_bringup.replay:main',
             'report = qc_bringup.report:main',
+            'study = qc_bringup.study:main',
         ],
     },
 )

@@ -106,6 +106,11 @@ def describe_road(road: RoadProfile) -> str:
     """The road in a few words, e.g. ``pothole 0.1 m at 0.5 s``."""
     if road.profile == 'flat':
         return 'flat road'
+    if road.profile == 'file':
+        return f'recorded road {road.file} from {road.start_time:g} s'
+    if road.profile == 'iso8608':
+        return (f'ISO 8608 class {road.iso_class} at {road.speed:g} m/s (seed {road.seed}) from '
+                f'{road.start_time:g} s')
     text = f'{road.profile} {road.amplitude:g} m'
     if road.profile == 'bump':
         text += f' over {road.length:g} s'

@@ -12,17 +12,16 @@ node's parameters are published on ``episode_settings`` before each episode, so 
 """
 
 import argparse
-import datetime
 import math
 import os
 import shlex
 import shutil
 import signal
 import sys
-import tempfile
 import time
 
 from qc_bringup.report import build_report
+from qc_bringup.run_setup import RunSetupError, prepare_run
 from qc_bringup.scenarios import CONTROLLERS, ROADS, TUNED, tuned_controller
 from qc_common import topics
 from qc_common.processes import RECORDER_READY, SetProcesses, start_node
@@ -152,20 +151,11 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parse_args(argv)
     signal.signal(signal.SIGTERM, _interrupt)  # stop the node processes on SIGTERM too
-    from qc_common.node_main import check_environment
-
-    error = check_environment()
-    if error:
-        print(f'sil: {error}', file=sys.stderr)
+    try:
+        bag, log_dir = prepare_run('sil', args.recordings, args.run_name, args.log_dir)
+    except RunSetupError as exc:
+        print(f'sil: {exc}', file=sys.stderr)
         return 2
-    run_name = args.run_name or datetime.datetime.now().strftime('sil_%Y_%m_%d-%H_%M_%S')
-    bag = os.path.join(args.recordings, run_name)
-    if os.path.exists(bag):
-        print(f'sil: {bag} exists already; choose another --run-name', file=sys.stderr)
-        return 2
-    log_dir = args.log_dir or tempfile.mkdtemp(prefix='qc_sil_')
-    os.makedirs(log_dir, exist_ok=True)
-    os.environ.setdefault('ROS_LOG_DIR', os.path.join(log_dir, 'ros'))
 
     import rclpy
     from rclpy.executors import ExternalShutdownException

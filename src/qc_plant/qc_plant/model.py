@@ -8,9 +8,12 @@ their rates [m/s]); input ``u`` the actuator force [N]; road input ``w = [zr, zr
 
 import numpy as np
 
+from qc_common.choices import not_allowed
 from qc_plant.vehicle import VehicleParameters
 
-__all__ = ['StateSpace', 'deflection_coordinates', 'quarter_car']
+__all__ = ['ROAD_INPUTS', 'StateSpace', 'deflection_coordinates', 'quarter_car']
+
+ROAD_INPUTS = ('displacement', 'force')
 
 DEFLECTION_TRANSFORM = np.array([[1.0, 0.0, -1.0, 0.0],
                                  [0.0, 1.0, 0.0, 0.0],
@@ -41,8 +44,14 @@ class StateSpace:
         return np.linalg.eigvals(self.A - self.B @ K)
 
 
-def quarter_car(vehicle: VehicleParameters) -> StateSpace:
+def quarter_car(vehicle: VehicleParameters, road_input: str = 'displacement',
+                road_force_gain: float = 1.0) -> StateSpace:
     """The quarter car of eqs. 4-5 in absolute coordinates ``[z1, z1', z2, z2']``.
+
+    ``road_input``: ``displacement`` (the road height under the tyre, contract section 3), or
+    ``force``: the paper's reading (``ERRATA.md`` point 3), where the "road" signal r is a
+    force or reference input on the actuator's channel, ``u + road_force_gain * r``, and the tyre
+    sees no road.
 
     Examples
     --------
@@ -59,7 +68,13 @@ def quarter_car(vehicle: VehicleParameters) -> StateSpace:
          [k1 / m2, b1 / m2, -(k1 + k2) / m2, -(b1 + b2) / m2]]
     on_wheel = -1.0 / m2 if vehicle.actuator_on_unsprung else 0.0
     B = [[0.0], [1.0 / m1], [0.0], [on_wheel]]
-    E = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [k2 / m2, b2 / m2]]
+    if road_input == 'force':
+        E = [[0.0, 0.0], [road_force_gain / m1, 0.0], [0.0, 0.0],
+             [on_wheel * road_force_gain, 0.0]]
+    elif road_input == 'displacement':
+        E = [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [k2 / m2, b2 / m2]]
+    else:
+        raise ValueError(not_allowed('road_input', road_input, ROAD_INPUTS))
     return StateSpace(A, B, E)
 
 

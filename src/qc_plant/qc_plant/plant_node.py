@@ -16,7 +16,7 @@ from qc_common.params import accept, check_choice, declare, parameter_values, re
 from qc_common.qos import EPISODE_QOS, STATUS_PUBLISHER_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from qc_plant.discretize import discretize
 from qc_plant.lockstep import LockstepEpisode
-from qc_plant.model import quarter_car
+from qc_plant.model import ROAD_INPUTS, quarter_car
 from qc_plant.vehicle import PHYSICAL_FIELDS, PRESETS, VehicleParameters, vehicle_from_parameters
 
 _PHYSICAL_DESCRIPTIONS = {
@@ -42,11 +42,14 @@ class PlantSettings:
     divergence_limit: float
     autostart: bool
     road_preview: int
+    road_input: str
+    road_force_gain: float
 
 
 def settings_from(values: dict) -> PlantSettings:
     """Build the settings from parameter values; ValueError names what is wrong."""
-    reason = check_choice('vehicle', values['vehicle'], sorted(PRESETS))
+    reason = (check_choice('vehicle', values['vehicle'], sorted(PRESETS))
+              or check_choice('road_input', values['road_input'], ROAD_INPUTS))
     if reason:
         raise ValueError(reason)
     vehicle = vehicle_from_parameters(values)
@@ -59,7 +62,8 @@ def settings_from(values: dict) -> PlantSettings:
     return PlantSettings(vehicle, values['vehicle'], dt_ns * 1e-9, values['duration'],
                          values['real_time_factor'], values['input_timeout'],
                          values['divergence_limit'], values['autostart'],
-                         values['road_preview'])
+                         values['road_preview'], values['road_input'],
+                         values['road_force_gain'])
 
 
 DT_RANGE = (1e-5, 0.1)
@@ -93,6 +97,12 @@ class PlantNode(Node):
         declare(self, 'road_preview', 32,
                 'road samples asked for ahead of the current step (asked again at half)', 1,
                 LockstepEpisode.MAX_ROAD_AHEAD)
+        declare(self, 'road_input', 'displacement',
+                "how the road enters: displacement under the tyre, or force: the paper's "
+                'reading, road_force_gain * road as a force on the actuator channel',
+                choices=ROAD_INPUTS)
+        declare(self, 'road_force_gain', 1.0, 'force per unit road signal with road_input '
+                'force [N/unit] (a reference prescale)', -1e12, 1e12)
         self._settings = settings_from(parameter_values(self))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._commit_parameters)
@@ -185,7 +195,7 @@ class PlantNode(Node):
             return
         self._pending = None
         settings = self._settings
-        model = quarter_car(settings.vehicle)
+        model = quarter_car(settings.vehicle, settings.road_input, settings.road_force_gain)
         steps = max(1, round(settings.duration / settings.dt)) if settings.duration > 0 else None
         self._run = LockstepEpisode(name, discretize(model, settings.dt), steps,
                                     settings.divergence_limit)
@@ -201,7 +211,11 @@ class PlantNode(Node):
             name, settings.dt, settings.duration, self._episode_id).to_json()))
         self._road_requested = -1
         self._request_road(self._run)
-        self.get_logger().info(f'episode {name!r} started ({steps or "unlimited"} steps)')
+        self.get_logger().info(
+            f'episode {name!r} started ({steps or "unlimited"} steps)'
+            + ('' if settings.road_input == 'displacement' else
+               f'; the road is a force input ({settings.road_force_gain:g} N per unit), not a '
+               'displacement under the tyre'))
 
     def _request_road(self, run):
         # Ask for the next road_preview samples once fewer than half of them are left.

@@ -6,10 +6,12 @@ import math
 import numpy as np
 
 from qc_common.choices import not_allowed
+from qc_road import iso8608
+from qc_road.recorded_road import load_road
 
 __all__ = ['PROFILES', 'RoadProfile']
 
-PROFILES = ('flat', 'pothole', 'bump', 'rough')
+PROFILES = ('flat', 'pothole', 'bump', 'rough', 'iso8608', 'file')
 
 
 @dataclass(frozen=True)
@@ -21,7 +23,11 @@ class RoadProfile:
     profile : str
         ``flat``; ``pothole``: a step of ``amplitude`` at ``start_time``; ``bump``: a speed
         breaker, a half-sine of ``amplitude`` lasting ``length`` from ``start_time``; ``rough``:
-        a sine of ``amplitude`` at ``frequency`` from ``start_time``.
+        a sine of ``amplitude`` at ``frequency`` from ``start_time``; ``iso8608``: a random road
+        of ISO 8608 class ``iso_class`` driven at ``speed`` from ``start_time``
+        (``qc_road.iso8608``; ``amplitude`` is not used); ``file``: the recorded road in
+        ``file`` from ``start_time``, heights relative to its first sample
+        (``qc_road.recorded_road``).
     amplitude : float
         Height of the step, bump or sine [m]; negative for a dip.
     start_time : float
@@ -30,6 +36,17 @@ class RoadProfile:
         How long the wheel takes over the bump [s].
     frequency : float
         Frequency of the rough road's sine [Hz].
+    iso_class : str
+        ISO 8608 class, ``A`` (smoothest) to ``H``.
+    speed : float
+        Vehicle speed over the ISO 8608 road [m/s].
+    seed : int
+        Phases of the ISO 8608 road: the same seed gives the same road on every machine.
+    spatial_frequency_min, spatial_frequency_max : float
+        Band of the ISO 8608 road [cycles/m] (default ISO 8608's 0.011 .. 2.83).
+    file : str
+        CSV (``time,height`` or ``distance,height``, driven at ``speed``) or bag of the
+        recorded road.
     """
 
     profile: str = 'pothole'
@@ -37,6 +54,12 @@ class RoadProfile:
     start_time: float = 0.5
     length: float = 0.5
     frequency: float = 1.0
+    iso_class: str = 'C'
+    speed: float = 20.0
+    seed: int = 1
+    spatial_frequency_min: float = iso8608.BAND[0]
+    spatial_frequency_max: float = iso8608.BAND[1]
+    file: str = ''
 
     def __post_init__(self):
         if self.profile not in PROFILES:
@@ -50,12 +73,25 @@ class RoadProfile:
             raise ValueError(f'length = {self.length!r} s must be > 0')
         if self.frequency < 0:
             raise ValueError(f'frequency = {self.frequency!r} Hz must be >= 0')
+        reason = iso8608.check_class(self.iso_class)
+        if reason:
+            raise ValueError(reason)
+        if not (math.isfinite(self.speed) and self.speed > 0):
+            raise ValueError(f'speed = {self.speed!r} m/s must be > 0')
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f'seed = {self.seed!r} must be a whole number >= 0')
+        if not (0 < self.spatial_frequency_min < self.spatial_frequency_max <= 1e3):
+            raise ValueError(f'spatial_frequency_min = {self.spatial_frequency_min!r} .. '
+                             f'spatial_frequency_max = {self.spatial_frequency_max!r} cycles/m '
+                             'must have 0 < min < max <= 1000')
+        if self.profile == 'file':
+            load_road(self.file, self.speed)  # refuse a missing or malformed file now
 
     @property
     def settles(self) -> bool:
-        """False for a road whose excitation never ends (``rough``): a response to it has no
-        final value, settling or rise time."""
-        return self.profile != 'rough'
+        """False for a road whose excitation never ends (``rough``, ``iso8608``): a response to
+        it has no final value, settling or rise time."""
+        return self.profile not in ('rough', 'iso8608', 'file')
 
     @classmethod
     def from_parameters(cls, values: dict) -> 'RoadProfile':
@@ -82,6 +118,21 @@ class RoadProfile:
             height, rate = np.zeros_like(t), np.zeros_like(t)
         elif self.profile == 'pothole':
             height, rate = np.where(on, a, 0.0), np.zeros_like(t)
+        elif self.profile == 'iso8608':  # from its height at the start, so no step there
+            components = iso8608.road_components(
+                self.iso_class, self.seed, self.spatial_frequency_min, self.spatial_frequency_max)
+            distance = np.maximum(tau, 0.0) * self.speed
+            height, slope = iso8608.road_height(components, distance)
+            origin, _ = iso8608.road_height(components, 0.0)
+            height = np.where(on, height - origin, 0.0)
+            rate = np.where(on, slope * self.speed, 0.0)
+        elif self.profile == 'file':
+            times, heights = load_road(self.file, self.speed)
+            height = np.where(on, np.interp(tau, times, heights) - heights[0], 0.0)
+            segment = np.clip(np.searchsorted(times, tau, side='right') - 1, 0, times.size - 2)
+            slope = np.diff(heights)[segment] / np.diff(times)[segment]
+            inside = on & (tau >= times[0]) & (tau < times[-1])
+            rate = np.where(inside, slope, 0.0)
         else:  # a sine from start_time: half a period long for the bump, endless when rough
             if self.profile == 'bump':
                 on = on & (tau <= self.length)

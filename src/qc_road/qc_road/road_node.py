@@ -13,11 +13,10 @@ from std_msgs.msg import String
 from qc_common import topics
 from qc_common.episode import parse_road_request
 from qc_common.node_main import run_node
-from qc_common.params import accept, declare, refuse
+from qc_common.params import accept, parameter_values, refuse
 from qc_common.qos import EPISODE_QOS, STREAM_PUBLISHER_QOS
-from qc_road.profiles import PROFILES, RoadProfile
-
-_FIELDS = ('profile', 'amplitude', 'start_time', 'length', 'frequency')
+from qc_road.profiles import RoadProfile
+from qc_road.road_parameters import declare_road_parameters, road_from_parameters
 
 MAX_BURST = 4096
 """Most samples sent for one request (a bound on a runaway request)."""
@@ -28,16 +27,7 @@ class RoadNode(Node):
 
     def __init__(self, hot_group):
         super().__init__('road')
-        default = RoadProfile()
-        declare(self, 'profile', default.profile, 'road profile', choices=PROFILES)
-        declare(self, 'amplitude', default.amplitude,
-                'height of the step, bump or sine [m]', -1.0, 1.0)
-        declare(self, 'start_time', default.start_time,
-                'sim time the wheel meets the feature [s]', 0.0, 1e6)
-        declare(self, 'length', default.length, 'time the wheel takes over the bump [s]',
-                1e-3, 100.0)
-        declare(self, 'frequency', default.frequency, 'frequency of the rough road [Hz]',
-                0.0, 1000.0)
+        declare_road_parameters(self)
         self._road = self._profile()
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._commit)
@@ -52,9 +42,7 @@ class RoadNode(Node):
         self.create_subscription(String, topics.ROAD_REQUEST, self._on_request, EPISODE_QOS)
 
     def _profile(self, changes=()) -> RoadProfile:
-        values = {name: self.get_parameter(name).value for name in _FIELDS}
-        values.update({p.name: p.value for p in changes if p.name in _FIELDS})
-        return RoadProfile(**values)
+        return road_from_parameters(parameter_values(self, changes))
 
     def _validate(self, params):
         try:

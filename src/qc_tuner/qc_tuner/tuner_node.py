@@ -26,7 +26,7 @@ from qc_common.node_main import check_environment
 from qc_common.params import declare, parameter_values
 from qc_common.spin import LockstepSpinner
 from qc_plant.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
-from qc_road.profiles import PROFILES, RoadProfile
+from qc_road.road_parameters import declare_road_parameters, road_from_parameters
 from qc_tuner.episode_spec import CONVENTIONS, EpisodeSpec
 from qc_tuner.itse import ITSE_SIGNALS
 from qc_tuner.pso import BOUNDARIES, VARIANTS, PsoSettings
@@ -36,7 +36,6 @@ from qc_tuner.tuning import Tuning, TuningSettings
 from qc_tuner.workers import TunerError, WorkerPool, received_itse
 
 BACKENDS = ('middleware', 'offline')
-_ROAD_FIELDS = ('profile', 'amplitude', 'start_time', 'length', 'frequency')
 
 
 class TunerNode(Node):
@@ -66,12 +65,7 @@ class TunerNode(Node):
         for side in ('lower', 'upper'):
             self.declare_parameter(f'{side}_bounds', Parameter.Type.DOUBLE_ARRAY)
         # the episode
-        road = RoadProfile()
-        d('road.profile', road.profile, 'road of every episode', choices=PROFILES)
-        d('road.amplitude', road.amplitude, 'height of the step, bump or sine [m]', -1.0, 1.0)
-        d('road.start_time', road.start_time, 'when the wheel meets it [s]', 0.0, 1e6)
-        d('road.length', road.length, 'time over the bump [s]', 1e-3, 100.0)
-        d('road.frequency', road.frequency, 'rough road frequency [Hz]', 0.0, 1000.0)
+        declare_road_parameters(self, 'road.')
         d('vehicle', 'table1', 'the plant\'s vehicle preset', choices=sorted(PRESETS))
         for name in PHYSICAL_FIELDS:
             d(name, -1.0, f'{name} override; negative takes the preset value', -1.0, 1e9)
@@ -104,7 +98,7 @@ class TunerNode(Node):
         v = parameter_values(self)
         vehicle = vehicle_from_parameters(v)
         spec = EpisodeSpec(v['vehicle'], vehicle,
-                           RoadProfile(**{f: v[f'road.{f}'] for f in _ROAD_FIELDS}),
+                           road_from_parameters(v, 'road.'),
                            v['dt'], v['duration'], v['state_convention'], v['itse_signal'],
                            v['divergence_limit'])
         lower, upper = default_bounds(v['search_space'])

@@ -13,6 +13,7 @@ import collections
 from dataclasses import dataclass, field
 import math
 import time
+import uuid
 
 from qc_common.episode import Outcome
 from qc_common.sil_client import SilClient, SilError
@@ -45,6 +46,7 @@ class _Worker:
     deadline: float = 0.0
     failures: int = 0
     episodes: int = 0
+    episode: str = ''            # the running episode's name on the wire
     log: list = field(default_factory=list)
 
 
@@ -83,6 +85,10 @@ class WorkerPool:
         self.dropped = []
         self.reruns = 0
         self.assignments = {}  # episode name -> namespace that scored it
+        # Episode names on the wire carry this tuner's token and the attempt: the plant's
+        # transient-local status history (of an earlier, killed tuner, or an earlier attempt)
+        # then never passes for this attempt's report.
+        self._token = uuid.uuid4().hex[:8]
 
     # ---- set-up -----------------------------------------------------------------------------
 
@@ -134,7 +140,8 @@ class WorkerPool:
                                      worker.future.result())
                 except SilError as exc:
                     raise TunerError(str(exc)) from None  # bounds let through bad gains
-                client.start_episode(worker.job.name)
+                worker.episode = f'{worker.job.name}~{self._token}.{worker.attempt}'
+                client.start_episode(worker.episode)
                 worker.phase, worker.deadline = 'running', now + self.episode_timeout
             elif now > worker.deadline:
                 worker.future.cancel()
@@ -143,14 +150,14 @@ class WorkerPool:
                                    f'{self.answer_timeout} s')
         elif worker.phase == 'running':
             try:
-                result = client.poll_episode(worker.job.name)
+                result = client.poll_episode(worker.episode)
             except SilError as exc:  # states lost: run it again
                 self._fail(worker, queue, str(exc))
                 return
             if result is not None:
                 self._score(worker, queue, costs, result)
             elif now > worker.deadline:
-                client.stop_episode(worker.job.name)
+                client.stop_episode(worker.episode)
                 self._requeue(worker, queue)
                 self._drop(worker, f'its plant did not end episode {worker.job.name!r} within '
                                    f'{self.episode_timeout} s')

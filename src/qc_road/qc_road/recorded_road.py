@@ -1,0 +1,89 @@
+"""Recorded roads: a road height profile read from a CSV file or from a bag's ``road_profile``.
+
+CSV: a header row naming the columns, ``time,height`` (s, m) or ``distance,height`` (m, m; driven
+at the road's ``speed``), then one row per sample, in increasing time or distance. Bag: a rosbag2
+directory or ``.mcap`` file; the first episode (from stamp 0 until the stamps start over) of the
+first topic named ``road_profile`` (in any namespace) is taken. Between samples the road is
+linear; before the first and after the last it keeps their height.
+"""
+
+import csv
+from functools import lru_cache
+import os
+
+import numpy as np
+
+__all__ = ['load_road']
+
+
+def load_road(path: str, speed: float):
+    """``(time [s], height [m])`` of the recorded road at ``path``; ValueError naming what is
+    wrong with the file."""
+    if not path:
+        raise ValueError("profile 'file' needs file = the path of a CSV file or a bag")
+    try:
+        stamp = os.stat(path).st_mtime_ns
+    except OSError as exc:
+        raise ValueError(f'file = {path!r}: {exc.strerror}') from None
+    return _load(path, stamp, float(speed))
+
+
+@lru_cache(maxsize=8)
+def _load(path, _mtime, speed):
+    mcap = path if path.endswith('.mcap') else None
+    if os.path.isdir(path):
+        found = sorted(f for f in os.listdir(path) if f.endswith('.mcap'))
+        if not found:
+            raise ValueError(f'file = {path!r} is a directory without an .mcap file')
+        mcap = os.path.join(path, found[0])
+    time, height = _from_bag(mcap) if mcap else _from_csv(path, speed)
+    if time.size < 2 or not (np.diff(time) > 0).all() or not np.isfinite(height).all():
+        raise ValueError(f'file = {path!r} needs at least 2 samples, strictly increasing in '
+                         'time or distance, with finite heights')
+    for array in (time, height):
+        array.flags.writeable = False
+    return time, height
+
+
+def _from_csv(path, speed):
+    try:
+        with open(path, newline='', encoding='utf-8') as f:
+            rows = list(csv.reader(f))
+        header = [name.strip().lower() for name in rows[0]]
+        if header[:2] not in (['time', 'height'], ['distance', 'height']):
+            raise ValueError(f'its header is {rows[0]}; expected time,height or '
+                             'distance,height')
+        values = np.array([[float(v) for v in row[:2]] for row in rows[1:] if row],
+                          dtype=float).reshape(-1, 2)
+    except (OSError, IndexError, ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f'file = {path!r} is not a road CSV: {exc}') from None
+    time = values[:, 0] / speed if header[0] == 'distance' else values[:, 0]
+    return time, values[:, 1]
+
+
+def _from_bag(path):
+    from mcap.reader import make_reader
+
+    from qc_common.cdr import decode_joint_state
+
+    times, heights, topic = [], [], None
+    try:
+        with open(path, 'rb') as f:
+            for _, channel, message in make_reader(f).iter_messages(log_time_order=True):
+                if not channel.topic.rpartition('/')[2] == 'road_profile':
+                    continue
+                topic = topic or channel.topic
+                if channel.topic != topic:
+                    continue
+                decoded = decode_joint_state(message.data)
+                if times and decoded.stamp_ns <= times[-1]:
+                    if decoded.stamp_ns == 0:  # the next episode starts
+                        break
+                    continue  # a sample sent again
+                times.append(decoded.stamp_ns)
+                heights.append(decoded.position[0])
+    except Exception as exc:  # the mcap reader raises errors of its own types too
+        raise ValueError(f'file = {path!r} is not a readable bag: {exc}') from None
+    if topic is None:
+        raise ValueError(f'file = {path!r} has no road_profile topic')
+    return np.array(times, dtype=float) * 1e-9, np.array(heights, dtype=float)
