@@ -17,6 +17,7 @@ from qc_bringup.response_metrics import response_metrics
 from qc_controller.lqr import lqr_gains
 from qc_plant.model import quarter_car
 from qc_plant.vehicle import vehicle_preset
+from qc_road.profiles import RoadProfile
 
 __all__ = ['CASES', 'PRINTED', 'PRINTED_P', 'STATES', 'AsPublished', 'PaperCase', 'as_published',
            'long_response', 'paper_figures', 'steady_state_response']
@@ -137,15 +138,6 @@ def as_published() -> AsPublished:
     return AsPublished(model.A, model.B, gains, 1.0 / dc)
 
 
-def road_signal(case: PaperCase, t):
-    t = np.asarray(t, dtype=float)
-    if case.road == 'pothole':
-        return np.ones_like(t)
-    if case.road == 'bump':
-        return np.where(t <= math.pi, np.sin(t), 0.0)
-    return np.sin(t)
-
-
 def steady_state_response(study: AsPublished, case: PaperCase) -> np.ndarray:
     """G(j 1) of each state ``(4,)`` complex: its steady response to sin(t) is
     ``Im(G e^{jt})``."""
@@ -156,7 +148,8 @@ def steady_state_response(study: AsPublished, case: PaperCase) -> np.ndarray:
 def long_response(study: AsPublished, case: PaperCase, duration: float, dt: float):
     """States ``(n, 4)`` at times ``(n,)`` by scipy's lsim (for the long settling records)."""
     t = np.arange(0.0, duration + dt / 2, dt)
-    _, y, _ = signal.lsim(study.lti(case), road_signal(case, t), t, interp=True)
+    road, _ = RoadProfile.from_parameters(case.road_parameters()).sample(t)
+    _, y, _ = signal.lsim(study.lti(case), road, t, interp=True)
     return t, y
 
 

@@ -91,11 +91,13 @@ def paper_runs(study, duration):
         for case in ps.CASES]
 
 
+def _fixed(gains) -> dict:
+    return {**_NO_DESIGN, 'state_convention': 'absolute', 'gains': [float(k) for k in gains]}
+
+
 def physical_controllers(tuned_gains):
-    fixed = lambda gains: {**_NO_DESIGN, 'state_convention': 'absolute',  # noqa: E731
-                           'gains': [float(k) for k in gains]}
-    return {'passive': fixed([0.0] * 4), 'paper_gbest': fixed(ps.PRINTED_GBEST),
-            'abdussalam': fixed(ps.ABDUSSALAM_K), 'pso_tuned': fixed(tuned_gains),
+    return {'passive': _fixed([0.0] * 4), 'paper_gbest': _fixed(ps.PRINTED_GBEST),
+            'abdussalam': _fixed(ps.ABDUSSALAM_K), 'pso_tuned': _fixed(tuned_gains),
             'lqr_deflection': LQR_DEFLECTION}
 
 
