@@ -64,9 +64,9 @@ def start_set(ros_env, tmp_path):
 
     started = []
 
-    def start(namespace='', road=None, plant=None, controller=None):
+    def start(namespace='', road=None, plant=None, controller=None, config_dir=None):
         sil_set = SetProcesses(namespace, road=road, plant=plant, controller=controller,
-                               log_dir=str(tmp_path), env=ros_env)
+                               log_dir=str(tmp_path), env=ros_env, config_dir=config_dir)
         started.append(sil_set)
         return sil_set
 

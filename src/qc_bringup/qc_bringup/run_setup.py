@@ -4,7 +4,16 @@ import datetime
 import os
 import tempfile
 
-__all__ = ['RunSetupError', 'prepare_run']
+__all__ = ['RunSetupError', 'config_dir', 'prepare_run']
+
+
+def config_dir() -> str:
+    """This package's ``config/``: one YAML parameter file per node (``road.yaml``,
+    ``plant.yaml``, ``controller.yaml``, ``tuner.yaml``), the defaults the main job, the study and
+    ``sil.launch.py`` all start the nodes with."""
+    from ament_index_python.packages import get_package_share_directory
+
+    return os.path.join(get_package_share_directory('qc_bringup'), 'config')
 
 
 class RunSetupError(Exception):

@@ -21,7 +21,7 @@ import sys
 import time
 
 from qc_bringup.report import build_report
-from qc_bringup.run_setup import RunSetupError, prepare_run
+from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run
 from qc_bringup.scenarios import CONTROLLERS, ROADS, TUNED, tuned_controller
 from qc_common import topics
 from qc_common.processes import RECORDER_READY, SetProcesses, start_node
@@ -121,10 +121,12 @@ def _tune(args, spinner, log_dir):
     namespace = args.namespace.rstrip('/') + '_tuning'
     print(f'tuning over DDS on {namespace}: {size["population"]} particles x '
           f'{size["iterations"]} iterations, paper pothole, ITSE of z1 - zr', flush=True)
-    workers = SetProcesses(namespace, plant={'autostart': False}, log_dir=log_dir)
+    workers = SetProcesses(namespace, plant={'autostart': False}, log_dir=log_dir,
+                           config_dir=config_dir())
     tuner = start_node('qc_tuner', 'tuner', ros_args('', {
         **size, 'seed': args.tune_seed, 'workers': [namespace], 'output': output,
-        'record_best': False}), os.path.join(log_dir, 'tuner.log'), name='tuner')
+        'record_best': False}, [os.path.join(config_dir(), 'tuner.yaml')]),
+        os.path.join(log_dir, 'tuner.log'), name='tuner')
     printed = 0
     try:
         while tuner.process.poll() is None:
@@ -166,7 +168,7 @@ def main(argv=None):
     started = time.monotonic()
     command_line = shlex.join(['ros2', 'run', 'qc_bringup', 'sil', *argv])
     plant = {'autostart': False, 'duration': args.duration, 'dt': args.dt}
-    nodes = SetProcesses(args.namespace, plant=plant, log_dir=log_dir)
+    nodes = SetProcesses(args.namespace, plant=plant, log_dir=log_dir, config_dir=config_dir())
     recorder = client = spinner = node = None
     try:
         rclpy.init(args=[])

@@ -24,7 +24,7 @@ import sys
 import time
 
 from qc_bringup import paper_study as ps
-from qc_bringup.run_setup import RunSetupError, prepare_run
+from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run
 from qc_bringup.scenarios import ROADS
 from qc_common import topics
 from qc_common.processes import RECORDER_READY, SetProcesses, start_node
@@ -147,7 +147,7 @@ def main(argv=None):
     from qc_common.sil_client import SilClient, SilError
     from qc_common.spin import LockstepSpinner
 
-    sets = [SetProcesses(ns, plant={'autostart': False}, log_dir=log_dir)
+    sets = [SetProcesses(ns, plant={'autostart': False}, log_dir=log_dir, config_dir=config_dir())
             for ns in NAMESPACES.values()]
     node = spinner = None
     clients = []

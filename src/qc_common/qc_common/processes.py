@@ -85,14 +85,18 @@ def start_node(package: str, executable: str, args=(), log_path=os.devnull, env=
 
 
 class SetProcesses:
-    """The road, plant and controller of one namespace, as three ``ros2 run`` processes."""
+    """The road, plant and controller of one namespace, as three ``ros2 run`` processes; with
+    ``config_dir``, each with ``--params-file <config_dir>/<node>.yaml`` (``-p`` values given here
+    still win)."""
 
     def __init__(self, namespace='', road=None, plant=None, controller=None, log_dir='.',
-                 env=None):
+                 env=None, config_dir=None):
         tag = namespace.strip('/').replace('/', '_') or 'root'
         self.namespace = namespace
+        files = {exe: [os.path.join(config_dir, f'{exe}.yaml')] if config_dir else []
+                 for exe in ('road', 'plant', 'controller')}
         self.nodes = [
-            start_node(pkg, exe, ros_args(namespace, params),
+            start_node(pkg, exe, ros_args(namespace, params, files[exe]),
                        os.path.join(log_dir, f'{tag}_{exe}.log'), env, exe)
             for pkg, exe, params in (('qc_road', 'road', road), ('qc_plant', 'plant', plant),
                                      ('qc_controller', 'controller', controller))]

@@ -1,0 +1,19 @@
+# Parameters of the plant node (qc_plant plant), in any namespace (see road.yaml).
+/**/plant:
+  ros__parameters:
+    vehicle: table1
+    sprung_mass: -1.0           # negative: the preset's value
+    unsprung_mass: -1.0
+    suspension_stiffness: -1.0
+    tire_stiffness: -1.0
+    suspension_damping: -1.0
+    tire_damping: -1.0
+    dt: 0.001
+    duration: 5.0
+    real_time_factor: 0.0
+    input_timeout: 5.0
+    divergence_limit: 10.0
+    autostart: true
+    road_preview: 32
+    road_input: displacement
+    road_force_gain: 1.0

@@ -1,0 +1,48 @@
+# Parameters of the tuner (qc_tuner tuner): the paper's Table 2 protocol on its pot-hole. The
+# launch file adds `workers` (its set's namespace) and `output`. lower_bounds / upper_bounds are
+# left unset: the search space's own (Table 2 for gains).
+/**/tuner:
+  ros__parameters:
+    population: 20
+    iterations: 50
+    runs: 1
+    variant: gbest_iwm
+    c1: -1.0                    # negative: the variant's (2, constriction 2.05)
+    c2: -1.0
+    iwm_average: false
+    velocity_clamp: 0.2
+    boundary: clip
+    seed: 1
+    search_space: gains
+    road.profile: pothole
+    road.amplitude: 0.1
+    road.start_time: 0.5
+    road.length: 0.5
+    road.frequency: 1.0
+    road.iso_class: C
+    road.speed: 20.0
+    road.seed: 1
+    road.spatial_frequency_min: 0.011
+    road.spatial_frequency_max: 2.83
+    road.file: ''
+    vehicle: table1
+    sprung_mass: -1.0
+    unsprung_mass: -1.0
+    suspension_stiffness: -1.0
+    tire_stiffness: -1.0
+    suspension_damping: -1.0
+    tire_damping: -1.0
+    dt: 0.004
+    duration: 3.0
+    state_convention: absolute
+    itse_signal: z1-zr
+    divergence_limit: 10.0
+    backend: middleware
+    connect_timeout: 30.0
+    answer_timeout: 5.0
+    episode_timeout: 60.0
+    output: tuning_result.yaml
+    checkpoint: ''
+    resume: false
+    record_best: true
+    best_episode_bag: ''

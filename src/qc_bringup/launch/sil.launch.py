@@ -1,0 +1,62 @@
+"""``ros2 launch qc_bringup sil.launch.py``: road, plant and controller of one set, with the
+parameter files in ``config/`` (the same ones the main job starts its nodes with); optionally
+the recorder and the tuner.
+
+    ros2 launch qc_bringup sil.launch.py namespace:=/car0
+    ros2 launch qc_bringup sil.launch.py record:=true bag:=recordings/run1
+    ros2 launch qc_bringup sil.launch.py tune:=true autostart:=false
+
+Arguments: ``namespace`` (default ``/sil``), ``config_dir`` (default this package's ``config``),
+``autostart`` (plant, default true), ``record`` and ``bag``, ``tune`` and ``tuner_output``.
+Discovery stays on this host unless ROS_AUTOMATIC_DISCOVERY_RANGE says otherwise (every node
+applies that default itself).
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+RECORDED = ('road_profile', 'state', 'actuator_force', 'episode_status', 'episode_settings')
+
+
+def _nodes(context):
+    namespace = LaunchConfiguration('namespace').perform(context)
+    config = LaunchConfiguration('config_dir').perform(context)
+    autostart = LaunchConfiguration('autostart').perform(context).lower() == 'true'
+    bag = LaunchConfiguration('bag').perform(context)
+    prefix = namespace.rstrip('/')
+    nodes = [Node(package=package, executable=executable, name=executable,
+                  namespace=namespace, output='screen',
+                  parameters=[os.path.join(config, f'{executable}.yaml'), extra])
+             for package, executable, extra in (
+                 ('qc_road', 'road', {}),
+                 ('qc_plant', 'plant', {'autostart': autostart}),
+                 ('qc_controller', 'controller', {}))]
+    nodes.append(Node(package='qc_bringup', executable='record', output='screen',
+                      arguments=[f'{prefix}/{t}' for t in RECORDED] + (['-o', bag] if bag else []),
+                      condition=IfCondition(LaunchConfiguration('record'))))
+    nodes.append(Node(package='qc_tuner', executable='tuner', output='screen',
+                      parameters=[os.path.join(config, 'tuner.yaml'),
+                                  {'workers': [namespace or '/'],
+                                   'output': LaunchConfiguration('tuner_output').perform(context)}],
+                      condition=IfCondition(LaunchConfiguration('tune'))))
+    return nodes
+
+
+def generate_launch_description():
+    share = get_package_share_directory('qc_bringup')
+    return LaunchDescription([
+        DeclareLaunchArgument('namespace', default_value='/sil'),
+        DeclareLaunchArgument('config_dir', default_value=os.path.join(share, 'config')),
+        DeclareLaunchArgument('autostart', default_value='true'),
+        DeclareLaunchArgument('record', default_value='false'),
+        DeclareLaunchArgument('bag', default_value=''),
+        DeclareLaunchArgument('tune', default_value='false'),
+        DeclareLaunchArgument('tuner_output', default_value='tuning_result.yaml'),
+        OpaqueFunction(function=_nodes),
+    ])
