@@ -129,16 +129,17 @@ class SilClient:
         if not self.spinner.spin_until(done, timeout_sec):
             raise SilError(f'{self.namespace or "/"}: {what} within {timeout_sec} s')
 
-    def wait_until_connected(self, timeout_sec: float = 10.0) -> None:
-        """Wait until the three nodes answer parameter requests and all topics are matched."""
+    def wait_until_connected(self, timeout_sec: float = 10.0, nodes=NODE_NAMES) -> None:
+        """Wait until ``nodes`` (default all three) answer parameter requests and all topics
+        are matched (a test playing one node leaves it out)."""
         def connected():
-            return (all(c.services_are_ready() for c in self._params.values())
+            return (all(self._params[name].services_are_ready() for name in nodes)
                     and all(sub.get_publisher_count() >= 1 for sub in self._data_subs)
                     and self._status_sub.get_publisher_count() >= 1
                     and self._start_pub.get_subscription_count() >= 1
                     and self._stop_pub.get_subscription_count() >= 1)
         self._spin_until(connected, timeout_sec, 'road, plant and controller not all connected')
-        for name in NODE_NAMES:  # a service's reply path can match later than its requests
+        for name in nodes:  # a service's reply path can match later than its requests
             self.get_parameters(name, ['use_sim_time'], timeout_sec)
 
     def _call(self, node_name, request, timeout_sec, attempts=5):

@@ -22,6 +22,9 @@ from qc_tuner.itse import error_signal, itse
 
 __all__ = ['TunerError', 'WorkerPool', 'received_itse']
 
+RESEND_SEC = 1.0
+"""A parameter request unanswered this long is sent again (a request sent while the service
+had no server, e.g. a controller being restarted, is lost; setting gains is idempotent)."""
 MAX_FAILURES = 3
 """Episodes in a row a worker may fail (input timeouts, lost states) before it is dropped."""
 
@@ -43,6 +46,7 @@ class _Worker:
     attempt: int = 0
     phase: str = 'idle'          # idle -> setting (gains) -> running (episode)
     future: object = None
+    sent: float = 0.0            # when the parameter request went out
     deadline: float = 0.0
     failures: int = 0
     episodes: int = 0
@@ -130,8 +134,7 @@ class WorkerPool:
         client, now = worker.client, time.monotonic()
         if worker.phase == 'idle' and queue:
             worker.job, worker.attempt = queue.popleft()
-            worker.future = client.request_parameters('controller',
-                                                      {'gains': list(worker.job.gains)})
+            self._request_gains(worker, now)
             worker.phase, worker.deadline = 'setting', now + self.answer_timeout
         elif worker.phase == 'setting':
             if worker.future.done():
@@ -148,6 +151,9 @@ class WorkerPool:
                 self._requeue(worker, queue)
                 self._drop(worker, f'its controller did not answer within '
                                    f'{self.answer_timeout} s')
+            elif now - worker.sent > RESEND_SEC:
+                worker.future.cancel()
+                self._request_gains(worker, now)
         elif worker.phase == 'running':
             try:
                 result = client.poll_episode(worker.episode)
@@ -161,6 +167,12 @@ class WorkerPool:
                 self._requeue(worker, queue)
                 self._drop(worker, f'its plant did not end episode {worker.job.name!r} within '
                                    f'{self.episode_timeout} s')
+
+    @staticmethod
+    def _request_gains(worker, now):
+        worker.future = worker.client.request_parameters('controller',
+                                                         {'gains': list(worker.job.gains)})
+        worker.sent = now
 
     def _score(self, worker, queue, costs, result):
         outcome = result.outcome
