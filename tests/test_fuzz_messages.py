@@ -25,8 +25,8 @@ def road_height(stamp_ns):
 def test_malformed_road_samples_never_enter_the_state(start_node, ros_node):
     """Before each good sample the test's road sends six bad ones: NaN, wrong names, another
     episode's id, the previous sample again, a sample from the future, and garbage bytes."""
-    start_node('qc_plant', 'plant', ['--ros-args', '-p', 'autostart:=false', '-p',
-                                     'duration:=0.5'])
+    plant = start_node('qc_plant', 'plant', ['--ros-args', '-p', 'autostart:=false', '-p',
+                                             'duration:=0.5'])
     start_node('qc_controller', 'controller', ['--ros-args', '-p', f'gains:={LQR_K}'])
     node, spinner = ros_node
     road_pub = node.create_publisher(topics.JOINT_STATE_TYPE, topics.ROAD_PROFILE,
@@ -63,6 +63,8 @@ def test_malformed_road_samples_never_enter_the_state(start_node, ros_node):
     assert served['bad'] > 2500
     assert np.isfinite(result.positions).all() and np.isfinite(result.velocities).all()
     assert_matches_exact_integration(result, np.array(LQR_K), 'absolute')
+    warnings = [line for line in plant.log().splitlines() if 'dropped' in line]
+    assert 0 < len(warnings) < 30  # throttled to about one a second, not one per bad sample
 
 
 def test_garbage_requests_and_start_stop_storms_end_with_named_outcomes(start_set, ros_node):
