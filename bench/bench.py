@@ -3,10 +3,11 @@
     python bench/bench.py [--steps 10000] [--repeats 3] [--episodes 3]
 
 (a) two-process ping-pong of 8 doubles on reliable QoS, with the nodes' spin loop
-(``LockstepSpinner``), a raw rclpy wait set and the stock SingleThreadedExecutor;
+(``LockstepSpinner``), its public fallback (``ExecutorSpinner``, rclpy's EventsExecutor), a raw
+rclpy wait set and the stock SingleThreadedExecutor;
 (b) steps/s of road + plant + controller as three ``ros2 run`` processes (closed loop, pothole),
 timed by the plant itself, in episodes alternating without and with a recorder (``ros2 run
-qc_bringup record`` of the three streams and the status) on the same node set; for the recorded
+qc_bag record`` of the three streams and the status) on the same node set; for the recorded
 ones, the messages it dropped (must be 0) and the bytes/s it wrote; and each node's resident
 memory after every episode.
 Prints the figures, the ratio SIL steps/s / wait-set round trips/s (target >= 0.7) and the
@@ -77,10 +78,11 @@ def _recorded_episode(client, spinner, name, env, log_dir):
     """Run one episode with a recorder on; (status, dropped, bytes/s written)."""
     import yaml
 
-    from qc_common.processes import RECORDER_READY, start_node
+    from qc_bag.record import RECORDER_READY
+    from qc_client.processes import start_node
 
     bag = os.path.join(log_dir, f'bag_{name}')
-    recorder = start_node('qc_bringup', 'record', [*RECORDED, '-o', bag],
+    recorder = start_node('qc_bag', 'record', [*RECORDED, '-o', bag],
                           os.path.join(log_dir, f'record_{name}.log'), env)
     try:
         recorder.wait_for_output(RECORDER_READY, 30.0, spinner.spin_some)
@@ -103,9 +105,9 @@ def _recorded_episode(client, spinner, name, env, log_dir):
 
 
 def sil_rate(steps: int, episodes: int, env, log_dir: str):
-    from qc_common.processes import SetProcesses
-    from qc_common.sil_client import SilClient
-    from qc_common.spin import LockstepSpinner
+    from qc_client.processes import SetProcesses
+    from qc_client.sil_client import SilClient
+    from qc_common.spin import make_hot_group, spinner_for
 
     dt = 0.001
     rates, memory = {'off': [], 'on': []}, []
@@ -117,8 +119,8 @@ def sil_rate(steps: int, episodes: int, env, log_dir: str):
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
         node = rclpy.create_node('bench_sil', context=context)
-        hot_group = LockstepSpinner.make_hot_group()
-        spinner = LockstepSpinner(node, hot_group)
+        hot_group = make_hot_group()
+        spinner = spinner_for(node, hot_group)
         client = SilClient(node, spinner, collect=False)
         try:
             client.wait_until_connected(30.0)
@@ -154,7 +156,7 @@ def main():
 
     print(f'machine: {os.cpu_count()} cores; ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}; logs {log_dir}')
     ping = {}
-    for style in ('waitset', 'spinner', 'executor'):
+    for style in ('waitset', 'spinner', 'events', 'executor'):
         runs = [pingpong(style, args.round_trips, env) for _ in range(args.repeats)]
         ping[style] = statistics.median(runs)
         print(f'ping-pong {style:9s}: {ping[style]:7.0f} round trips/s '

@@ -4,8 +4,9 @@ Run as two processes, ``--role echo`` and ``--role ping``; the pinger prints rou
 The message is a ``std_msgs/Float64MultiArray`` of 8 doubles on reliable QoS. ``--style``:
 ``waitset`` takes raw CDR through one reusable rclpy wait set, blocking for each message (the
 baseline); ``spinner`` uses the nodes' own spin loop (qc_common.spin.LockstepSpinner, polling
-as the plant and controller do); ``executor`` the stock SingleThreadedExecutor with message
-objects.
+as the plant and controller do); ``events`` the nodes' fallback where rclpy lacks a private
+name the spinner needs (qc_common.spin.ExecutorSpinner: rclpy.experimental.EventsExecutor, raw
+CDR); ``executor`` the stock SingleThreadedExecutor with message objects.
 """
 
 import argparse
@@ -15,13 +16,13 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray
 
+from qc_common import rclpy_private
 from qc_common.node_main import CRITICAL_PATH_POLL_SEC
 from qc_common.qos import STREAM_QOS
-from qc_common.spin import LockstepSpinner
+from qc_common.spin import ExecutorSpinner, LockstepSpinner, make_hot_group
 
 PING, PONG = 'bench_ping', 'bench_pong'
 
@@ -29,14 +30,15 @@ PING, PONG = 'bench_ping', 'bench_pong'
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument('--role', choices=('ping', 'echo'), required=True)
-    parser.add_argument('--style', choices=('waitset', 'spinner', 'executor'), required=True)
+    parser.add_argument('--style', choices=('waitset', 'spinner', 'events', 'executor'),
+                        required=True)
     parser.add_argument('--round-trips', type=int, default=20000)
     parser.add_argument('--warmup', type=int, default=1000)
     args = parser.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     rclpy.init()
     node = rclpy.create_node(f'bench_{args.role}_{os.getpid()}')
-    hot_group = LockstepSpinner.make_hot_group()
+    hot_group = make_hot_group()
     incoming = PONG if args.role == 'ping' else PING
     outgoing = PING if args.role == 'ping' else PONG
     raw = args.style != 'executor'
@@ -55,7 +57,7 @@ def main():
     payload = serialize_message(message) if raw else message
 
     if args.style == 'waitset':
-        wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+        wait_set = rclpy_private.wait_set(1, 0, 0, 0, node.context)
 
         def spin_some():
             wait_set.clear_entities()
@@ -66,8 +68,9 @@ def main():
                 if taken is None:
                     return
                 on_message(taken[0])
-    elif args.style == 'spinner':
-        spinner = LockstepSpinner(node, hot_group, CRITICAL_PATH_POLL_SEC)
+    elif args.style in ('spinner', 'events'):
+        spinner = (LockstepSpinner if args.style == 'spinner' else ExecutorSpinner)(
+            node, hot_group, CRITICAL_PATH_POLL_SEC)
 
         def spin_some():
             spinner.spin_some(0.1)

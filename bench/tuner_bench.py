@@ -50,7 +50,7 @@ def _timed(call) -> float:
 def middleware_run(workers: int, params: dict, env, log_dir: str, label: str):
     """Run the tuner on ``workers`` fresh sets; return (episodes/s per iteration, wall time,
     plant episode wall times, RSS samples, result)."""
-    from qc_common.processes import SetProcesses, ros_args, start_node
+    from qc_client.processes import SetProcesses, ros_args, start_node
     from qc_tuner.results import read_result
 
     namespaces = [f'/bench{i}' for i in range(workers)]

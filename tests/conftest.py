@@ -4,10 +4,10 @@ Each DDS test gets its own ROS_DOMAIN_ID, discovery limited to this host, ROS_LO
 dir, and stops every process it started (SIGINT to the process group, by PID).
 """
 
-import itertools
 import os
 
 import pytest
+from support.environment import isolated_env
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
@@ -18,21 +18,6 @@ def _project_environment():
 
 
 _project_environment()  # the test process's own clients use the nodes' DDS settings too
-
-# Domains 10..99 are this suite's; the ros2cli tests use their own range.
-_DOMAINS = itertools.cycle(range(10 + os.getpid() % 40, 100))
-
-
-def isolated_env(log_dir):
-    """Environment for processes of their own: a domain no other test uses at the same time,
-    local discovery, logs in ``log_dir``."""
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(next(_DOMAINS))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_LOG_DIR'] = str(log_dir)
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
-
 
 @pytest.fixture
 def ros_env(tmp_path):
@@ -45,12 +30,12 @@ def ros_node(ros_env):
     """An rclpy node (with a LockstepSpinner) in the test's domain, in its own context."""
     import rclpy
 
-    from qc_common.spin import LockstepSpinner
+    from qc_common.spin import make_hot_group, spinner_for
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('test_client', context=context)
-    spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
+    spinner = spinner_for(node, make_hot_group())
     yield node, spinner
     spinner.shutdown()
     node.destroy_node()
@@ -60,7 +45,7 @@ def ros_node(ros_env):
 @pytest.fixture
 def start_set(ros_env, tmp_path):
     """Start road, plant and controller of a namespace with ``ros2 run``; all stopped after."""
-    from qc_common.processes import SetProcesses
+    from qc_client.processes import SetProcesses
 
     started = []
 
@@ -78,7 +63,7 @@ def start_set(ros_env, tmp_path):
 @pytest.fixture
 def start_node(ros_env, tmp_path):
     """Start one executable with ``ros2 run``; stopped after the test."""
-    from qc_common import processes
+    from qc_client import processes
 
     started = []
 

@@ -8,8 +8,8 @@ import pytest
 import yaml
 
 from qc_bringup.run_setup import config_dir
-from qc_common.processes import ros_args
-from qc_common.sil_client import SilClient
+from qc_client.processes import ros_args
+from qc_client.sil_client import SilClient
 from qc_tuner.results import read_result
 
 NODES = ('road', 'plant', 'controller')
@@ -77,8 +77,8 @@ def test_the_launch_file_starts_the_three_nodes_with_the_files():
                and isinstance(n.value, str)}
     assert 'generate_launch_description' in {n.name for n in tree.body
                                              if isinstance(n, ast.FunctionDef)}
-    assert {'qc_road', 'road', 'qc_plant', 'plant', 'qc_controller', 'controller', 'record',
-            'qc_tuner', 'tuner', 'tuner.yaml'} <= strings
+    assert {'qc_road', 'road', 'qc_plant', 'plant', 'qc_controller', 'controller', 'qc_bag',
+            'record', 'qc_tuner', 'tuner', 'tuner.yaml'} <= strings
     assert {'Node', 'IfCondition', 'LaunchConfiguration'} <= names
 
 

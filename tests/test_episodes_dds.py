@@ -4,10 +4,10 @@ preemption, repeated names, road and vehicle parameters applying from the next e
 import json
 
 import numpy as np
-from reference_model import TABLE1, closed_loop_trajectory
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
-from test_sil_dds import DT, LQR_K, POTHOLE, assert_matches_exact_integration, connect
+from support.episodes import DT, LQR_K, POTHOLE, assert_matches_exact_integration, connect
+from support.reference_model import TABLE1, closed_loop_trajectory
 
 from qc_common.episode import Outcome
 from qc_common.qos import EPISODE_QOS, STREAM_QOS
@@ -66,9 +66,12 @@ def test_diverged_preempted_repeated_names_and_next_episode_parameters(start_set
     client.set_parameters('controller', {'gains': LQR_K})
     client.set_parameters('plant', {'duration': 30.0, 'real_time_factor': 1.0,
                                     'divergence_limit': 10.0})
+    node, spinner = ros_node
+    second_start = node.create_publisher(String, 'start_episode', EPISODE_QOS)
+    assert spinner.spin_until(lambda: second_start.get_subscription_count() >= 1, 20.0)
     first = client.start_episode('long')
-    client.spinner.spin_until(lambda: False, 1.0)
-    client._start_pub.publish(String(data='short'))
+    assert spinner.spin_until(lambda: client.states_received() > 100, 20.0), 'long runs'
+    second_start.publish(String(data='short'))
     client.spinner.spin_until(lambda: client.episode_finished(first) is not None, 10.0)
     assert client.episode_finished(first).outcome is Outcome.PREEMPTED
     client.stop_episode('short')

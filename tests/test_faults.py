@@ -8,14 +8,15 @@ import signal
 
 import numpy as np
 import pytest
-from test_report import read_bag
-from test_sil_dds import LQR_K, POTHOLE, assert_matches_exact_integration
-from test_tuner_dds import assert_scored_once_and_as_offline
+from support.bags import read_bag
+from support.episodes import LQR_K, POTHOLE, assert_matches_exact_integration
+from support.tuning import assert_scored_once_and_as_offline
 
+from qc_bag.record import RECORDER_READY
+from qc_client.processes import ros_args
+from qc_client.sil_client import SilClient
 from qc_common import topics
 from qc_common.episode import Outcome
-from qc_common.processes import RECORDER_READY, ros_args
-from qc_common.sil_client import SilClient
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.results import read_result
 
@@ -43,7 +44,7 @@ def test_a_killed_input_node_ends_the_episode_as_input_timeout(start_set, start_
     client = SilClient(node, spinner)
     client.wait_until_connected(20.0)
     name = client.start_episode('doomed')
-    assert spinner.spin_until(lambda: len(client._states) > 200, 20.0)
+    assert spinner.spin_until(lambda: client.states_received() > 200, 20.0)
     kill(next(n for n in sil_set.nodes if n.name == victim))
     assert spinner.spin_until(lambda: client.episode_finished(name) is not None, 20.0)
     status = client.episode_finished(name)
@@ -60,14 +61,14 @@ def test_a_killed_plant_restarted_runs_again_and_the_bag_stays_readable(
     sil_set = start_set(road=POTHOLE, controller={'gains': LQR_K},
                         plant={**PLANT, 'duration': 60.0, 'real_time_factor': 1.0})
     bag = tmp_path / 'bag'
-    recorder = start_node('qc_bringup', 'record',
+    recorder = start_node('qc_bag', 'record',
                           [f'/{t}' for t in topics.EPISODE_TOPICS[:4]] + ['-o', str(bag)])
     node, spinner = ros_node
     client = SilClient(node, spinner)
     client.wait_until_connected(20.0)
     assert recorder.wait_for_output(RECORDER_READY, 30.0, spinner.spin_some)
     client.start_episode('doomed')
-    assert spinner.spin_until(lambda: len(client._states) > 200, 20.0)
+    assert spinner.spin_until(lambda: client.states_received() > 200, 20.0)
     kill(next(n for n in sil_set.nodes if n.name == 'plant'))
     restart(start_node, 'plant', {**PLANT})
     client.wait_until_connected(20.0)

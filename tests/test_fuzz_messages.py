@@ -4,16 +4,17 @@ storms. Nothing non-finite is ever published, every episode ends with a named ou
 episodes left to run to the end equal an independent exact integration."""
 
 import json
+import re
 
 import numpy as np
 from std_msgs.msg import String
-from test_sil_dds import DT, LQR_K, POTHOLE, assert_matches_exact_integration
+from support.episodes import LQR_K, POTHOLE, assert_matches_exact_integration
 
+from qc_client.sil_client import SilClient
 from qc_common import topics
 from qc_common.cdr import JointStateLayout, decode_joint_state
-from qc_common.episode import Outcome, parse_road_request
+from qc_common.episode import EpisodeFinished, Outcome, parse_road_request, parse_status
 from qc_common.qos import EPISODE_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
-from qc_common.sil_client import SilClient
 
 RNG_SEED = 20261215
 
@@ -72,17 +73,20 @@ def test_garbage_requests_and_start_stop_storms_end_with_named_outcomes(start_se
               plant={'autostart': False, 'duration': 0.5})
     node, spinner = ros_node
     rng = np.random.default_rng(RNG_SEED)
-    published = []
+    published, reports = [], []
     node.create_subscription(topics.JOINT_STATE_TYPE, topics.STATE,
                              lambda data: published.append(decode_joint_state(data)),
                              STREAM_QOS, callback_group=spinner.hot_group, raw=True)
+    status_sub = node.create_subscription(String, topics.EPISODE_STATUS,
+                                          lambda m: reports.append(m.data), EPISODE_QOS)
     pubs = {name: node.create_publisher(String, name, EPISODE_QOS)
             for name in (topics.ROAD_REQUEST, topics.EPISODE_STATUS, topics.START_EPISODE,
                          topics.STOP_EPISODE)}
     client = SilClient(node, spinner)
     client.wait_until_connected(20.0)
     assert spinner.spin_until(lambda: all(p.get_subscription_count() >= 1
-                                          for p in pubs.values()), 20.0)
+                                          for p in pubs.values())
+                              and status_sub.get_publisher_count() >= 2, 20.0)
     garbage = ['', '{', 'null', '[]', '{"episode_id": 5}', json.dumps(
         {'episode_id': 'x', 'dt_ns': -1, 'until_step': 3}), json.dumps(
         {'episode_id': 'x', 'dt_ns': 1000000, 'until_step': 10 ** 12}),
@@ -102,8 +106,24 @@ def test_garbage_requests_and_start_stop_storms_end_with_named_outcomes(start_se
         spinner.spin_some(float(rng.uniform(0.0, 0.05)))
     result = client.run_episode('after_the_storm', timeout_sec=60.0)  # preempts any running
     assert_matches_exact_integration(result, np.array(LQR_K), 'absolute')
-    outcomes = [s.outcome for s in client._statuses if hasattr(s, 'outcome')]
-    assert outcomes and all(isinstance(o, Outcome) for o in outcomes)
+
+    def storm_ends():
+        ends = []
+        for text in reports:
+            try:
+                status = parse_status(text)
+            except ValueError:
+                continue  # the garbage this test sent
+            if isinstance(status, EpisodeFinished) and status.episode != 'after_the_storm':
+                ends.append(status)
+        return ends
+    # every start of the storm ended exactly once, in order, with a named outcome
+    assert spinner.spin_until(lambda: len(storm_ends()) >= len(names), 10.0)
+    ends = storm_ends()
+    assert len(ends) == len(names) > 10
+    for name, end in zip(names, ends):
+        assert end.episode == name if name else re.fullmatch(r'episode_\d+', end.episode)
+        assert end.outcome in (Outcome.PREEMPTED, Outcome.STOPPED, Outcome.DONE), end
+    assert any(end.outcome is Outcome.PREEMPTED for end in ends)
     assert published and all(np.isfinite(m.position).all() and np.isfinite(m.velocity).all()
                              for m in published)
-    assert DT == 0.001

@@ -7,13 +7,13 @@ old value stays; every good one is applied; afterwards the set still runs an epi
 
 import math
 
-from conftest import isolated_env
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 import pytest
+from support.environment import isolated_env
 
-from qc_common.processes import SetProcesses
-from qc_common.sil_client import SilClient, SilError
+from qc_client.processes import SetProcesses
+from qc_client.sil_client import SilClient, SilError
 
 EXAMPLES = 200
 REL_TOL = 1e-9  # rclpy accepts values this close to a range's edge
@@ -91,7 +91,7 @@ def verdict(spec, name, value):
 def running_set(tmp_path_factory):
     import rclpy
 
-    from qc_common.spin import LockstepSpinner
+    from qc_common.spin import make_hot_group, spinner_for
 
     root = tmp_path_factory.mktemp('fuzz')
     env = isolated_env(root / 'ros_log')
@@ -100,7 +100,7 @@ def running_set(tmp_path_factory):
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('fuzzer', context=context)
-    spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
+    spinner = spinner_for(node, make_hot_group())
     client = SilClient(node, spinner, '/fuzz', collect=False)
     client.wait_until_connected(20.0)
     tally = {}

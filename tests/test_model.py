@@ -3,15 +3,15 @@
 import control
 import numpy as np
 import pytest
-from reference_model import TABLE1, ExactStep, state_space
 from scipy.linalg import expm, solve_continuous_are
 from scipy.signal import cont2discrete
+from support.reference_model import TABLE1, ExactStep, state_space
 
-from qc_controller.conventions import StateConvention
 from qc_controller.lqr import lqr_gains
-from qc_plant.discretize import discretize
-from qc_plant.model import deflection_coordinates, quarter_car
-from qc_plant.vehicle import VehicleParameters, vehicle_preset
+from qc_model.conventions import StateConvention, deflection_coordinates
+from qc_model.discretize import discretize
+from qc_model.model import quarter_car
+from qc_model.vehicle import VehicleParameters, vehicle_preset
 
 
 def sorted_poles(poles):

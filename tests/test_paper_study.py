@@ -1,20 +1,21 @@
 """The paper as published: poles, K and the printed responses, checked against the tests' own
-model built from ERRATA.md (not qc_plant's) and scipy; then the study command end to end."""
+model built from docs/paper_errata.md (not qc_model's) and scipy; then the study command end to
+end."""
 
 import json
 import re
 import subprocess
 
-from conftest import isolated_env
 import numpy as np
 import pytest
-from reference_model import state_space
 from scipy import signal
 from scipy.linalg import solve_continuous_are
+from support.environment import isolated_env
+from support.reference_model import state_space
 
-from qc_bringup import paper_study
+from qc_analysis import paper_study
 
-# ERRATA.md points 1-2: masses 1000x, actuator on the sprung mass only
+# docs/paper_errata.md points 1-2: masses 1000x, actuator on the sprung mass only
 AS_PUBLISHED = dict(m1=300_000.0, m2=59_000.0, k1=17_000.0, k2=180_000.0, b1=500.0, b2=1_050.0)
 Q = np.diag([1.0, 22.0, 1.0, 7.0])
 R = np.array([[1e-6 / 122.1343]])
@@ -95,7 +96,7 @@ def test_the_study_command_end_to_end(tmp_path):
     for name in ['poles.png'] + [f'fig{n}.png' for n in range(11, 17)]:
         assert (tmp_path / 'docs' / 'paper_study' / name).stat().st_size > 10_000
     # the bag's open-loop pot-hole states against lsim of the tests' own model
-    from test_report import read_bag
+    from support.bags import read_bag
 
     messages = read_bag(tmp_path / 'rec' / 's' / 'paper')
     settings = [json.loads(m.data) for m in messages['/study_paper/episode_settings']]

@@ -3,7 +3,7 @@
 import subprocess
 
 import pytest
-from test_sil_dds import POTHOLE, connect, ros2
+from support.episodes import POTHOLE, connect, ros2
 
 
 @pytest.mark.parametrize('package, executable, override, says', [

@@ -24,7 +24,7 @@ def test_a_distance_csv_is_driven_at_the_roads_speed(tmp_path):
 
 
 def test_a_bags_road_profile_is_read_up_to_its_next_episode(tmp_path):
-    from qc_bringup.bag_writer import BagWriter
+    from qc_bag.bag_writer import BagWriter
 
     layout = topics.road_layout('e1')
     with BagWriter(str(tmp_path / 'bag')) as writer:

@@ -1,4 +1,4 @@
-"""The recorder (``ros2 run qc_bringup record``) on a real road + plant + controller run.
+"""The recorder (``ros2 run qc_bag record``) on a real road + plant + controller run.
 
 Its bags are checked with readers that share no code with it: ``rosbags`` (as a rosbag2 directory
 and as a bare ``.mcap``, types built from the schema stored in the bag) and ``mcap_ros2``'s
@@ -12,31 +12,17 @@ import time
 
 import numpy as np
 import pytest
+from support.bags import (
+    DATA_TOPICS,
+    JOINT_STATE,
+    load_metadata,
+    wait_recorder_subscribed,
+    wait_until_recorded,
+)
+from support.episodes import DT, LQR_K, POTHOLE
 import yaml
 
-from qc_common.processes import RECORDER_READY
-from qc_common.sil_client import SilClient
-
-DT = 0.001
-POTHOLE = {'profile': 'pothole', 'amplitude': 0.1, 'start_time': 0.2}
-LQR_K = [291.6164657905, 2918.832201005, -21633.33028233, -1884.789136115]
-DATA_TOPICS = ('/road_profile', '/state', '/actuator_force')
-JOINT_STATE = 'sensor_msgs/msg/JointState'
-
-
-def wait_recorder_subscribed(spinner, node, topics, recorder, timeout=20.0):
-    """Spin until the recorder node subscribes to every topic in ``topics`` and says (in its
-    log) that each subscription is matched with a publisher, so it misses no message."""
-    def subscribed():
-        return all(any(info.node_name == 'rosbag2_recorder'
-                       for info in node.get_subscriptions_info_by_topic(topic))
-                   for topic in topics) and RECORDER_READY in recorder.log()
-    assert spinner.spin_until(subscribed, timeout), 'recorder did not subscribe to ' + str(topics)
-
-
-def load_metadata(bag):
-    with open(bag / 'metadata.yaml', encoding='utf-8') as f:
-        return yaml.safe_load(f)['rosbag2_bagfile_information']
+from qc_client.sil_client import SilClient
 
 
 def read_with_rosbags(path):
@@ -75,7 +61,7 @@ def test_recorded_episode_opens_in_independent_readers(start_set, start_node, ro
     start_set(road=POTHOLE, plant={'autostart': False, 'duration': 1.5, 'dt': DT},
               controller={'gains': LQR_K})
     bag = tmp_path / 'bag'
-    recorder = start_node('qc_bringup', 'record', [*DATA_TOPICS, '/clock', 'episode_status',
+    recorder = start_node('qc_bag', 'record', [*DATA_TOPICS, '/clock', 'episode_status',
                                                    '-o', str(bag), '--custom-data', 'run=test'])
     node, spinner = ros_node
     client = SilClient(node, spinner)
@@ -83,10 +69,10 @@ def test_recorded_episode_opens_in_independent_readers(start_set, start_node, ro
     wait_recorder_subscribed(spinner, node, DATA_TOPICS + ('/clock', '/episode_status'),
                              recorder)
     result = client.run_episode(timeout_sec=60.0)
-    received_states = list(client._states[client._episode_start:])
+    received_states = client.received_state_messages()
     assert len(received_states) == result.status.states == len(result.time) > 1000
     publishers = {t: node.get_publishers_info_by_topic(t) for t in DATA_TOPICS}
-    spinner.spin_until(lambda: False, 0.5)
+    wait_until_recorded(spinner, bag, '/state', len(received_states))
     assert recorder.stop() == 0, recorder.log()
     assert 'wrote' in recorder.log()
 
@@ -172,13 +158,13 @@ def test_sigkilled_recorder_leaves_a_readable_file(start_set, start_node, ros_no
     start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.0, 'dt': DT,
                                    'real_time_factor': 1.0}, controller={'gains': LQR_K})
     bag = tmp_path / 'killed'
-    recorder = start_node('qc_bringup', 'record', [*DATA_TOPICS, '-o', str(bag)])
+    recorder = start_node('qc_bag', 'record', [*DATA_TOPICS, '-o', str(bag)])
     node, spinner = ros_node
     client = SilClient(node, spinner, collect=False)
     client.wait_until_connected(timeout_sec=20.0)
     wait_recorder_subscribed(spinner, node, DATA_TOPICS, recorder)
     client.start_episode()
-    spinner.spin_until(lambda: False, 3.0)
+    wait_until_recorded(spinner, bag, '/state', 1500)
     killed_at = time.time_ns()
     os.killpg(recorder.process.pid, signal.SIGKILL)
     recorder.process.wait(timeout=10)

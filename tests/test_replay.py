@@ -2,7 +2,7 @@
 road + plant + controller run paced to the wall clock (so messages are ~1 ms apart).
 
 The expected values come from the bag read with the ``mcap`` library directly, not through
-``qc_bringup.bag_reader``; the replayed messages are taken by a fresh raw subscriber in the test.
+``qc_bag.bag_reader``; the replayed messages are taken by a fresh raw subscriber in the test.
 """
 
 import re
@@ -11,17 +11,16 @@ import time
 
 import numpy as np
 import pytest
-from test_recorder import (
+from support.bags import (
     DATA_TOPICS,
-    DT,
     JOINT_STATE,
-    LQR_K,
-    POTHOLE,
     load_metadata,
     wait_recorder_subscribed,
+    wait_until_recorded,
 )
+from support.episodes import DT, LQR_K, POTHOLE
 
-from qc_common.sil_client import SilClient
+from qc_client.sil_client import SilClient
 
 TOPICS = DATA_TOPICS + ('/episode_status',)
 
@@ -39,13 +38,13 @@ def record_paced_episode(start_set, start_node, ros_node, bag):
     sil_set = start_set(road=POTHOLE, controller={'gains': LQR_K},
                         plant={'autostart': False, 'duration': 1.0, 'dt': DT,
                                'real_time_factor': 1.0})
-    recorder = start_node('qc_bringup', 'record', [*TOPICS, '-o', str(bag)])
+    recorder = start_node('qc_bag', 'record', [*TOPICS, '-o', str(bag)])
     node, spinner = ros_node
     client = SilClient(node, spinner, collect=False)
     client.wait_until_connected(timeout_sec=20.0)
     wait_recorder_subscribed(spinner, node, TOPICS, recorder)
-    client.run_episode(timeout_sec=60.0)
-    spinner.spin_until(lambda: False, 0.5)
+    result = client.run_episode(timeout_sec=60.0)
+    wait_until_recorded(spinner, bag, '/state', result.status.states)
     assert recorder.stop() == 0, recorder.log()
     client.close()
     sil_set.stop()  # nothing live publishes the replayed topics any more
@@ -151,7 +150,7 @@ def test_info_and_replay_of_a_recorded_run(start_set, start_node, ros_node, ros_
         String if name == '/episode_status' else JointState, name, lambda _: None,
         EPISODE_QOS if name == '/episode_status' else STREAM_QOS, raw=True)
         for name in TOPICS}
-    player = start_node('qc_bringup', 'replay', [str(bag), '--rate', '1',
+    player = start_node('qc_bag', 'replay', [str(bag), '--rate', '1',
                                                  '--wait-for-subscribers', '20'])
     received = collect(subs, player)
     player.process.wait(timeout=30)
@@ -208,7 +207,7 @@ def test_replay_rate_and_topic_selection(start_set, start_node, ros_node, tmp_pa
                                    raw=True)
     other = node.create_subscription(JointState, '/state', lambda _: None, STREAM_QOS,
                                      raw=True)
-    player = start_node('qc_bringup', 'replay', [
+    player = start_node('qc_bag', 'replay', [
         str(bag), '--rate', '2', '--topics', 'road_profile', '--start-offset', str(offset),
         '--wait-for-subscribers', '20'])
     got = [(r[0], r[2]) for r in collect({'/road_profile': sub}, player)]
@@ -240,7 +239,7 @@ def test_loop_and_clock_until_sigint(start_set, start_node, ros_node, tmp_path):
     sub = node.create_subscription(JointState, '/road_profile', lambda _: None, STREAM_QOS,
                                    raw=True)
     clock = node.create_subscription(Clock, '/clock', lambda _: None, STREAM_QOS)
-    player = start_node('qc_bringup', 'replay', [
+    player = start_node('qc_bag', 'replay', [
         str(bag), '--loop', '--clock', '100', '--topics', '/road_profile',
         '--wait-for-subscribers', '20'])
     got, clocks = [], []
@@ -269,7 +268,7 @@ def test_loop_and_clock_until_sigint(start_set, start_node, ros_node, tmp_path):
         assert 50 < len(first_loop) / (wall_span / 1e9) < 150
 
 
-@pytest.mark.parametrize('command', [['ros2', 'bag', 'play'], ['ros2', 'run', 'qc_bringup',
+@pytest.mark.parametrize('command', [['ros2', 'bag', 'play'], ['ros2', 'run', 'qc_bag',
                                                               'replay']])
 @pytest.mark.parametrize('kind', ['missing', 'corrupt', 'empty dir', 'bad rate'])
 def test_bad_bag_exits_2_with_one_line(ros_env, tmp_path, command, kind):
@@ -299,8 +298,8 @@ def test_replayed_states_drive_a_live_controller_to_the_recorded_forces(start_se
                                                                          ros_node, tmp_path):
     from sensor_msgs.msg import JointState
 
+    from qc_client.processes import ros_args
     from qc_common.cdr import read_stamp_ns
-    from qc_common.processes import ros_args
     from qc_common.qos import STREAM_PUBLISHER_QOS
 
     bag = tmp_path / 'paced'
@@ -318,7 +317,7 @@ def test_replayed_states_drive_a_live_controller_to_the_recorded_forces(start_se
     forces = node.create_subscription(JointState, '/actuator_force', lambda _: None,
                                       STREAM_PUBLISHER_QOS, raw=True)
     assert spinner.spin_until(lambda: forces.get_publisher_count() >= 1, 20.0)
-    player = start_node('qc_bringup', 'replay', [str(bag), '--topics', '/state',
+    player = start_node('qc_bag', 'replay', [str(bag), '--topics', '/state',
                                                  '--wait-for-subscribers', '20'])
     received = collect({'/actuator_force': forces}, player)
     assert player.process.wait(timeout=30) == 0, player.log()

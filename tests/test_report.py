@@ -10,11 +10,12 @@ import json
 import math
 import subprocess
 
-from conftest import isolated_env
 import numpy as np
 import pytest
-from reference_model import TABLE1, second_order
 from scipy import signal
+from support.bags import read_bag
+from support.environment import isolated_env
+from support.reference_model import TABLE1, second_order
 import yaml
 
 ROADS = 'pothole,rough'
@@ -37,21 +38,6 @@ def main_job(tmp_path_factory):
                          env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
     return out.stdout, root / 'recordings' / 'job'
-
-
-def read_bag(bag):
-    """{topic: [decoded message]} with rosbags, types from the definitions in the bag."""
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    typestore = get_typestore(Stores.EMPTY)
-    out = {}
-    with Reader(bag) as reader:
-        for conn in reader.connections:
-            typestore.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
-        for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(typestore.deserialize_cdr(raw, conn.msgtype))
-    return out
 
 
 def stamp(msg):
@@ -220,13 +206,13 @@ def test_report_plots_are_real_images(main_job):
 
 def test_report_command_line(main_job, tmp_path, ros_env):
     _, bag = main_job
-    out = subprocess.run(['ros2', 'run', 'qc_bringup', 'report', str(bag), '-o',
+    out = subprocess.run(['ros2', 'run', 'qc_analysis', 'report', str(bag), '-o',
                           str(tmp_path / 'again'), '--no-plots', '--quiet'],
                          env=ros_env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert (tmp_path / 'again' / 'report.md').read_text() == \
         (bag / 'report' / 'report.md').read_text().split('\n## Plots')[0]
-    missing = subprocess.run(['ros2', 'run', 'qc_bringup', 'report', str(tmp_path / 'nope')],
+    missing = subprocess.run(['ros2', 'run', 'qc_analysis', 'report', str(tmp_path / 'nope')],
                              env=ros_env, capture_output=True, text=True, timeout=60)
     assert missing.returncode == 2
     assert missing.stderr.count('\n') == 1 and 'nope' in missing.stderr

@@ -4,7 +4,7 @@ import control
 import numpy as np
 import pytest
 
-from qc_bringup.response_metrics import response_metrics
+from qc_analysis.response_metrics import response_metrics
 
 
 @pytest.mark.parametrize('zeta, wn', [(0.3, 5.0), (0.7, 2.0), (1.5, 3.0)])

@@ -2,16 +2,16 @@
 
 import numpy as np
 import pytest
-from reference_model import TABLE1, second_order
+from support.reference_model import TABLE1, second_order
 
-from qc_bringup.ride_metrics import (
+from qc_analysis.ride_metrics import (
     body_acceleration,
     dynamic_tire_load,
     ride_metrics,
     vibration_dose_value,
     wk_weighted,
 )
-from qc_plant.vehicle import vehicle_preset
+from qc_model.vehicle import vehicle_preset
 
 # ISO 2631-1:1997 Table 3, weighting Wk (factors x 1000), at some one-third-octave bands
 ISO_WK_TABLE = {0.5: 418, 1.0: 482, 2.0: 531, 4.0: 967, 5.0: 1039, 6.3: 1054, 8.0: 1036,

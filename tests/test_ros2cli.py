@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 ROS2 = ROOT / '.venv' / 'bin' / 'ros2'
 
 PYTHON = ROOT / '.venv' / 'bin' / 'python'
-DEMO = Path(__file__).with_name('ros2cli_demo_node.py')
+DEMO = Path(__file__).parent / 'support' / 'ros2cli_demo_node.py'
 DISCOVERY_TIMEOUT = 30.0  # an upper bound: a loaded 2-core machine discovers slowly
 
 # Only where ROS 2 comes from apt is there no pip-only ros2 (./setup.sh then installs none).

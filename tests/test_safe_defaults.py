@@ -4,8 +4,8 @@ folder the user names for its output (and ROS_LOG_DIR)."""
 import os
 import subprocess
 
+from qc_client.processes import ros_args
 from qc_common.node_main import check_environment
-from qc_common.processes import ros_args
 
 
 def files_under(root):

@@ -1,47 +1,15 @@
 """The road, plant and controller executables over DDS, as a user runs them (``ros2 run``)."""
 
-import subprocess
-
 import numpy as np
 import pytest
-from reference_model import closed_loop_trajectory
 from std_msgs.msg import String
+from support.episodes import DT, LQR_K, POTHOLE, assert_matches_exact_integration, connect, ros2
 
+from qc_client.sil_client import SilError
 from qc_common import topics
 from qc_common.cdr import JointStateLayout, decode_joint_state
 from qc_common.episode import Outcome
 from qc_common.qos import EPISODE_QOS, STREAM_QOS
-from qc_common.sil_client import SilClient, SilError
-
-DT = 0.001
-POTHOLE = {'profile': 'pothole', 'amplitude': 0.1, 'start_time': 0.2}
-LQR_K = [291.6164657905, 2918.832201005, -21633.33028233, -1884.789136115]
-
-
-def assert_matches_exact_integration(result, gains, convention):
-    """The received trajectory equals an independent exact integration to 1e-9 relative."""
-    assert result.outcome is Outcome.DONE
-    n = result.status.steps + 1
-    assert len(result.time) == n
-    np.testing.assert_allclose(result.time, np.arange(n) * DT, rtol=0, atol=1e-12)
-    road = result.positions[:, 2]
-    np.testing.assert_array_equal(road, np.where(result.time >= 0.2 - 1e-12, 0.1, 0.0))
-    states, forces = closed_loop_trajectory(road, gains, convention, DT)
-    received = np.column_stack([result.positions[:, 0], result.velocities[:, 0],
-                                result.positions[:, 1], result.velocities[:, 1]])
-    scale = np.abs(states).max(axis=0)
-    assert scale.min() > 0
-    # relative to each state's own scale over the run (it crosses zero)
-    np.testing.assert_allclose(received / scale, states / scale, rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(result.force, forces, rtol=1e-9,
-                               atol=1e-9 * max(np.abs(forces).max(), 1.0))
-
-
-def connect(ros_node, namespace=''):
-    node, spinner = ros_node
-    client = SilClient(node, spinner, namespace)
-    client.wait_until_connected(timeout_sec=20.0)
-    return client
 
 
 def test_pothole_episodes_equal_exact_integration(start_set, ros_node):
@@ -70,16 +38,6 @@ def test_lqr_design_parameters_set_the_gains(start_set, ros_node):
         client.set_parameters('controller', {'lqr_q_diag': [1.0, -1.0, 1.0, 1.0]})
 
 
-def ros2(env, spinner, *args, timeout=30.0):
-    """Run a ``ros2`` command while the test's node keeps spinning (and so keeps up with the
-    loop's data); return (exit code, stdout + stderr)."""
-    with subprocess.Popen(['ros2', *args], env=env, stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True) as proc:
-        if not spinner.spin_until(lambda: proc.poll() is not None, timeout):
-            proc.kill()
-        return proc.wait(), proc.stdout.read()
-
-
 def test_gains_changed_mid_run_and_bad_values_refused(start_set, ros_node, ros_env):
     k0, k1 = [100.0, 1000.0, -100.0, -50.0], LQR_K
     # paced, and running until stopped, so the ros2 commands below all land mid-run
@@ -89,7 +47,7 @@ def test_gains_changed_mid_run_and_bad_values_refused(start_set, ros_node, ros_e
     client = connect(ros_node)
     name = client.start_episode()
     node, spinner = ros_node
-    spinner.spin_until(lambda: len(client._states) > 500, 10.0)
+    assert spinner.spin_until(lambda: client.states_received() > 500, 10.0)
     for bad, why in (('[.nan, 0.0, 0.0, 0.0]', 'non-finite'), ('[1.0, 2.0, 3.0]', '3 elements'),
                      ('abc', 'type'), ('[1.0, 2.0, .inf, 4.0]', 'non-finite')):
         code, out = ros2(ros_env, spinner, 'param', 'set', '/controller', 'gains', bad)
@@ -99,7 +57,9 @@ def test_gains_changed_mid_run_and_bad_values_refused(start_set, ros_node, ros_e
         assert 'parameter failed' in out, out
     code, out = ros2(ros_env, spinner, 'param', 'set', '/controller', 'gains', str(k1))
     assert code == 0 and 'Set parameter successful' in out, out
-    spinner.spin_until(lambda: False, 0.5)  # some steps with the new gains
+    changed_at = client.states_received()
+    assert spinner.spin_until(lambda: client.states_received() > changed_at + 300, 10.0), \
+        'some steps with the new gains'
     assert client.episode_finished(name) is None, 'the episode is still running'
     client.stop_episode(name)
     result = client.wait_for_episode(name, timeout_sec=30.0)

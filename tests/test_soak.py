@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from qc_common.sil_client import SilClient
+from qc_client.sil_client import SilClient
 
 STEPS = 1_000_000
 WALL_LIMIT = 30 * 60.0  # [s]

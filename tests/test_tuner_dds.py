@@ -8,9 +8,10 @@ import signal
 
 import numpy as np
 import pytest
-from test_report import read_bag
+from support.bags import read_bag
+from support.tuning import assert_scored_once_and_as_offline
 
-from qc_common.processes import ros_args
+from qc_client.processes import ros_args
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.offline import offline_itse
 from qc_tuner.results import read_result
@@ -27,15 +28,6 @@ def run_tuner(start_node, tmp_path, name, **parameters):
 def finish(tuner, timeout=240):
     assert tuner.process.wait(timeout) == 0, tuner.log()[-3000:]
     return tuner
-
-
-def assert_scored_once_and_as_offline(result, spec, count):
-    names = [e['name'] for e in result['episodes']]
-    assert len(names) == count and len(set(names)) == count
-    middleware = np.array([e['itse'] for e in result['episodes']])
-    offline = offline_itse(spec, [e['gains'] for e in result['episodes']])
-    assert np.isfinite(middleware).all()
-    np.testing.assert_allclose(middleware, offline, rtol=1e-9)
 
 
 def test_tuning_over_the_middleware(start_set, start_node, tmp_path):

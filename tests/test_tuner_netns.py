@@ -29,8 +29,8 @@ import xml.etree.ElementTree as ET
 import pytest
 import yaml
 
+from qc_client.processes import NodeProcess, ros_args, start_node
 from qc_common.node_main import fastdds_profile
-from qc_common.processes import NodeProcess, ros_args, start_node
 from qc_tuner.episode_spec import EpisodeSpec
 
 # Domains 200..230 are this file's (conftest.py's are 10..99, test_ros2cli.py's 100..150).

@@ -9,13 +9,13 @@ import math
 
 import numpy as np
 import pytest
-from reference_model import TABLE1, closed_loop_trajectory, state_space
 from scipy.integrate import trapezoid
 from scipy.linalg import solve_continuous_are
+from support.reference_model import TABLE1, closed_loop_trajectory, state_space
 
+from qc_analysis.itse import ITSE_SIGNALS, error_signal, itse
 from qc_road.profiles import RoadProfile
 from qc_tuner.episode_spec import EpisodeSpec
-from qc_tuner.itse import ITSE_SIGNALS, error_signal, itse
 from qc_tuner.offline import CHUNK, offline_itse, simulate
 from qc_tuner.pso import PsoSettings
 from qc_tuner.search_space import default_bounds, gains_of

@@ -25,10 +25,10 @@ from qc_common.episode import (
     parse_road_request,
     parse_status,
 )
-from qc_plant.discretize import discretize
+from qc_model.discretize import discretize
+from qc_model.model import quarter_car
+from qc_model.vehicle import vehicle_preset
 from qc_plant.lockstep import LockstepEpisode
-from qc_plant.model import quarter_car
-from qc_plant.vehicle import vehicle_preset
 from qc_road.profiles import RoadProfile
 
 

@@ -3,11 +3,15 @@
 <package format="3">
   <name>qc_bringup</name>
   <version>0.1.0</version>
-  <description>Scenario runner, recordings and reports for the quarter-car SIL.</description>
+  <description>The main job (sil), the paper study (study), launch files and parameter files of the quarter-car SIL.</description>
   <maintainer email="dev@quarter-car-sil.invalid">quarter-car SIL developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>qc_model</exec_depend>
   <exec_depend>qc_common</exec_depend>
+  <exec_depend>qc_client</exec_depend>
+  <exec_depend>qc_bag</exec_depend>
+  <exec_depend>qc_analysis</exec_depend>
   <exec_depend>qc_road</exec_depend>
   <exec_depend>qc_plant</exec_depend>
   <exec_depend>qc_controller</exec_depend>
@@ -17,9 +21,6 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>ros2run</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -10,7 +10,7 @@ setup(
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name, ['package.xml', 'README.md']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
@@ -18,14 +18,11 @@ setup(
     zip_safe=True,
     maintainer='quarter-car SIL developers',
     maintainer_email='dev@quarter-car-sil.invalid',
-    description='Scenario runner, recordings and reports for the quarter-car SIL.',
+    description='The main job (sil), the paper study (study), launch and parameter files.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'sil = qc_bringup.sil:main',
-            'record = qc_bringup.record:main',
-            'replay = qc_bringup.replay:main',
-            'report = qc_bringup.report:main',
             'study = qc_bringup.study:main',
         ],
     },

@@ -3,17 +3,16 @@
 <package format="3">
   <name>qc_common</name>
   <version>0.1.0</version>
-  <description>Shared plumbing for the quarter-car SIL nodes: JointState wire codec, lock-step spinning, episode messages, QoS and environment checks.</description>
+  <description>What every quarter-car SIL node shares: JointState wire format, topic names, QoS, episode messages, the lock-step spinner, parameter helpers, node start-up.</description>
   <maintainer email="dev@quarter-car-sil.invalid">quarter-car SIL developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>qc_model</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>ros2run</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -3,17 +3,15 @@
 <package format="3">
   <name>qc_controller</name>
   <version>0.1.0</version>
-  <description>LQR full-state feedback controller for the quarter-car SIL.</description>
+  <description>LQR full-state feedback controller node (gains set or designed by python-control).</description>
   <maintainer email="dev@quarter-car-sil.invalid">quarter-car SIL developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>qc_model</exec_depend>
   <exec_depend>qc_common</exec_depend>
-  <exec_depend>qc_plant</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <!-- python-control (LQR design) has no rosdep key: ./setup.sh installs it from PyPI -->
+  <!-- rosdep has no key for python-control (control): ./setup.sh installs it from PyPI -->
 
   <test_depend>python3-pytest</test_depend>
 

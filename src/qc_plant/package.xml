@@ -3,17 +3,15 @@
 <package format="3">
   <name>qc_plant</name>
   <version>0.1.0</version>
-  <description>Quarter-car plant: vehicle presets, state-space model, exact discretisation and the lock-step plant node (simulation time master).</description>
+  <description>Quarter-car plant node: lock-step episodes, ROS-free episode supervision, the simulation time master.</description>
   <maintainer email="dev@quarter-car-sil.invalid">quarter-car SIL developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>qc_model</exec_depend>
   <exec_depend>qc_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

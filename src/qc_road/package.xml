@@ -3,13 +3,14 @@
 <package format="3">
   <name>qc_road</name>
   <version>0.1.0</version>
-  <description>Road profiles for the quarter-car SIL and the road node that publishes them.</description>
+  <description>Road profiles (pothole, bump, sine, ISO 8608 random roads, recorded roads) and the road node.</description>
   <maintainer email="dev@quarter-car-sil.invalid">quarter-car SIL developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>qc_model</exec_depend>
   <exec_depend>qc_common</exec_depend>
+  <exec_depend>qc_bag</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 

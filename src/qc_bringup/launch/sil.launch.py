@@ -37,7 +37,7 @@ def _nodes(context):
                  ('qc_road', 'road', {}),
                  ('qc_plant', 'plant', {'autostart': autostart}),
                  ('qc_controller', 'controller', {}))]
-    nodes.append(Node(package='qc_bringup', executable='record', output='screen',
+    nodes.append(Node(package='qc_bag', executable='record', output='screen',
                       arguments=[f'{prefix}/{t}' for t in RECORDED] + (['-o', bag] if bag else []),
                       condition=IfCondition(LaunchConfiguration('record'))))
     nodes.append(Node(package='qc_tuner', executable='tuner', output='screen',

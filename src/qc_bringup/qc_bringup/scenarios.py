@@ -37,7 +37,8 @@ _NO_DESIGN = {'lqr_q_diag': [0.0] * 4, 'lqr_r': 0.0}
 CONTROLLERS = {
     'open_loop': ControllerCase('open_loop', {**_NO_DESIGN, 'gains': [0.0] * 4,
                                               'state_convention': 'absolute'}),
-    # Q = 1000 I, R = 1e-4 on the paper's absolute state (ERRATA: close to Abdussalam's K)
+    # Q = 1000 I, R = 1e-4 on the paper's absolute state (close to Abdussalam's K:
+    # docs/paper_errata.md)
     'lqr_absolute': ControllerCase('lqr_absolute', {'state_convention': 'absolute',
                                                     'lqr_q_diag': [1000.0] * 4,
                                                     'lqr_r': 1e-4}),

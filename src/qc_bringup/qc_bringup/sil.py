@@ -20,12 +20,13 @@ import signal
 import sys
 import time
 
-from qc_bringup.report import build_report
+from qc_analysis.report import build_report
+from qc_bag.record import RECORDER_READY
 from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run
 from qc_bringup.scenarios import CONTROLLERS, ROADS, TUNED, tuned_controller
+from qc_client.processes import SetProcesses, start_node
 from qc_common import topics
-from qc_common.processes import RECORDER_READY, SetProcesses, start_node
-from qc_plant.plant_node import DT_RANGE
+from qc_model.ranges import DT_RANGE
 
 __all__ = ['main']
 
@@ -103,15 +104,15 @@ def _start_recorder(args, bag, log_dir, command_line):
     custom = [f'qc.sil.command_line={command_line}', f'qc.sil.roads={args.roads}',
               f'qc.sil.controllers={args.controllers}', f'qc.sil.dt={args.dt}',
               f'qc.sil.duration={args.duration}', f'qc.sil.namespace={args.namespace}']
-    return start_node('qc_bringup', 'record', [*names, '-o', bag, '--custom-data', *custom],
+    return start_node('qc_bag', 'record', [*names, '-o', bag, '--custom-data', *custom],
                       os.path.join(log_dir, 'record.log'), name='record')
 
 
 def _tune(args, spinner, log_dir):
     """Run the tuner on a node set of its own (so the recorded set's streams carry no tuning
     episodes); print its progress; return (result path, tuned case)."""
-    from qc_common.processes import ros_args
-    from qc_common.sil_client import SilError
+    from qc_client.processes import ros_args
+    from qc_client.sil_client import SilError
     from qc_tuner.results import read_result
 
     size = dict(TUNING[args.tune])
@@ -162,8 +163,8 @@ def main(argv=None):
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from qc_common.sil_client import SilClient, SilError
-    from qc_common.spin import LockstepSpinner
+    from qc_client.sil_client import SilClient, SilError
+    from qc_common.spin import make_hot_group, spinner_for
 
     started = time.monotonic()
     command_line = shlex.join(['ros2', 'run', 'qc_bringup', 'sil', *argv])
@@ -173,7 +174,7 @@ def main(argv=None):
     try:
         rclpy.init(args=[])
         node = rclpy.create_node('sil_runner')
-        spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
+        spinner = spinner_for(node, make_hot_group())
         client = SilClient(node, spinner, args.namespace, collect=False)
         try:
             client.wait_until_connected(args.connect_timeout)

@@ -4,7 +4,7 @@ physical car, and a ride comparison on an ISO 8608 road; writes ``docs/paper_stu
 Everything that the model allows runs through a road + plant + controller set over DDS and is
 read back from its bags (``recordings/<run name>/paper`` and ``.../physical``):
 
-1. As published (``../shared/paper/ERRATA.md``): the ``paper_as_published`` car with the plant's
+1. As published (``docs/paper_errata.md``): the ``paper_as_published`` car with the plant's
    ``road_input: force`` (the paper's "roads" are force/reference inputs: a unit step, sin(t)
    for 0 <= t < pi, sin(t)), open loop and with K = lqr(diag(1, 22, 1, 7), 1e-6/122.1343), the
    step prescaled so the body settles at 1. 60 s episodes at dt = 0.01 s give the peaks, troughs
@@ -20,14 +20,16 @@ read back from its bags (``recordings/<run name>/paper`` and ``.../physical``):
 
 import argparse
 import os
+import shlex
 import sys
 import time
 
-from qc_bringup import paper_study as ps
+from qc_analysis import paper_study as ps
+from qc_bag.record import RECORDER_READY
 from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run
 from qc_bringup.scenarios import ROADS
+from qc_client.processes import SetProcesses, start_node
 from qc_common import topics
-from qc_common.processes import RECORDER_READY, SetProcesses, start_node
 
 # a node set per part: a bag of one part holds none of the other's transient-local history
 NAMESPACES = {'paper': '/study_paper', 'physical': '/study_car'}
@@ -61,7 +63,7 @@ class _Runner:
 
     def record(self, bag, runs):
         """Run ``runs`` [(name, {node: parameters})] while ``record`` records into ``bag``."""
-        recorder = start_node('qc_bringup', 'record',
+        recorder = start_node('qc_bag', 'record',
                               [*topics.in_namespace(self.client.namespace), '-o', bag],
                               os.path.join(self.log_dir, f'record_{os.path.basename(bag)}.log'),
                               name='record')
@@ -144,8 +146,8 @@ def main(argv=None):
 
     import rclpy
 
-    from qc_common.sil_client import SilClient, SilError
-    from qc_common.spin import LockstepSpinner
+    from qc_client.sil_client import SilClient, SilError
+    from qc_common.spin import make_hot_group, spinner_for
 
     sets = [SetProcesses(ns, plant={'autostart': False}, log_dir=log_dir, config_dir=config_dir())
             for ns in NAMESPACES.values()]
@@ -154,7 +156,7 @@ def main(argv=None):
     try:
         rclpy.init(args=[])
         node = rclpy.create_node('study_runner')
-        spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
+        spinner = spinner_for(node, make_hot_group())
         clients = {part: SilClient(node, spinner, ns, collect=False)
                    for part, ns in NAMESPACES.items()}
         paper_bag, physical_bag = os.path.join(root, 'paper'), os.path.join(root, 'physical')
@@ -186,9 +188,10 @@ def main(argv=None):
         rclpy.try_shutdown()
         for node_set in sets:
             node_set.stop()
-    from qc_bringup.study_document import write_document
+    from qc_analysis.study_document import write_document
 
-    write_document(args, study, tuning, paper_bag, physical_bag, log_dir)
+    write_document(args, study, tuning, paper_bag, physical_bag, log_dir,
+                   shlex.join(['ros2', 'run', 'qc_bringup', 'study', *sys.argv[1:]]))
     print(f'wrote {args.output} in {time.monotonic() - started:.0f} s; bags in {root}')
     return 0
 

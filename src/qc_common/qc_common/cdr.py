@@ -2,7 +2,7 @@
 
 The lock-step loop exchanges three JointState messages per simulation step. Building message
 objects and letting rclpy serialise them costs more than the middleware itself (see
-``shared/notes/middleware-speed.md``), so the nodes publish pre-laid CDR bytes with
+``docs/performance.md``), so the nodes publish pre-laid CDR bytes with
 ``publish(bytes)`` and take raw bytes from ``raw=True`` subscriptions. The bytes are exactly what
 rclpy would produce (plain CDR, XCDR1, little endian), so every other ROS 2 tool reads them as
 ordinary JointState messages; ``tests/test_wire_and_episode.py`` checks that against

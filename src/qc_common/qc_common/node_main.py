@@ -6,13 +6,11 @@ import sys
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-from qc_common.spin import LockstepSpinner
+from qc_common.rclpy_private import RCLError
+from qc_common.spin import make_hot_group, spinner_for
 
 __all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'fastdds_profile', 'run_node']
-
-RCLError = _rclpy.RCLError
 
 _MAX_DOMAIN_ID = 232  # the largest domain id Fast DDS's port mapping allows
 
@@ -45,7 +43,10 @@ def check_environment(environ=os.environ) -> str:
 
 
 def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
-    """Construct ``node_class(hot_group)`` and spin it with a LockstepSpinner until shutdown.
+    """Construct ``node_class(hot_group)`` and spin it (``spinner_for``) until shutdown.
+
+    A node with ``next_alarm()`` and ``on_alarm()`` methods is its spinner's alarm (see
+    ``qc_common.spin``).
 
     ``poll_sec`` is how long the spinner polls before blocking (see LockstepSpinner): nodes on
     the lock-step loop's critical path (plant, controller) poll.
@@ -66,13 +67,14 @@ def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
     node = None
     spinner = None
     try:
-        hot_group = LockstepSpinner.make_hot_group()
+        hot_group = make_hot_group()
         try:
             node = node_class(hot_group)
         except (ValueError, ParameterException) as exc:
             print(f'{sys.argv[0].rsplit("/", 1)[-1]}: bad parameter: {exc}', file=sys.stderr)
             return 2
-        spinner = LockstepSpinner(node, hot_group, poll_sec)
+        alarm = node if callable(getattr(node, 'next_alarm', None)) else None
+        spinner = spinner_for(node, hot_group, poll_sec, alarm)
         spinner.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -9,7 +9,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 
-from qc_common.choices import not_allowed
+from qc_model.choices import not_allowed
 
 __all__ = ['accept', 'check_choice', 'check_finite_array', 'declare', 'parameter_values',
            'refuse']

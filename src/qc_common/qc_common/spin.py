@@ -2,7 +2,7 @@
 
 The stock ``SingleThreadedExecutor`` rebuilds its wait set and walks generators for every
 message, which caps a three-process lock-step loop at about a third of what the middleware can
-carry (``shared/notes/middleware-speed.md``). ``LockstepSpinner`` waits on the node's entities
+carry (docs/performance.md). ``LockstepSpinner`` waits on the node's entities
 itself, takes the hot subscriptions' raw CDR bytes and calls their callbacks directly. Everything
 else (parameter services, timers, clients) still goes through a regular executor, called only
 when the wait set says one of those entities is ready, so ``ros2 param set`` and timers behave
@@ -11,20 +11,117 @@ exactly as in any rclpy node.
 Hot subscriptions must be created with ``raw=True`` and ``callback_group=spinner.hot_group``;
 the executor skips that group (it is marked busy while the executor runs), so each message is
 taken by exactly one of the two paths.
+
+The private rclpy names this needs live in ``qc_common.rclpy_private``; ``spinner_for`` checks
+them and, where this rclpy lacks one, spins with the public ``EventsExecutor`` instead.
+
+A node that must act at a given wall time (the plant's real-time pacing) passes an ``alarm``:
+an object with ``next_alarm()`` (a ``time.monotonic()`` time, or None) and ``on_alarm()``. The
+spinner waits for it in its wait set, so services and messages are served meanwhile; no
+callback ever sleeps.
 """
 
+import logging
 import os
 import time
+import weakref
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.subscription import Subscription
 
-__all__ = ['LockstepSpinner']
+from qc_common import rclpy_private
+
+__all__ = ['ExecutorSpinner', 'LockstepSpinner', 'make_hot_group', 'spinner_for']
 
 
-class LockstepSpinner:
+def make_hot_group():
+    """A callback group for the hot subscriptions of one node."""
+    return MutuallyExclusiveCallbackGroup()
+
+
+def spinner_for(node, hot_group, poll_sec: float = 0.0, alarm=None, message_info=False):
+    """The fastest spinner this rclpy allows: a LockstepSpinner, or an ExecutorSpinner (with a
+    logged warning naming what is missing) where rclpy lacks a private name it needs.
+    ``message_info``: some hot callback takes ``(message, message_info)`` (see
+    ExecutorSpinner)."""
+    missing = rclpy_private.missing_names()
+    if missing:
+        spinner = ExecutorSpinner(node, hot_group, poll_sec, alarm, message_info)
+        logging.getLogger('qc_common.spin').warning(
+            'this rclpy lacks %s; spinning with rclpy %s (slower)', ', '.join(missing),
+            type(spinner.executor).__name__)
+        return spinner
+    return LockstepSpinner(node, hot_group, poll_sec, alarm)
+
+
+class _Spinner:
+    """What both spinners share: ``spin``, ``spin_until`` and the alarm."""
+
+    def __init__(self, node, hot_group, alarm):
+        self.node = node
+        self.hot_group = hot_group
+        self._alarm = alarm
+        self._context = node.context
+
+    def _alarm_wait(self, timeout_sec):
+        """Fire the alarm if it is due and return None; else the time to wait at most [s]."""
+        due = self._alarm.next_alarm() if self._alarm is not None else None
+        if due is None:
+            return timeout_sec
+        left = due - time.monotonic()
+        if left <= 0.0:
+            self._alarm.on_alarm()
+            return None
+        return min(timeout_sec, left)
+
+    def spin(self) -> None:
+        """Spin until the context is shut down."""
+        while True:
+            self.spin_some(0.05)
+
+    def spin_until(self, done, timeout_sec: float) -> bool:
+        """Spin until ``done()`` is true or timeout_sec passes; return ``done()``."""
+        deadline = time.monotonic() + timeout_sec
+        while not done():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return bool(done())
+            self.spin_some(min(left, 0.05))
+        return True
+
+
+class ExecutorSpinner(_Spinner):
+    """Spin one node with a public rclpy executor (the fallback of ``spinner_for``): the same
+    interface as LockstepSpinner, without its fast path.
+
+    The executor is ``rclpy.experimental.EventsExecutor``, the fastest public one here, unless
+    ``message_info``: Jazzy's EventsExecutor fails (``SystemError``) on a callback that takes
+    the message info, so such a node (the recorder) gets the SingleThreadedExecutor.
+    ``poll_sec`` is accepted for the same signature; an executor does not poll.
+    """
+
+    def __init__(self, node, hot_group, poll_sec: float = 0.0, alarm=None, message_info=False):
+        from rclpy.experimental import EventsExecutor
+
+        super().__init__(node, hot_group, alarm)
+        kind = SingleThreadedExecutor if message_info else EventsExecutor
+        self.executor = kind(context=node.context)
+        self.executor.add_node(node)
+
+    def spin_some(self, timeout_sec: float) -> None:
+        """Handle what is ready, waiting up to timeout_sec for something to be."""
+        if not self._context.ok():
+            raise ExternalShutdownException()
+        timeout_sec = self._alarm_wait(timeout_sec)
+        if timeout_sec is not None:
+            self.executor.spin_once(timeout_sec=timeout_sec)
+
+    def shutdown(self) -> None:
+        """Release the executor (the node stays the caller's to destroy)."""
+        self.executor.shutdown()
+
+
+class LockstepSpinner(_Spinner):
     """Spin one node; fast path for its ``hot_group`` subscriptions.
 
     Parameters
@@ -43,22 +140,17 @@ class LockstepSpinner:
     OTHERS_PERIOD = 0.01
     """How often, at most, a busy loop stops to serve services and timers [s]."""
 
-    def __init__(self, node, hot_group, poll_sec: float = 0.0):
-        self.node = node
-        self.hot_group = hot_group
+    def __init__(self, node, hot_group, poll_sec: float = 0.0, alarm=None):
+        super().__init__(node, hot_group, alarm)
         self.poll_sec = float(poll_sec)
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(node)
-        self._context = node.context
         self._wait_set = None
         self._wait_set_size = None
         self._hot = []
+        # subscription -> whether its callback takes the message info
+        self._with_info = weakref.WeakKeyDictionary()
         self._next_others = 0.0
-
-    @staticmethod
-    def make_hot_group():
-        """A callback group for the hot subscriptions of one node."""
-        return MutuallyExclusiveCallbackGroup()
 
     def _entities(self):
         hot, other_subs = [], []
@@ -70,8 +162,8 @@ class LockstepSpinner:
     def _ensure_wait_set(self, n_subs, n_timers, n_clients, n_services):
         size = (n_subs, n_timers, n_clients, n_services)
         if size != self._wait_set_size:
-            self._wait_set = _rclpy.WaitSet(n_subs, 0, n_timers, n_clients, n_services, 0,
-                                            self._context.handle)
+            self._wait_set = rclpy_private.wait_set(n_subs, n_timers, n_clients, n_services,
+                                                    self._context)
             self._wait_set_size = size
         return self._wait_set
 
@@ -92,6 +184,9 @@ class LockstepSpinner:
         """
         if not self._context.ok():
             raise ExternalShutdownException()
+        timeout_sec = self._alarm_wait(timeout_sec)
+        if timeout_sec is None:
+            return
         if self._take_hot() or self._poll_hot():
             if time.monotonic() >= self._next_others:
                 self._wait_and_serve(0.0, hot_too=False)
@@ -141,10 +236,11 @@ class LockstepSpinner:
         if others:
             self._serve_others(others)
 
-    @staticmethod
-    def _drain(sub) -> int:
+    def _drain(self, sub) -> int:
         take, msg_type, callback = sub.handle.take_message, sub.msg_type, sub.callback
-        with_info = sub._callback_type is Subscription.CallbackType.WithMessageInfo
+        with_info = self._with_info.get(sub)
+        if with_info is None:
+            with_info = self._with_info[sub] = rclpy_private.callback_takes_message_info(callback)
         taken = 0
         while True:
             message = take(msg_type, True)
@@ -167,21 +263,6 @@ class LockstepSpinner:
         finally:
             if hot:
                 self.hot_group.ending_execution(hot[0])
-
-    def spin(self) -> None:
-        """Spin until the context is shut down."""
-        while True:
-            self.spin_some(0.05)
-
-    def spin_until(self, done, timeout_sec: float) -> bool:
-        """Spin until ``done()`` is true or timeout_sec passes; return ``done()``."""
-        deadline = time.monotonic() + timeout_sec
-        while not done():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return bool(done())
-            self.spin_some(min(left, 0.05))
-        return True
 
     def shutdown(self) -> None:
         """Release the executor (the node stays the caller's to destroy)."""

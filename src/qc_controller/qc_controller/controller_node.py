@@ -20,9 +20,9 @@ from qc_common.params import (
     refuse,
 )
 from qc_common.qos import STREAM_PUBLISHER_QOS, STREAM_QOS
-from qc_controller.conventions import CONVENTIONS, parse_convention, state_vector
 from qc_controller.lqr import lqr_gains
-from qc_plant.vehicle import PRESETS, vehicle_preset
+from qc_model.conventions import CONVENTIONS, parse_convention, state_vector
+from qc_model.vehicle import PRESETS, vehicle_preset
 
 _DESIGN_INPUTS = ('lqr_q_diag', 'lqr_r', 'vehicle', 'state_convention')
 

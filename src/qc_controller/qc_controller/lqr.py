@@ -5,9 +5,9 @@ import math
 import control
 import numpy as np
 
-from qc_controller.conventions import StateConvention, design_model
-from qc_plant.model import quarter_car
-from qc_plant.vehicle import VehicleParameters
+from qc_model.conventions import StateConvention, design_model
+from qc_model.model import quarter_car
+from qc_model.vehicle import VehicleParameters
 
 __all__ = ['check_weights', 'lqr_gains']
 
@@ -47,7 +47,7 @@ def lqr_gains(vehicle: VehicleParameters, q_diag, r: float,
 
     Examples
     --------
-    >>> from qc_plant.vehicle import vehicle_preset
+    >>> from qc_model.vehicle import vehicle_preset
     >>> lqr_gains(vehicle_preset('table1'), [1000] * 4, 1e-4).round(1)
     array([   291.6,   2918.8, -21633. ,  -1884.8])
     """

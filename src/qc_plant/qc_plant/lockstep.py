@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from qc_common.episode import Outcome
-from qc_plant.discretize import Discretization
+from qc_model.discretize import Discretization
 
 __all__ = ['LockstepEpisode']
 
@@ -107,6 +107,10 @@ class LockstepEpisode:
         if self.steps is not None and self.k >= self.steps:
             return Outcome.DONE
         return None
+
+    def state_is_finite(self) -> bool:
+        """False once a state overflowed (it is reported, never published)."""
+        return all(math.isfinite(v) for v in self.x)
 
     def state_fields(self):
         """(positions, velocities) of the ``state`` message for step k."""

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from qc_common.choices import not_allowed
+from qc_model.choices import not_allowed
 
 __all__ = ['CLASSES', 'N0', 'class_psd', 'road_components', 'road_height']
 

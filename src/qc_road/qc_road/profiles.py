@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from qc_common.choices import not_allowed
+from qc_model.choices import not_allowed
 from qc_road import iso8608
 from qc_road.recorded_road import load_road
 

@@ -30,13 +30,8 @@ def load_road(path: str, speed: float):
 
 @lru_cache(maxsize=8)
 def _load(path, _mtime, speed):
-    mcap = path if path.endswith('.mcap') else None
-    if os.path.isdir(path):
-        found = sorted(f for f in os.listdir(path) if f.endswith('.mcap'))
-        if not found:
-            raise ValueError(f'file = {path!r} is a directory without an .mcap file')
-        mcap = os.path.join(path, found[0])
-    time, height = _from_bag(mcap) if mcap else _from_csv(path, speed)
+    is_bag = os.path.isdir(path) or path.endswith('.mcap')
+    time, height = _from_bag(path) if is_bag else _from_csv(path, speed)
     if time.size < 2 or not (np.diff(time) > 0).all() or not np.isfinite(height).all():
         raise ValueError(f'file = {path!r} needs at least 2 samples, strictly increasing in '
                          'time or distance, with finite heights')
@@ -62,28 +57,27 @@ def _from_csv(path, speed):
 
 
 def _from_bag(path):
-    from mcap.reader import make_reader
-
+    # qc_bag reads every bag of the tree: bag directories, bare and truncated .mcap files.
+    from qc_bag.bag_reader import open_bag
     from qc_common.cdr import decode_joint_state
 
-    times, heights, topic = [], [], None
     try:
-        with open(path, 'rb') as f:
-            for _, channel, message in make_reader(f).iter_messages(log_time_order=True):
-                if not channel.topic.rpartition('/')[2] == 'road_profile':
-                    continue
-                topic = topic or channel.topic
-                if channel.topic != topic:
-                    continue
-                decoded = decode_joint_state(message.data)
-                if times and decoded.stamp_ns <= times[-1]:
-                    if decoded.stamp_ns == 0:  # the next episode starts
-                        break
-                    continue  # a sample sent again
-                times.append(decoded.stamp_ns)
-                heights.append(decoded.position[0])
-    except Exception as exc:  # the mcap reader raises errors of its own types too
-        raise ValueError(f'file = {path!r} is not a readable bag: {exc}') from None
-    if topic is None:
-        raise ValueError(f'file = {path!r} has no road_profile topic')
+        bag = open_bag(path)
+        topic = next((name for name in bag.topics if name.rpartition('/')[2] == 'road_profile'),
+                     None)
+        if topic is None:
+            raise ValueError(f'file = {path!r} has no road_profile topic')
+        times, heights = [], []
+        for _, _, _, data in bag.messages(topics=[topic]):
+            decoded = decode_joint_state(data)
+            if times and decoded.stamp_ns <= times[-1]:
+                if decoded.stamp_ns == 0:  # the next episode starts
+                    break
+                continue  # a sample sent again
+            times.append(decoded.stamp_ns)
+            heights.append(decoded.position[0])
+    except ValueError as exc:
+        message = str(exc)
+        raise ValueError(message if message.startswith('file = ')
+                         else f'file = {path!r} is not a readable bag: {message}') from None
     return np.array(times, dtype=float) * 1e-9, np.array(heights, dtype=float)

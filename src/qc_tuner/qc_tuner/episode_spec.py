@@ -5,16 +5,15 @@ and drives the offline backend, so both run the same episode.
 """
 
 from dataclasses import asdict, dataclass, field
-import math
 
-from qc_common.choices import not_allowed
-from qc_plant.vehicle import PRESETS, VehicleParameters, vehicle_preset
+from qc_analysis.itse import check_signal
+from qc_model.choices import not_allowed
+from qc_model.conventions import CONVENTIONS
+from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, TUNING_DURATION_RANGE, check_dt, check_range
+from qc_model.vehicle import PRESETS, VehicleParameters, vehicle_preset
 from qc_road.profiles import RoadProfile
-from qc_tuner.itse import check_signal
 
-__all__ = ['CONVENTIONS', 'EpisodeSpec']
-
-CONVENTIONS = ('absolute', 'deflection')  # qc_controller.conventions, without importing control
+__all__ = ['EpisodeSpec']
 
 
 @dataclass(frozen=True)
@@ -34,7 +33,7 @@ class EpisodeSpec:
     state_convention : str
         What the gains multiply (``absolute`` or ``deflection``).
     itse_signal : str
-        The error ``e`` in ITSE (``qc_tuner.itse.ITSE_SIGNALS``).
+        The error ``e`` in ITSE (``qc_analysis.itse.ITSE_SIGNALS``).
     divergence_limit : float
         Largest ``|x_i|`` before the plant ends the episode as diverged [m, m/s].
     """
@@ -59,14 +58,12 @@ class EpisodeSpec:
         reason = check_signal(self.itse_signal)
         if reason:
             raise ValueError(reason)
-        for name, low, high in (('dt', 1e-5, 0.1), ('duration', 1e-3, 1e4),
-                                ('divergence_limit', 1e-6, 1e9)):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value)
-                    and low <= value <= high):
-                raise ValueError(f'{name} = {value!r} must be within [{low}, {high}]')
-        if abs(round(self.dt * 1e9) - self.dt * 1e9) > 1e-3:
-            raise ValueError(f'dt = {self.dt!r} s must be a whole number of nanoseconds')
+        reason = (check_dt(self.dt)
+                  or check_range('duration', self.duration, TUNING_DURATION_RANGE)
+                  or check_range('divergence_limit', self.divergence_limit,
+                                 DIVERGENCE_LIMIT_RANGE))
+        if reason:
+            raise ValueError(reason)
 
     @property
     def dt_ns(self) -> int:

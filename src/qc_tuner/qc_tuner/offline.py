@@ -1,9 +1,9 @@
 """The offline backend: tuning episodes evaluated in-process, vectorised over many gains.
 
 It runs what the plant and controller do over the middleware, step for step: the plant's exact
-step (``qc_plant.discretize``, force held, road linear between samples), the road sampled at
+step (``qc_model.discretize``, force held, road linear between samples), the road sampled at
 the same stamps, ``u = -K x`` in the chosen state convention, and the episode ended as diverged
-when a state leaves the divergence limit. The ITSE then comes from the same ``qc_tuner.itse``
+when a state leaves the divergence limit. The ITSE then comes from the same ``qc_analysis.itse``
 the middleware backend uses, so the two agree to rounding (the tests hold them to 1e-9).
 """
 
@@ -11,10 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from qc_plant.discretize import discretize
-from qc_plant.model import DEFLECTION_TRANSFORM, quarter_car
+from qc_analysis.itse import error_signal, itse
+from qc_model.conventions import DEFLECTION_TRANSFORM
+from qc_model.discretize import discretize
+from qc_model.model import quarter_car
 from qc_tuner.episode_spec import EpisodeSpec
-from qc_tuner.itse import error_signal, itse
 
 __all__ = ['OfflineEpisodes', 'offline_itse', 'simulate']
 
@@ -31,7 +32,7 @@ class OfflineEpisodes:
     diverged: np.ndarray     # (p,) bool: the plant would end these early as diverged
 
     def signal(self, name: str) -> np.ndarray:
-        """Error signal ``name`` (``qc_tuner.itse``), ``(n, p)``."""
+        """Error signal ``name`` (``qc_analysis.itse``), ``(n, p)``."""
         s = self.states
         return error_signal(name, s[:, 0], s[:, 2], self.road_height[:, None], s[:, 1])
 

@@ -13,7 +13,7 @@ tuner can spread over middleware workers and checkpoint).
 
 Every variant moves particle i by ``v <- w v + c1 r1 (pbest_i - x) + c2 r2 (gbest - x)``,
 ``x <- x + v``, with ``r1``, ``r2`` uniform in [0, 1] per particle and dimension (the paper's
-eq. (1) prints ``(pbest - V)`` and "between one and four": ``../shared/paper/ERRATA.md``):
+eq. (1) prints ``(pbest - V)`` and "between one and four": ``docs/paper_errata.md``):
 
 - ``gbest_iwm`` (the paper): ``w_i = 1.1 - f(gbest) / f(pbest_i)`` per particle (costs >= 0), or,
   with ``iwm_average``, one ``w = 1.1 - f(gbest) / mean_i f(pbest_i)`` for the swarm (the reading
@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from qc_common.choices import not_allowed
+from qc_model.choices import not_allowed
 
 __all__ = ['BOUNDARIES', 'PAPER_LOWER', 'PAPER_UPPER', 'ParticleSwarm', 'PsoSettings',
            'VARIANTS', 'constriction_factor']

@@ -8,7 +8,7 @@ model and the swarm searches a smooth, bounded space spanning decades.
 
 import numpy as np
 
-from qc_common.choices import not_allowed
+from qc_model.choices import not_allowed
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.pso import PAPER_LOWER, PAPER_UPPER
 
@@ -39,8 +39,8 @@ def gains_of(search_space: str, positions, spec: EpisodeSpec) -> np.ndarray:
     positions = np.asarray(positions, dtype=float)
     if search_space == 'gains':
         return positions.reshape(-1, 4).copy()
-    from qc_controller.conventions import parse_convention
     from qc_controller.lqr import lqr_gains
+    from qc_model.conventions import parse_convention
 
     convention = parse_convention(spec.state_convention)
     gains = np.full((len(positions), 4), np.nan)

@@ -21,14 +21,16 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from qc_analysis.itse import ITSE_SIGNALS
 from qc_common import topics
 from qc_common.node_main import check_environment
 from qc_common.params import declare, parameter_values
-from qc_common.spin import LockstepSpinner
-from qc_plant.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
+from qc_common.spin import make_hot_group, spinner_for
+from qc_model.conventions import CONVENTIONS
+from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, DT_RANGE, TUNING_DURATION_RANGE
+from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
 from qc_road.road_parameters import declare_road_parameters, road_from_parameters
-from qc_tuner.episode_spec import CONVENTIONS, EpisodeSpec
-from qc_tuner.itse import ITSE_SIGNALS
+from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.pso import BOUNDARIES, VARIANTS, PsoSettings
 from qc_tuner.results import software_versions, write_result
 from qc_tuner.search_space import SEARCH_SPACES, default_bounds
@@ -70,14 +72,14 @@ class TunerNode(Node):
         for name in PHYSICAL_FIELDS:
             d(name, -1.0, f'{name} override; negative takes the preset value', -1.0, 1e9)
         spec = EpisodeSpec()
-        d('dt', spec.dt, 'sample time of the episodes [s]', 1e-5, 0.1)
-        d('duration', spec.duration, 'episode length [s]', 1e-3, 1e4)
+        d('dt', spec.dt, 'sample time of the episodes [s]', *DT_RANGE)
+        d('duration', spec.duration, 'episode length [s]', *TUNING_DURATION_RANGE)
         d('state_convention', spec.state_convention, 'what the gains multiply',
           choices=CONVENTIONS)
         d('itse_signal', spec.itse_signal, 'the error e in ITSE = int t e^2 dt',
           choices=tuple(ITSE_SIGNALS))
         d('divergence_limit', spec.divergence_limit,
-          'largest |state| before an episode diverges [m, m/s]', 1e-6, 1e9)
+          'largest |state| before an episode diverges [m, m/s]', *DIVERGENCE_LIMIT_RANGE)
         # where and how
         d('backend', 'middleware', 'middleware: node sets over DDS; offline: in-process',
           choices=BACKENDS)
@@ -146,7 +148,7 @@ def main(args=None):
         except (ValueError, TypeError) as exc:
             print(f'tuner: bad parameter: {exc}', file=sys.stderr)
             return 2
-        spinner = LockstepSpinner(node, LockstepSpinner.make_hot_group())
+        spinner = spinner_for(node, make_hot_group())
         return _tune(node, spinner, settings, options)
     except TunerError as exc:
         print(f'tuner: {exc}', file=sys.stderr)
@@ -223,7 +225,8 @@ def _tune(node, spinner, settings, options) -> int:
 
 def _record_best(node, spinner, pool, settings, options, result) -> dict:
     """Re-run the best gains on the first worker left while ``record`` records its topics."""
-    from qc_common.processes import RECORDER_READY, start_node
+    from qc_bag.record import RECORDER_READY
+    from qc_client.processes import start_node
 
     bag = options['best_episode_bag']
     namespace = pool.workers[0].namespace
@@ -233,7 +236,7 @@ def _record_best(node, spinner, pool, settings, options, result) -> dict:
     overrides = f'{bag}.qos_overrides.yaml'
     with open(overrides, 'w', encoding='utf-8') as f:
         f.writelines(f'{name}: {{durability: volatile}}\n' for name in names)
-    recorder = start_node('qc_bringup', 'record',
+    recorder = start_node('qc_bag', 'record',
                           [*names, '-o', bag, '--qos-profile-overrides-path', overrides,
                            '--custom-data', f'qc.tuner.result={options["output"]}'],
                           f'{bag}.record.log', name='record')

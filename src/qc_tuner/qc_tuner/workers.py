@@ -15,10 +15,10 @@ import math
 import time
 import uuid
 
+from qc_analysis.itse import error_signal, itse
+from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
-from qc_common.sil_client import SilClient, SilError
 from qc_tuner.episode_spec import EpisodeSpec
-from qc_tuner.itse import error_signal, itse
 
 __all__ = ['TunerError', 'WorkerPool', 'received_itse']
 
@@ -164,8 +164,9 @@ class WorkerPool:
                 self._score(worker, queue, costs, result)
             elif now > worker.deadline:
                 client.stop_episode(worker.episode)
+                name = worker.job.name  # the requeue takes the job off the worker
                 self._requeue(worker, queue)
-                self._drop(worker, f'its plant did not end episode {worker.job.name!r} within '
+                self._drop(worker, f'its plant did not end episode {name!r} within '
                                    f'{self.episode_timeout} s')
 
     @staticmethod

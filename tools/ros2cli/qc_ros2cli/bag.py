@@ -1,9 +1,9 @@
 """``ros2 bag record|play|info``.
 
-``record`` and ``play`` exec qc_bringup's ``record`` and ``replay`` executables with the same
+``record`` and ``play`` exec qc_bag's ``record`` and ``replay`` executables with the same
 arguments (rosbag2-compatible bags, storage ``mcap``), found through the ament index like
 ``ros2 run``, so signals (Ctrl-C, SIGTERM) reach them directly. ``info`` prints the summary
-rosbag2 prints, from ``qc_bringup.bag_reader``.
+rosbag2 prints, from ``qc_bag.bag_reader``.
 """
 
 import argparse
@@ -12,7 +12,7 @@ import os
 from qc_ros2cli.cli import CliError, add_verbs
 from qc_ros2cli.run import executable_path
 
-RECORD_PACKAGE = 'qc_bringup'
+RECORD_PACKAGE = 'qc_bag'
 RECORD_EXECUTABLE = 'record'
 PLAY_EXECUTABLE = 'replay'
 
@@ -39,11 +39,11 @@ def register(commands):
 
 
 def _add_forwarding_verb(verbs, name, summary_text, executable, what):
-    """A verb that execs qc_bringup's ``executable`` with every argument ('-a', '-h' too)."""
+    """A verb that execs qc_bag's ``executable`` with every argument ('-a', '-h' too)."""
     verb = verbs.add_parser(
         name, help=summary_text, add_help=False, prefix_chars='+',
         description=f'{summary_text} (storage mcap); options as the `{executable}` '
-                    f'executable of qc_bringup (`ros2 bag {name} -h`).')
+                    f'executable of qc_bag (`ros2 bag {name} -h`).')
     verb.add_argument('argv', nargs=argparse.REMAINDER, help=what)
     verb.set_defaults(func=lambda args: _exec(executable, args.argv))
 
@@ -51,7 +51,7 @@ def _add_forwarding_verb(verbs, name, summary_text, executable, what):
 def info_verb(args):
     """Print the bag's summary as ``ros2 bag info`` does."""
     try:
-        from qc_bringup.bag_reader import open_bag, summary
+        from qc_bag.bag_reader import open_bag, summary
     except ImportError as e:
         raise CliError(f'cannot read bags: {e} (source install/setup.bash first)') from None
     try:

@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>qc_analysis</name>
+  <version>0.1.0</version>
+  <description>Analysis of recorded runs: ITSE, response and ride metrics (ISO 2631-1), recorded episodes, the report executable, the paper study document.</description>
+  <maintainer email="dev@quarter-car-sil.invalid">quarter-car SIL developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>qc_model</exec_depend>
+  <exec_depend>qc_common</exec_depend>
+  <exec_depend>qc_bag</exec_depend>
+  <exec_depend>qc_road</exec_depend>
+  <exec_depend>qc_controller</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,27 @@
+from setuptools import find_packages, setup
+
+package_name = 'qc_bag'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml', 'README.md']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='quarter-car SIL developers',
+    maintainer_email='dev@quarter-car-sil.invalid',
+    description=(
+        'The only rosbag2 (MCAP) reading and writing in the workspace: bag writer and reader, '
+        'bag info, the record and replay executables.'),
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'record = qc_bag.record:main',
+            'replay = qc_bag.replay:main',
+        ],
+    },
+)

@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'qc_client'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml', 'README.md']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='quarter-car SIL developers',
+    maintainer_email='dev@quarter-car-sil.invalid',
+    description=(
+        'A Python API over a running node set (SilClient: parameters, episodes, their data) '
+        'and helpers that start node sets as processes.'),
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+        ],
+    },
+)

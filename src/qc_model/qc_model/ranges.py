@@ -1,0 +1,42 @@
+"""The allowed ranges of the settings that more than one package checks, defined once.
+
+Each is ``(low, high)``, inclusive, in SI units. The plant declares its parameters with these,
+the tuner and the main job check the episodes they ask for against the same numbers, so a value
+one of them accepts is never refused by another.
+"""
+
+__all__ = ['DIVERGENCE_LIMIT_RANGE', 'DT_RANGE', 'MIN_REAL_TIME_FACTOR', 'REAL_TIME_FACTOR_RANGE',
+           'TUNING_DURATION_RANGE', 'check_dt', 'check_range']
+
+DT_RANGE = (1e-5, 0.1)
+"""Sample times [s]."""
+DIVERGENCE_LIMIT_RANGE = (1e-6, 1e9)
+"""Largest allowed ``|state|`` before an episode ends as diverged [m, m/s]."""
+TUNING_DURATION_RANGE = (1e-3, 1e4)
+"""Episode lengths a tuning may ask for [s] (the plant also runs unlimited episodes)."""
+REAL_TIME_FACTOR_RANGE = (0.0, 1000.0)
+"""Sim seconds per wall second; 0 runs as fast as possible."""
+MIN_REAL_TIME_FACTOR = 0.01
+"""Slowest pacing other than 0: a paced step waits at most dt / this long."""
+
+
+def check_range(name: str, value, bounds) -> str:
+    """'' if ``low <= value <= high``, else the reason, naming the value and the range.
+
+    Examples
+    --------
+    >>> check_range('dt', 0.5, DT_RANGE)
+    'dt = 0.5 must be within [1e-05, 0.1]'
+    """
+    low, high = bounds
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
+        return f'{name} = {value!r} must be within [{low}, {high}]'
+    return ''
+
+
+def check_dt(dt) -> str:
+    """'' if ``dt`` [s] is an allowed sample time: in DT_RANGE and a whole number of ns."""
+    reason = check_range('dt', dt, DT_RANGE)
+    if not reason and abs(round(dt * 1e9) - dt * 1e9) > 1e-3:
+        reason = f'dt = {dt!r} s must be a whole number of nanoseconds'
+    return reason

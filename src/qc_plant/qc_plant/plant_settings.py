@@ -1,0 +1,78 @@
+"""What the plant runs an episode with, read from its parameters (ROS-free)."""
+
+from dataclasses import dataclass
+
+from qc_model.choices import not_allowed
+from qc_model.model import ROAD_INPUTS
+from qc_model.ranges import MIN_REAL_TIME_FACTOR, REAL_TIME_FACTOR_RANGE, check_dt
+from qc_model.vehicle import PRESETS, VehicleParameters, vehicle_from_parameters
+
+__all__ = ['PlantSettings', 'settings_from']
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """One episode's settings; the plant reads them from its parameters when an episode
+    starts, so a change applies from the next episode.
+
+    Attributes
+    ----------
+    vehicle : VehicleParameters
+        The car, the preset with its overrides.
+    preset : str
+        The preset's name.
+    dt, duration : float
+        Sample time and episode length [s]; a duration of 0 runs until stopped.
+    real_time_factor : float
+        Sim seconds per wall second; 0 runs as fast as possible.
+    input_timeout : float
+        Wall time to wait for one step's force or road sample [s].
+    divergence_limit : float
+        Largest allowed ``|x_i|`` [m, m/s].
+    autostart : bool
+        Start the first episode once road and controller are connected.
+    road_preview : int
+        Road samples asked for ahead of the current step.
+    road_input : str
+        ``displacement`` or ``force`` (see ``qc_model.model.quarter_car``).
+    road_force_gain : float
+        Force per unit road signal with ``road_input`` force [N/unit].
+    """
+
+    vehicle: VehicleParameters
+    preset: str
+    dt: float
+    duration: float
+    real_time_factor: float
+    input_timeout: float
+    divergence_limit: float
+    autostart: bool
+    road_preview: int
+    road_input: str
+    road_force_gain: float
+
+    @property
+    def steps(self):
+        """Steps per episode, or None for an episode that runs until stopped."""
+        return max(1, round(self.duration / self.dt)) if self.duration > 0 else None
+
+
+def settings_from(values: dict) -> PlantSettings:
+    """Build the settings from parameter values; ValueError names what is wrong."""
+    if values['vehicle'] not in PRESETS:
+        raise ValueError(not_allowed('vehicle', values['vehicle'], sorted(PRESETS)))
+    if values['road_input'] not in ROAD_INPUTS:
+        raise ValueError(not_allowed('road_input', values['road_input'], ROAD_INPUTS))
+    reason = check_dt(values['dt'])
+    if reason:
+        raise ValueError(reason)
+    if 0.0 < values['real_time_factor'] < MIN_REAL_TIME_FACTOR:
+        raise ValueError(f"real_time_factor = {values['real_time_factor']!r} must be 0 (as fast "
+                         f'as possible) or within [{MIN_REAL_TIME_FACTOR}, '
+                         f'{REAL_TIME_FACTOR_RANGE[1]}]')
+    return PlantSettings(vehicle_from_parameters(values), values['vehicle'],
+                         round(values['dt'] * 1e9) * 1e-9, values['duration'],
+                         values['real_time_factor'], values['input_timeout'],
+                         values['divergence_limit'], values['autostart'],
+                         values['road_preview'], values['road_input'],
+                         values['road_force_gain'])

@@ -1,0 +1,283 @@
+"""Episode supervision of the plant, ROS-free: what to do when a message arrives or time passes.
+
+The plant node turns messages into calls (``on_start``, ``on_stop``, ``on_road``, ``on_force``)
+and lets time pass (``tick``, and ``on_alarm`` at ``next_alarm()``); every call returns the
+actions to take, in order, which the node carries out (publish a state, ask the road for
+samples, report an episode). Times are the caller's monotonic clock [s], so the supervisor runs
+under a fake clock in tests exactly as in the node.
+
+The rules (contract sections 5-6):
+
+- A start request ends a running (or still pending) episode as preempted. The new episode starts
+  as soon as road and controller are connected; if they are not within ``input_timeout``, it
+  ends as an input timeout without a step.
+- ``autostart`` starts one episode of the plant's own naming once road and controller are
+  connected, unless a start request came first.
+- An episode asks the road for ``road_preview`` samples ahead and again when half are used.
+  State 0 is published when the road sample stamped 0 is in; step k advances once the force for
+  state k and the road sample for step k+1 are in.
+- With ``real_time_factor`` > 0 a ready step waits until its wall time (counted from state 0):
+  the supervisor holds it and says when (``next_alarm``); the caller waits in its spinner, where
+  services and stop requests are still answered.
+- No progress for ``input_timeout`` ends the episode as an input timeout (a step waiting for its
+  wall time is progressing). Until step 0 is answered the road request and state 0 are sent
+  again every ``NUDGE_AFTER`` seconds: a peer matched late may have missed them.
+"""
+
+from dataclasses import dataclass
+import itertools
+import uuid
+
+from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, RoadRequest
+from qc_model.discretize import discretize
+from qc_model.model import quarter_car
+from qc_plant.lockstep import LockstepEpisode
+from qc_plant.plant_settings import PlantSettings
+
+__all__ = ['Dropped', 'EpisodeBegan', 'EpisodeEnded', 'EpisodeSupervisor', 'NUDGE_AFTER',
+           'PublishState', 'RequestRoad', 'Resending']
+
+NUDGE_AFTER = 0.5
+"""Wall time without an answer to step 0 after which it is sent again [s]."""
+
+
+@dataclass(frozen=True)
+class PublishState:
+    """Publish ``state`` (and ``/clock``) for the step stamped ``stamp_ns``. ``new`` is False for
+    a state sent again."""
+
+    stamp_ns: int
+    positions: tuple
+    velocities: tuple
+    new: bool = True
+
+
+@dataclass(frozen=True)
+class RequestRoad:
+    """Publish ``request`` on ``road_request``."""
+
+    request: RoadRequest
+
+
+@dataclass(frozen=True)
+class EpisodeBegan:
+    """Publish the start report (and ``/clock`` at 0); the episode runs with ``settings``."""
+
+    started: EpisodeStarted
+    settings: PlantSettings
+
+
+@dataclass(frozen=True)
+class EpisodeEnded:
+    """Publish the end report."""
+
+    report: EpisodeFinished
+
+
+@dataclass(frozen=True)
+class Dropped:
+    """An input was refused: say why (throttled); nothing else changed."""
+
+    reason: str
+
+
+@dataclass(frozen=True)
+class Resending:
+    """Step 0 had no answer for ``stalled_sec``: the road request (and state 0) go again."""
+
+    stalled_sec: float
+
+
+class EpisodeSupervisor:
+    """Runs the plant's episodes one at a time.
+
+    Parameters
+    ----------
+    settings : PlantSettings
+        The settings the next episode starts with (``settings`` may be replaced at any time;
+        a running episode keeps its own).
+    new_episode_id : callable, optional
+        Returns a fresh episode id (default: 12 random hex digits).
+    """
+
+    def __init__(self, settings: PlantSettings, new_episode_id=None):
+        self.settings = settings
+        self._new_id = new_episode_id or (lambda: uuid.uuid4().hex[:12])
+        self._numbers = itertools.count(1)
+        self._autostart = settings.autostart
+        self._pending = None       # (name, requested at) of an episode not yet started
+        self.run = None            # the LockstepEpisode running, if any
+        self.run_settings = None
+        self.episode_id = ''
+        self._states_published = 0
+        self._road_requested = -1  # the last road step asked for
+        self._wall_start = self._pace_start = self._last_progress = self._next_nudge = 0.0
+        self._paced_due = None     # wall time at which a held (ready) step may advance
+
+    # requests
+    def on_start(self, name: str, now: float, peers_connected: bool) -> list:
+        """A start request (empty ``name``: the plant names the episode)."""
+        actions = self._preempt(f'start of episode {name!r} requested', now)
+        self._autostart = False
+        self._pending = (name or f'episode_{next(self._numbers)}', now)
+        return actions + self._start_pending(now, peers_connected)
+
+    def on_stop(self, name: str, now: float) -> list:
+        """A stop request for episode ``name`` (empty: whichever runs or waits)."""
+        if self.run is not None and name in ('', self.run.name):
+            return [self._finish(Outcome.STOPPED, 'stop requested', now)]
+        if self._pending is not None and name in ('', self._pending[0]):
+            pending, self._pending = self._pending, None
+            return [EpisodeEnded(_not_started(pending[0], Outcome.STOPPED, 'stop requested'))]
+        return []
+
+    # lock-step inputs
+    def on_road(self, stamp_ns: int, height: float, rate: float, now: float) -> list:
+        """A road sample (already checked to be well formed and of this episode)."""
+        run = self.run
+        if run is None:
+            return []
+        first = not run.state_ready
+        reason = run.offer_road(stamp_ns, height, rate)
+        if reason:
+            return [Dropped(reason)]
+        if first:
+            # pace from state 0, not from the start request: a slow handshake (discovery) must
+            # not make the paced loop sprint to catch up
+            self._last_progress = self._pace_start = now
+            return [self._state(run)]
+        return self._advance_if_ready(run, now)
+
+    def on_force(self, stamp_ns: int, force: float, now: float) -> list:
+        """An actuator force (already checked to be well formed)."""
+        run = self.run
+        if run is None:
+            return []
+        reason = run.offer_force(stamp_ns, force)
+        if reason:
+            return [Dropped(reason)]
+        return self._advance_if_ready(run, now)
+
+    # time
+    def tick(self, now: float, peers_connected: bool) -> list:
+        """Let time pass: start what waits for peers, time out, resend step 0."""
+        if self._pending is not None:
+            return self._start_pending(now, peers_connected)
+        if self._autostart and peers_connected:
+            return self.on_start('', now, peers_connected)
+        run = self.run
+        if run is None or self._paced_due is not None:
+            return self.on_alarm(now) if self._paced_due is not None else []
+        stalled = now - self._last_progress
+        timeout = self.run_settings.input_timeout
+        if stalled > timeout:
+            missing = ['road sample'] if not run.state_ready else (
+                (['actuator force'] if not run.has_force else [])
+                + (['road sample'] if not run.has_next_road else []))
+            return [self._finish(Outcome.INPUT_TIMEOUT, f'no {" and ".join(missing)} for step '
+                                 f'{run.k} within {timeout} s', now)]
+        if run.k == 0 and stalled > NUDGE_AFTER and now > self._next_nudge:
+            self._next_nudge = now + NUDGE_AFTER
+            actions = [Resending(stalled), self._road_request(run)]
+            if run.state_ready:
+                actions.append(self._state(run, new=False))
+            return actions
+        return []
+
+    def next_alarm(self):
+        """Wall time at which a held step is due (call ``on_alarm`` then), or None."""
+        return self._paced_due
+
+    def on_alarm(self, now: float) -> list:
+        """Advance the held step if its wall time has come."""
+        run = self.run
+        if self._paced_due is None or run is None or now < self._paced_due:
+            return []
+        return self._advance(run, now)
+
+    # internals
+    def _preempt(self, reason, now):
+        actions = []
+        if self.run is not None:
+            actions.append(self._finish(Outcome.PREEMPTED, reason, now))
+        if self._pending is not None:
+            actions.append(EpisodeEnded(_not_started(self._pending[0], Outcome.PREEMPTED,
+                                                     reason)))
+            self._pending = None
+        return actions
+
+    def _start_pending(self, now, peers_connected):
+        name, requested = self._pending
+        settings = self.settings
+        if not peers_connected:
+            if now - requested > settings.input_timeout:
+                self._pending = None
+                return [EpisodeEnded(_not_started(
+                    name, Outcome.INPUT_TIMEOUT,
+                    f'road and controller not connected within {settings.input_timeout} s'))]
+            return []
+        self._pending = None
+        model = quarter_car(settings.vehicle, settings.road_input, settings.road_force_gain)
+        self.run = LockstepEpisode(name, discretize(model, settings.dt), settings.steps,
+                                   settings.divergence_limit)
+        self.run_settings = settings
+        self.episode_id = self._new_id()
+        self._states_published = 0
+        self._road_requested = -1
+        self._paced_due = None
+        self._next_nudge = 0.0
+        self._wall_start = self._last_progress = now
+        began = EpisodeBegan(EpisodeStarted(name, settings.dt, settings.duration,
+                                            self.episode_id), settings)
+        return [began] + self._request_road(self.run)
+
+    def _request_road(self, run):
+        # Ask for the next road_preview samples once fewer than half of them are left.
+        preview = self.run_settings.road_preview
+        last = run.steps if run.steps is not None else run.k + preview
+        if self._road_requested < last and self._road_requested - run.k < preview // 2 + 1:
+            self._road_requested = min(run.k + preview, last)
+            return [self._road_request(run)]
+        return []
+
+    def _road_request(self, run):
+        return RequestRoad(RoadRequest(self.episode_id, run.dt_ns, self._road_requested))
+
+    def _advance_if_ready(self, run, now):
+        if not run.step_ready:
+            return []
+        factor = self.run_settings.real_time_factor
+        if factor > 0.0:
+            due = self._pace_start + run.stamp_ns(run.k + 1) * 1e-9 / factor
+            if now < due:
+                self._paced_due = due
+                return []
+        return self._advance(run, now)
+
+    def _advance(self, run, now):
+        self._paced_due = None
+        outcome = run.advance()
+        self._last_progress = now
+        actions = self._request_road(run) if outcome is None else []
+        if run.state_is_finite():  # a state that overflowed is reported, never published
+            actions.append(self._state(run))
+        if outcome is not None:
+            actions.append(self._finish(outcome, 'a state left the divergence limit'
+                                        if outcome is Outcome.DIVERGED else '', now))
+        return actions
+
+    def _state(self, run, new=True):
+        positions, velocities = run.state_fields()
+        self._states_published += new
+        return PublishState(run.stamp_ns(), positions, velocities, new)
+
+    def _finish(self, outcome, reason, now):
+        run, self.run = self.run, None
+        self._paced_due = None
+        return EpisodeEnded(EpisodeFinished(run.name, outcome, run.k, self._states_published,
+                                            run.stamp_ns() * 1e-9, now - self._wall_start,
+                                            reason))
+
+
+def _not_started(name, outcome, reason):
+    return EpisodeFinished(name, outcome, 0, 0, 0.0, 0.0, reason)
