@@ -93,3 +93,22 @@ def test_diverged_preempted_repeated_names_and_next_episode_parameters(start_set
     client.set_parameters('road', {'amplitude': 0.1})
     client.set_parameters('plant', {'sprung_mass': -1.0})
     assert_matches_exact_integration(client.run_episode(), LQR_K, 'absolute')
+
+
+def test_a_paced_plant_answers_parameters_and_stops_while_a_step_waits(start_set, ros_node):
+    """dt 0.05 s at a real-time factor of 0.01: every step waits 5 s of wall time. The wait is
+    in the plant's spinner, not in a callback, so its services and stop requests are answered
+    at once meanwhile (a sleeping callback would hold them for seconds)."""
+    start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.0, 'dt': 0.05,
+                                   'real_time_factor': 0.01})
+    client = connect(ros_node)
+    node, spinner = ros_node
+    name = client.start_episode('slow')
+    assert spinner.spin_until(lambda: client.states_received() >= 1, 20.0), 'state 0 is out'
+    # answered well inside the 5 s that step 1 waits (a refusal or no answer raises SilError)
+    client.set_parameters('plant', {'duration': 2.0}, timeout_sec=1.5)
+    assert client.get_parameters('plant', ['duration'], 1.5) == {'duration': 2.0}
+    assert client.states_received() == 1, 'still waiting for the wall time of step 1'
+    client.stop_episode(name)
+    assert spinner.spin_until(lambda: client.episode_finished(name) is not None, 2.0)
+    assert client.episode_finished(name).outcome is Outcome.STOPPED
