@@ -15,7 +15,7 @@ import pytest
 from scipy import signal
 from support.bags import read_bag
 from support.environment import isolated_env
-from support.reference_model import TABLE1, second_order
+from support.reference_model import TABLE1, closed_loop_trajectory, second_order, state_space
 import yaml
 
 ROADS = 'pothole,rough'
@@ -32,7 +32,6 @@ def main_job(tmp_path_factory):
     env = isolated_env(root / 'ros_log')
     out = subprocess.run(['ros2', 'run', 'qc_bringup', 'sil', '--roads', ROADS,
                           '--controllers', CONTROLLERS, '--duration', str(DURATION),
-                          '--tune-population', '4', '--tune-iterations', '1',
                           '--recordings', str(root / 'recordings'), '--run-name', 'job',
                           '--log-dir', str(root / 'logs')],
                          env=env, capture_output=True, text=True, timeout=300)
@@ -106,8 +105,8 @@ def test_main_job_records_every_run_with_its_settings(main_job):
         assert 'qc_bringup sil' in s['extra']['command_line']
     # the tuning step's result is in the bag, and its gains drove the tuned runs
     tuning = yaml.safe_load((bag / 'tuning.yaml').read_text())
-    assert tuning['episodes_scored'] == 4 and len(tuning['history']) == 1
-    assert 'iteration 1/1: best ITSE' in stdout
+    assert tuning['episodes_scored'] == 12 * 15 and len(tuning['history']) == 15
+    assert 'iteration 15/15: best ITSE' in stdout
     for s in settings:
         if s['episode'].endswith('_tuned'):
             assert s['nodes']['controller']['gains'] == tuning['best_gains']
@@ -216,3 +215,54 @@ def test_report_command_line(main_job, tmp_path, ros_env):
                              env=ros_env, capture_output=True, text=True, timeout=60)
     assert missing.returncode == 2
     assert missing.stderr.count('\n') == 1 and 'nope' in missing.stderr
+
+
+def _tuning_episode_itse_and_peak_force(gains, convention):
+    """ITSE of z1 - zr and peak |u| on the main job's tuning episode (pot-hole 0.1 m at 0.5 s,
+    dt 4 ms, 3 s), from the tests' own model and exact step."""
+    dt = 0.004
+    time = np.arange(round(3.0 / dt) + 1) * dt
+    road = np.where(time >= 0.5 - 1e-12, 0.1, 0.0)
+    states, forces = closed_loop_trajectory(road, gains, convention, dt)
+    weighted = time * (states[:, 0] - road) ** 2
+    return float(np.sum(np.diff(time) * (weighted[1:] + weighted[:-1])) / 2), \
+        float(np.abs(forces).max())
+
+
+def _plain_lqr(convention):
+    """Q = 1000 I, R = 1e-4 by python-control on the tests' own model."""
+    import control
+
+    A, B, _ = state_space(**TABLE1)
+    if convention == 'deflection':  # x_d = T x - zr e3: the same A and B in T's coordinates
+        T = np.array([[1.0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+        A, B = T @ A @ np.linalg.inv(T), T @ B
+    K, _, _ = control.lqr(A, B, 1000.0 * np.eye(4), 1e-4)
+    return np.asarray(K).ravel()
+
+
+def test_the_default_tuning_beats_passive_and_both_plain_lqrs_with_no_more_force(main_job):
+    stdout, bag = main_job
+    tuning = yaml.safe_load((bag / 'tuning.yaml').read_text())
+    assert tuning['settings']['search_space'] == 'lqr_weights'
+    assert tuning['settings']['seed_designs'] == ['lqr']
+    tuned, tuned_peak = _tuning_episode_itse_and_peak_force(
+        tuning['best_gains'], tuning['settings']['state_convention'])
+    passive, _ = _tuning_episode_itse_and_peak_force([0.0] * 4, 'absolute')
+    lqr = {c: _tuning_episode_itse_and_peak_force(_plain_lqr(c), c)
+           for c in ('absolute', 'deflection')}
+    assert tuned < passive and all(tuned < itse for itse, _ in lqr.values()), (tuned, lqr)
+    assert tuned_peak <= max(peak for _, peak in lqr.values()) * (1 + 1e-9)
+    # the tuner's own figures, measured over DDS, agree with these
+    comparison = tuning['comparison']
+    assert comparison['cost']['tuned'] == pytest.approx(tuned, rel=1e-6)
+    assert comparison['cost']['passive'] == pytest.approx(passive, rel=1e-6)
+    assert comparison['cost']['lqr_deflection'] == pytest.approx(lqr['deflection'][0], rel=1e-6)
+    best_lqr = min(itse for itse, _ in lqr.values())
+    assert comparison['vs_best_lqr_percent'] == pytest.approx(100 * (tuned / best_lqr - 1),
+                                                              abs=1e-4)
+    assert comparison['vs_passive_percent'] < -50 and comparison['vs_best_lqr_percent'] < 0
+    assert tuning['best_metrics']['pothole']['force_peak'] == pytest.approx(tuned_peak, rel=1e-6)
+    report = (bag / 'report' / 'report.md').read_text()
+    assert '| controller | objective | vs passive | vs best LQR |' in report
+    assert 'against the best plain LQR' in stdout

@@ -55,7 +55,7 @@ def test_tuning_over_the_middleware(start_set, start_node, tmp_path):
     messages = read_bag(best_episode['bag'])
     assert len(messages['/w0/state']) == spec.steps + 1
     settings = [json.loads(m.data) for m in messages['/w0/episode_settings']]
-    assert [s['episode'] for s in settings] == ['tuned_best']
+    assert [s['episode'] for s in settings] == ['tuned_best_pothole']  # one per road
     assert settings[0]['nodes']['controller']['gains'] == result['best_gains']
     assert settings[0]['nodes']['plant']['dt'] == spec.dt
 

@@ -22,12 +22,13 @@ import re
 import sys
 
 import numpy as np
+import yaml
 
 from qc_analysis.recorded_episodes import describe_road, read_episodes
 from qc_analysis.ride_metrics import peak_force
 from qc_analysis.run_analysis import SIGNALS, analyse
 
-__all__ = ['RIDE_COLUMNS', 'Report', 'build_report', 'main']
+__all__ = ['RIDE_COLUMNS', 'Report', 'build_report', 'main', 'tuning_section']
 
 PROG = 'report'
 _RESPONSE_COLUMNS = (  # (csv name, Markdown heading, ResponseMetrics field, is a time)
@@ -223,8 +224,58 @@ def _pole_plot(path, analyses, labels):
     return True
 
 
+def tuning_section(result: dict) -> str:
+    """Markdown: a tuner result's gains against its baselines (``comparison``), each measured
+    on the tuning's own episodes."""
+    comparison = result['comparison']
+    cost, peaks = comparison['cost'], comparison['force_peak']
+    within = comparison.get('within_limits', {})
+    best_lqr = cost[comparison['best_lqr']]
+    settings = result.get('settings', {})
+    roads = ', '.join(settings.get('roads') or [settings.get('road', {}).get('profile', '?')])
+    lines = ['## Tuning', '',
+             f"Objective `{comparison['objective']}` on {roads} (mean over the roads), each "
+             f"controller measured by the tuner ({result.get('measured_by', 'middleware')}) on "
+             f"the tuning's episodes; best plain LQR: `{comparison['best_lqr']}`. Negative "
+             'percentages: lower (better) than that baseline.', '',
+             '| controller | objective | vs passive | vs best LQR | peak force [N] '
+             '| within limits |', '|---|---:|---:|---:|---:|---|']
+    for name in cost:
+        lines.append(f"| {name} | {cost[name]:.4g} | {_percent(cost[name], cost['passive'])} "
+                     f"| {_percent(cost[name], best_lqr)} | {peaks[name]:.0f} "
+                     f"| {'yes' if within.get(name, True) else 'no'} |")
+    gains = ', '.join(f'{k:.5g}' for k in result['best_gains'])
+    lines += ['', f"Tuned K = [{gains}] on the `{settings.get('state_convention', '?')}` state.",
+              '']
+    return '\n'.join(lines)
+
+
+def _percent(value, base) -> str:
+    if not (math.isfinite(value) and math.isfinite(base)) or base == 0:
+        return '—'
+    return f'{100.0 * (value / base - 1.0):+.1f} %'
+
+
+def _tuning_result(bags):
+    """The tuner result a bag directory holds (``tuning.yaml``, as the main job leaves it), or
+    None."""
+    for bag in bags:
+        path = os.path.join(bag, 'tuning.yaml')
+        if os.path.isfile(path):
+            try:
+                with open(path, encoding='utf-8') as f:
+                    result = yaml.safe_load(f)
+            except (OSError, yaml.YAMLError) as exc:
+                raise ValueError(f'{path}: not a tuner result ({exc})') from None
+            if isinstance(result, dict) and 'comparison' in result:
+                return result
+    return None
+
+
 def build_report(bags, out_dir, plots=True) -> Report:
-    """Read ``bags``, write the report into ``out_dir`` and return it.
+    """Read ``bags``, write the report into ``out_dir`` and return it. A bag directory that
+    holds the tuning result (``tuning.yaml``) gets the tuned gains' comparison with the
+    baselines first.
 
     Raises
     ------
@@ -251,6 +302,10 @@ def build_report(bags, out_dir, plots=True) -> Report:
         if _pole_plot(poles_path, analyses, labels):
             plot_paths.append(poles_path)
     markdown = _markdown(analyses, labels, bags, plot_paths)
+    tuning = _tuning_result(bags)
+    if tuning is not None:
+        title, _, rest = markdown.partition('\n')
+        markdown = f'{title}\n\n{tuning_section(tuning)}{rest}'
     md_path = os.path.join(out_dir, 'report.md')
     with open(md_path, 'w') as f:
         f.write(markdown)

@@ -13,8 +13,8 @@ import numpy as np
 from scipy import signal
 
 __all__ = ['RideMetrics', 'STANDARD_GRAVITY', 'body_acceleration', 'dynamic_tire_load',
-           'peak_force', 'ride_metrics', 'vibration_dose_value', 'wk_transfer_function',
-           'wk_weighted']
+           'peak_force', 'ride_metrics', 'static_tire_load', 'vibration_dose_value',
+           'wk_transfer_function', 'wk_weighted']
 
 STANDARD_GRAVITY = 9.80665  # [m/s^2]
 
@@ -41,14 +41,15 @@ def wk_transfer_function():
     return num, den
 
 
-def wk_weighted(acceleration, dt: float) -> np.ndarray:
-    """The Wk-weighted acceleration [m/s^2] of ``acceleration`` sampled every ``dt`` [s],
-    filtered from rest."""
+def wk_weighted(acceleration, dt: float, axis: int = 0) -> np.ndarray:
+    """The Wk-weighted acceleration [m/s^2] of ``acceleration`` sampled every ``dt`` [s] along
+    ``axis`` (time), filtered from rest."""
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f'dt = {dt!r} s must be a finite number > 0')
     num, den = wk_transfer_function()
     num_d, den_d, _ = signal.cont2discrete((num, den), dt, method='foh')
-    return signal.lfilter(np.ravel(num_d), den_d, np.asarray(acceleration, dtype=float))
+    return signal.lfilter(np.ravel(num_d), den_d, np.asarray(acceleration, dtype=float),
+                          axis=axis)
 
 
 def vibration_dose_value(weighted_acceleration, dt: float) -> float:
@@ -59,7 +60,10 @@ def vibration_dose_value(weighted_acceleration, dt: float) -> float:
 
 
 def body_acceleration(vehicle, positions, velocities, force) -> np.ndarray:
-    """z1'' [m/s^2] at each sample, from eq. 4 with the force applied from that sample on."""
+    """z1'' [m/s^2] at each sample, from eq. 4 with the force applied from that sample on.
+
+    ``positions``, ``velocities``: ``(n, 3)`` (or ``(n, 3, p)`` for p episodes at once) arrays
+    of z1, z2, zr and their rates; ``force``: ``(n,)`` (or ``(n, p)``) [N]."""
     p, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
     travel, travel_rate = p[:, 0] - p[:, 1], v[:, 0] - v[:, 1]
     return (-vehicle.suspension_stiffness * travel - vehicle.suspension_damping * travel_rate
@@ -68,7 +72,7 @@ def body_acceleration(vehicle, positions, velocities, force) -> np.ndarray:
 
 def dynamic_tire_load(vehicle, positions, velocities) -> np.ndarray:
     """The tyre's force on the road beyond the static load [N] (positive: pressing harder),
-    ``-(k2 (z2 - zr) + b2 (z2' - zr'))`` at each sample."""
+    ``-(k2 (z2 - zr) + b2 (z2' - zr'))`` at each sample (shapes as ``body_acceleration``)."""
     p, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
     return -(vehicle.tire_stiffness * (p[:, 1] - p[:, 2])
              + vehicle.tire_damping * (v[:, 1] - v[:, 2]))
@@ -79,6 +83,11 @@ def peak_force(force) -> float:
     force = np.asarray(force, dtype=float)
     known = force[np.isfinite(force)]
     return float(np.max(np.abs(known))) if known.size else math.nan
+
+
+def static_tire_load(vehicle) -> float:
+    """The tyre's load on the road at rest, ``(M1 + M2) g`` [N]."""
+    return (vehicle.sprung_mass + vehicle.unsprung_mass) * STANDARD_GRAVITY
 
 
 def _rms(values) -> float:
@@ -127,7 +136,7 @@ def ride_metrics(vehicle, dt: float, positions, velocities, force) -> RideMetric
     acceleration = body_acceleration(vehicle, positions, velocities, np.where(known, force, 0.0))
     weighted = wk_weighted(acceleration, dt)
     tire_load = dynamic_tire_load(vehicle, positions, velocities)
-    static_load = (vehicle.sprung_mass + vehicle.unsprung_mass) * STANDARD_GRAVITY
+    static_load = static_tire_load(vehicle)
     p = np.asarray(positions, dtype=float)
     return RideMetrics(
         rms_body_acceleration=_rms(acceleration),

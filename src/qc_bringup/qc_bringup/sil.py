@@ -1,8 +1,10 @@
 """``ros2 run qc_bringup sil``: the main job.
 
 Starts road, plant and controller as three ``ros2 run`` processes talking over DDS; tunes the
-gains on them with ``ros2 run qc_tuner tuner`` (``--tune short``: a small swarm, about half a
-minute; ``--tune paper``: the paper's 20 particles x 50 iterations); then, with a recorder, runs
+gains on them with ``ros2 run qc_tuner tuner`` (``--tune short``, the default: LQR weights on the
+deflection state, seeded with the plain LQR, ITSE under the largest peak force the plain LQR
+designs use, about a minute; ``--tune paper``: the paper's box and 20 particles x 50
+iterations); then, with a recorder, runs
 the paper's three roads (pothole, speed bump, rough) with each controller (open loop, LQR on the
 absolute state, LQR on the deflection state, and the tuned gains); then writes the report of the
 recording and prints its tables and the paths of its plots. Roads and gains are switched between
@@ -12,6 +14,7 @@ node's parameters are published on ``episode_settings`` before each episode, so 
 """
 
 import argparse
+from dataclasses import replace
 import math
 import os
 import shlex
@@ -30,8 +33,16 @@ from qc_model.ranges import DT_RANGE
 
 __all__ = ['main']
 
-TUNING = {'short': {'population': 10, 'iterations': 5}, 'paper': {'population': 20,
-                                                                  'iterations': 50}}
+TUNING = {
+    # beats passive and both plain LQRs on ITSE with no more force than they use (the limit
+    # is set from them), in about a minute over DDS here: docs/tuning.md
+    'short': {'population': 12, 'iterations': 15, 'search_space': 'lqr_weights',
+              'state_convention': 'deflection', 'seed_designs': ['lqr']},
+    # the paper's Table 2 box and protocol, exactly
+    'paper': {'population': 20, 'iterations': 50},
+}
+FORCE_LIMITED = ('short',)
+"""Tunings whose force limit is the largest peak force of the plain LQR designs."""
 
 
 
@@ -120,8 +131,15 @@ def _tune(args, spinner, log_dir):
         size[name] = getattr(args, f'tune_{name}') or size[name]
     output = os.path.join(log_dir, 'tuning.yaml')
     namespace = args.namespace.rstrip('/') + '_tuning'
+    limit = ''
+    if args.tune in FORCE_LIMITED:
+        size['force_limit'] = _lqr_peak_force()
+        limit = (f', peak force at most {size["force_limit"]:.0f} N (the larger plain LQR '
+                 'design\'s)')
     print(f'tuning over DDS on {namespace}: {size["population"]} particles x '
-          f'{size["iterations"]} iterations, paper pothole, ITSE of z1 - zr', flush=True)
+          f'{size["iterations"]} iterations, {size.get("search_space", "gains")} on the '
+          f'{size.get("state_convention", "absolute")} state, paper pothole, ITSE of z1 - zr'
+          f'{limit}', flush=True)
     workers = SetProcesses(namespace, plant={'autostart': False}, log_dir=log_dir,
                            config_dir=config_dir())
     tuner = start_node('qc_tuner', 'tuner', ros_args('', {
@@ -144,10 +162,39 @@ def _tune(args, spinner, log_dir):
         raise SilError(f'the tuner failed ({tuner.process.returncode}); its output is in '
                        f'{tuner.log_path}')
     result = read_result(output)
+    comparison = result['comparison']
     print(f'tuned: ITSE {result["best_itse"]:.6g}, K = '
-          f'[{", ".join(f"{k:.6g}" for k in result["best_gains"])}]\n', flush=True)
-    return output, tuned_controller(result['best_gains'],
+          f'[{", ".join(f"{k:.6g}" for k in result["best_gains"])}]; '
+          f'{_percent(comparison["vs_passive_percent"])} against passive, '
+          f'{_percent(comparison["vs_best_lqr_percent"])} against the best plain LQR '
+          f'({comparison["best_lqr"]}), measured over DDS\n', flush=True)
+    return result, tuned_controller(result['best_gains'],
                                     result['settings']['state_convention'])
+
+
+def _percent(value) -> str:
+    return 'n/a' if value is None else f'{value:+.1f} %'
+
+
+def _lqr_peak_force() -> float:
+    """The larger peak |u| of the two plain LQR designs on the tuning episode (the tuner's
+    parameter file), computed offline: the same to 1e-9 as over DDS."""
+    import yaml
+
+    from qc_road.road_parameters import road_from_parameters
+    from qc_tuner.comparison import LQR_BASELINES, baseline_designs
+    from qc_tuner.episode_spec import EpisodeSpec
+    from qc_tuner.offline import offline_metrics
+
+    with open(os.path.join(config_dir(), 'tuner.yaml'), encoding='utf-8') as f:
+        values = yaml.safe_load(f)['/**/tuner']['ros__parameters']
+    spec = EpisodeSpec(values['vehicle'], road=road_from_parameters(values, 'road.'),
+                       dt=values['dt'], duration=values['duration'],
+                       itse_signal=values['itse_signal'])
+    designs = baseline_designs(spec.vehicle)
+    return max(float(offline_metrics(replace(spec, state_convention=designs[name][1]),
+                                     [designs[name][0]])['force_peak'][0])
+               for name in LQR_BASELINES)
 
 
 def main(argv=None):
@@ -211,7 +258,7 @@ def main(argv=None):
                   file=sys.stderr)
             return 1
         if tuning is not None:
-            shutil.copy(tuning, os.path.join(bag, 'tuning.yaml'))
+            shutil.copy(os.path.join(log_dir, 'tuning.yaml'), os.path.join(bag, 'tuning.yaml'))
         report = build_report([bag], os.path.join(bag, 'report'))
         print('\n' + report.markdown)
         print('plots:\n' + '\n'.join(f'  {path}' for path in report.plots))

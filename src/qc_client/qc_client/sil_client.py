@@ -246,13 +246,19 @@ class SilClient:
         status = self.episode_finished(name)
         if status is None:
             return None
-        if not self._all_states_in(status):
+        states_in = self._all_states_in(status)
+        if not states_in or not self._all_forces_in():
             seen = self._finished_seen.setdefault(name, time.monotonic())
             if time.monotonic() - seen < states_grace_sec:
                 return None
             received = len(self._states) - self._episode_start
-            raise SilError(f'episode {name!r}: received {received} of the {status.states} '
-                           'states the plant published (was the client kept spinning?)')
+            if not states_in:
+                raise SilError(f'episode {name!r}: received {received} of the {status.states} '
+                               'states the plant published (was the client kept spinning?)')
+            missing = sum(read_stamp_ns(d) not in self._forces
+                          for d in self._states[self._episode_start:])
+            raise SilError(f'episode {name!r}: no actuator force received for {missing} of its '
+                           f'{received} states')
         decoded = [decode_joint_state(d) for d in self._states[self._episode_start:]]
         return EpisodeResult(
             status,
@@ -268,6 +274,12 @@ class SilClient:
     def received_state_messages(self) -> list:
         """The ``state`` messages of the episode last started, as received (CDR bytes)."""
         return self._states[self._episode_start:]
+
+    def _all_forces_in(self) -> bool:
+        """True if every state of the episode has its force (or forces are not taken)."""
+        if self._forces_sub is None:
+            return True
+        return all(read_stamp_ns(d) in self._forces for d in self._states[self._episode_start:])
 
     def _all_states_in(self, status) -> bool:
         published = status.states if self._data_subs else 0

@@ -16,8 +16,9 @@ from qc_model.conventions import DEFLECTION_TRANSFORM
 from qc_model.discretize import discretize
 from qc_model.model import quarter_car
 from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.objectives import episode_metrics
 
-__all__ = ['OfflineEpisodes', 'offline_itse', 'simulate']
+__all__ = ['OfflineEpisodes', 'offline_costs', 'offline_itse', 'offline_metrics', 'simulate']
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,7 @@ class OfflineEpisodes:
     road_height: np.ndarray  # (n,) [m]
     road_rate: np.ndarray    # (n,) [m/s]
     states: np.ndarray       # (n, 4, p)
+    force: np.ndarray        # (n, p) the controller's answer to each state [N]
     diverged: np.ndarray     # (p,) bool: the plant would end these early as diverged
 
     def signal(self, name: str) -> np.ndarray:
@@ -56,24 +58,59 @@ def simulate(spec: EpisodeSpec, gains) -> OfflineEpisodes:
     # last).
     states = np.zeros((spec.steps + 1, 4, len(gains)))
     p = len(gains)
-    products, force, push = np.empty((4, p)), np.empty(p), np.empty((4, p))
+    forces = np.empty((spec.steps + 1, p))
+    products, push = np.empty((4, p)), np.empty((4, p))
     with np.errstate(over='ignore', invalid='ignore'):
-        for k in range(spec.steps):
-            x, following = states[k], states[k + 1]
+        for k in range(spec.steps + 1):
+            x, force = states[k], forces[k]
             np.multiply(state_gains, x, out=products)
             np.add.reduce(products, axis=0, out=force)
             np.subtract(road_gain * road_height[k], force, out=force)
+            if k == spec.steps:  # the controller answers the last state too
+                break
+            following = states[k + 1]
             np.matmul(phi, x, out=following)
             np.multiply(force_column, force, out=push)
             following += push
             following += road_terms[k]
         peak = np.abs(states).max(axis=(0, 1))
-    return OfflineEpisodes(time, road_height, road_rate, states,
+    return OfflineEpisodes(time, road_height, road_rate, states, forces,
                            ~(peak <= spec.divergence_limit))  # NaN counts as diverged
 
 
 CHUNK = 400
 """Episodes simulated together at most: more no longer fit the caches and run slower."""
+
+
+def offline_metrics(spec: EpisodeSpec, gains) -> dict:
+    """``qc_tuner.objectives.episode_metrics`` of the episode for each row of ``gains``
+    ``(p, 4)``: ``{name: (p,)}``, and ``diverged`` ``(p,)`` (their metrics are +inf)."""
+    gains = np.asarray(gains, dtype=float).reshape(-1, 4)
+    parts = []
+    for start in range(0, len(gains), CHUNK):
+        episodes = simulate(spec, gains[start:start + CHUNK])
+        s = episodes.states
+        zr = np.broadcast_to(episodes.road_height[:, None], s[:, 0].shape)
+        rate = np.broadcast_to(episodes.road_rate[:, None], s[:, 0].shape)
+        metrics = episode_metrics(spec.vehicle, spec.itse_signal, episodes.time,
+                                  np.stack([s[:, 0], s[:, 2], zr], axis=1),
+                                  np.stack([s[:, 1], s[:, 3], rate], axis=1), episodes.force)
+        metrics = {name: np.where(episodes.diverged, np.inf, value)
+                   for name, value in metrics.items()}
+        metrics['diverged'] = episodes.diverged
+        parts.append(metrics)
+    if not parts:
+        return {}
+    return {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
+
+
+def offline_costs(spec: EpisodeSpec, objective, gains, passive=None) -> np.ndarray:
+    """``objective``'s cost (``qc_tuner.objectives.Objective``) of the episode for each row of
+    ``gains`` ``(p, 4)``; ``passive``: the passive car's metrics on this road (for ``ride``)."""
+    gains = np.asarray(gains, dtype=float).reshape(-1, 4)
+    if len(gains) == 0:
+        return np.empty(0)
+    return np.asarray(objective.cost(offline_metrics(spec, gains), passive), dtype=float)
 
 
 def offline_itse(spec: EpisodeSpec, gains) -> np.ndarray:

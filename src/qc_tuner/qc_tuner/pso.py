@@ -24,10 +24,11 @@ eq. (1) prints ``(pbest - V)`` and "between one and four": ``docs/paper_errata.m
   default for this variant) gives chi = 0.7298 and chi c = 1.49618.
 
 Non-finite costs (an unstable controller, a NaN) count as +inf: such a particle never becomes a
-pbest or the gbest, and no NaN enters the swarm. Velocities are clamped to ``velocity_clamp`` times
-each dimension's range (0: no clamp); a particle leaving the bounds is put back by ``boundary``:
-``clip`` (onto the bound, that velocity component zeroed) or ``reflect`` (mirrored inside, that
-velocity component reversed). Initial positions are uniform in the bounds, initial velocities 0.
+pbest or the gbest, and no NaN enters the swarm. Known designs may seed the first particles
+(``initial``); the others start uniform in the bounds. Velocities are clamped to
+``velocity_clamp`` times each dimension's range (0: no clamp); a particle leaving the bounds
+is put back by ``boundary``: ``clip`` (onto the bound, that velocity component zeroed) or
+``reflect`` (mirrored inside, that velocity component reversed). Initial velocities are 0.
 """
 
 from dataclasses import asdict, dataclass, field, replace
@@ -134,7 +135,7 @@ class _State:
 class ParticleSwarm:
     """An ask/tell particle swarm (see the module docstring)."""
 
-    def __init__(self, settings: PsoSettings, _state=None, _rng=None):
+    def __init__(self, settings: PsoSettings, initial=(), _state=None, _rng=None):
         self.settings = settings
         self._lower = np.array(settings.lower)
         self._upper = np.array(settings.upper)
@@ -142,6 +143,12 @@ class ParticleSwarm:
         if _state is None:
             n, d = settings.population, settings.dimensions
             positions = self._lower + self._rng.random((n, d)) * (self._upper - self._lower)
+            initial = np.asarray(initial, dtype=float).reshape(-1, d)
+            if len(initial) > n or not np.isfinite(initial).all():
+                raise ValueError(f'initial positions {initial.tolist()} must be at most '
+                                 f'{n} finite rows of {d}')
+            # known designs seed the first particles (clipped into the bounds)
+            positions[:len(initial)] = np.clip(initial, self._lower, self._upper)
             _state = _State(0, positions, np.zeros((n, d)), positions.copy(),
                             np.full(n, np.inf), positions[0].copy(), math.inf)
         self._s = _state
@@ -280,7 +287,7 @@ class ParticleSwarm:
         shape = (settings.population, settings.dimensions)
         if swarm_state.positions.shape != shape or swarm_state.velocities.shape != shape:
             raise ValueError(f'saved swarm positions do not have the shape {shape}')
-        return cls(settings, swarm_state, rng)
+        return cls(settings, _state=swarm_state, _rng=rng)
 
 
 def _ratio(gbest_cost, pbest_costs):

@@ -12,7 +12,7 @@ from qc_model.choices import not_allowed
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.pso import PAPER_LOWER, PAPER_UPPER
 
-__all__ = ['SEARCH_SPACES', 'default_bounds', 'gains_of']
+__all__ = ['SEARCH_SPACES', 'default_bounds', 'gains_of', 'lqr_design_position']
 
 SEARCH_SPACES = ('gains', 'lqr_weights')
 LQR_WEIGHT_LOWER = (-2.0, -2.0, -2.0, -2.0, -10.0)
@@ -30,6 +30,11 @@ def default_bounds(search_space: str):
     if search_space == 'gains':
         return PAPER_LOWER, PAPER_UPPER
     return LQR_WEIGHT_LOWER, LQR_WEIGHT_UPPER
+
+
+def lqr_design_position(q: float, r: float) -> list:
+    """The ``lqr_weights`` position of the design Q = q I, R = r."""
+    return [float(np.log10(q))] * 4 + [float(np.log10(r))]
 
 
 def gains_of(search_space: str, positions, spec: EpisodeSpec) -> np.ndarray:

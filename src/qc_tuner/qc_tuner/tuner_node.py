@@ -2,9 +2,10 @@
 
 Every setting is a parameter (``--ros-args -p name:=value``; ``ros2 param describe`` lists
 them); the defaults are the paper's Table 2 protocol on its pothole. The tuner sets up each
-worker set (road, plant and controller parameters), scores every particle by ITSE over one
-episode, logs one line per iteration, checkpoints after each, writes the result (YAML) to
-``output``, and re-runs the best gains on a worker while ``record`` records it.
+worker set (road, plant and controller parameters), scores every particle by its objective (ITSE
+by default) over one episode per road, logs one line per iteration, checkpoints after each,
+measures the best gains and the baselines (passive, two plain LQRs) on every road, writes the
+result (YAML) to ``output``, and re-runs the best gains on a worker while ``record`` records it.
 
     ros2 run qc_tuner tuner --ros-args -p workers:="['/car0', '/car1']" -p output:=tune.yaml
     ros2 run qc_tuner tuner --ros-args -p output:=tune.yaml -p resume:=true   # after a kill
@@ -16,6 +17,7 @@ import signal
 import sys
 import time
 
+import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -29,13 +31,17 @@ from qc_common.spin import make_hot_group, spinner_for
 from qc_model.conventions import CONVENTIONS
 from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, DT_RANGE, TUNING_DURATION_RANGE
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
+from qc_road.profiles import PROFILES
 from qc_road.road_parameters import declare_road_parameters, road_from_parameters
+from qc_tuner.comparison import baseline_designs, compare
 from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.objectives import OBJECTIVES, PENALTY_BASE, Objective
+from qc_tuner.offline import offline_costs, offline_metrics
 from qc_tuner.pso import BOUNDARIES, VARIANTS, PsoSettings
 from qc_tuner.results import software_versions, write_result
 from qc_tuner.search_space import SEARCH_SPACES, default_bounds
 from qc_tuner.tuning import Tuning, TuningSettings
-from qc_tuner.workers import TunerError, WorkerPool, received_itse
+from qc_tuner.workers import TunerError, WorkerPool
 
 BACKENDS = ('middleware', 'offline')
 
@@ -66,6 +72,17 @@ class TunerNode(Node):
           choices=SEARCH_SPACES)
         for side in ('lower', 'upper'):
             self.declare_parameter(f'{side}_bounds', Parameter.Type.DOUBLE_ARRAY)
+        self.declare_parameter('seed_designs', Parameter.Type.STRING_ARRAY)
+        # the objective
+        d('objective', 'itse', 'itse: the paper; ride: ISO 2631-1 Wk RMS body acceleration '
+          "over the passive car's (+ road_holding_weight x RMS dynamic tyre load over its)",
+          choices=OBJECTIVES)
+        d('road_holding_weight', 0.0, 'ride: weight of the normalised RMS dynamic tyre load',
+          0.0, 1e6)
+        d('travel_limit', 0.0, 'largest allowed peak |z1 - z2| [m]; 0: no limit', 0.0, 10.0)
+        d('force_limit', 0.0, 'largest allowed peak |u| [N]; 0: no limit', 0.0, 1e9)
+        d('no_lift_off', False, 'the wheel must never leave the road')
+        self.declare_parameter('roads', Parameter.Type.STRING_ARRAY)
         # the episode
         declare_road_parameters(self, 'road.')
         d('vehicle', 'table1', 'the plant\'s vehicle preset', choices=sorted(PRESETS))
@@ -111,7 +128,14 @@ class TunerNode(Node):
                           None if v['c1'] < 0 else v['c1'], None if v['c2'] < 0 else v['c2'],
                           tuple(lower), tuple(upper), v['iwm_average'],
                           velocity_clamp=v['velocity_clamp'], boundary=v['boundary'], seed=seed)
-        settings = TuningSettings(spec, pso, v['runs'], v['search_space'])
+        objective = Objective(v['objective'], v['road_holding_weight'], v['travel_limit'],
+                              v['force_limit'], v['no_lift_off'])
+        for road in v['roads'] or ():
+            if road not in PROFILES:
+                raise ValueError(f'roads: {road!r} is not allowed; allowed: '
+                                 + ', '.join(map(repr, PROFILES)))
+        settings = TuningSettings(spec, pso, v['runs'], v['search_space'], objective,
+                                  tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()))
         if v['backend'] not in BACKENDS:
             raise ValueError(f"backend = {v['backend']!r} is not allowed; allowed: "
                              + ', '.join(map(repr, BACKENDS)))
@@ -176,18 +200,28 @@ def _tune(node, spinner, settings, options) -> int:
     if options['record_best'] and os.path.exists(options['best_episode_bag']):
         raise TunerError(f"best_episode_bag {options['best_episode_bag']!r} exists already; "
                          'choose another (or record_best:=false)')
-    spec = settings.episode
+    specs = settings.road_specs()
+    objective = settings.objective
+    # the ride objective's normaliser, the same number for both backends (offline is exact)
+    passive = {spec.road.profile: _first(offline_metrics(spec, [[0.0] * 4])) for spec in specs}
     pool = None
     if options['backend'] == 'offline':
-        from qc_tuner.offline import offline_itse
+        def evaluate(jobs):
+            gains = [job.gains for job in jobs]
+            return np.mean([offline_costs(spec, objective, gains, passive[spec.road.profile])
+                            for spec in specs], axis=0)
+    else:
+        pool = WorkerPool(node, spinner, options['workers'], specs[0], log,
+                          options['answer_timeout'], options['episode_timeout'], objective)
+        pool.connect(options['connect_timeout'])
 
         def evaluate(jobs):
-            return offline_itse(spec, [job.gains for job in jobs])
-    else:
-        pool = WorkerPool(node, spinner, options['workers'], spec, log,
-                          options['answer_timeout'], options['episode_timeout'])
-        pool.connect(options['connect_timeout'])
-        evaluate = pool.evaluate
+            costs = []
+            for spec in specs:
+                if len(specs) > 1 or pool.spec is not spec:
+                    pool.use_road(spec, passive[spec.road.profile])
+                costs.append(pool.evaluate(jobs))
+            return np.mean(costs, axis=0)
     checkpoint = options['checkpoint']
     if options['resume'] and os.path.exists(checkpoint):
         try:
@@ -199,12 +233,15 @@ def _tune(node, spinner, settings, options) -> int:
         if options['resume']:
             log(f'resume: no checkpoint {checkpoint} yet, starting afresh')
         tuning = Tuning(settings, evaluate, log, checkpoint)
+    spec = settings.episode
     total = settings.runs * settings.pso.population * settings.pso.iterations
     log(f'tuning {settings.search_space} by {settings.pso.variant} PSO: {settings.runs} run(s) x '
         f'{settings.pso.iterations} iterations x {settings.pso.population} particles = {total} '
-        f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s, road '
-        f'{spec.road.profile}, e = {spec.itse_signal}), seed {settings.pso.seed}, backend '
-        f'{options["backend"]}')
+        f'candidates x {len(specs)} road(s) ({", ".join(s.road.profile for s in specs)}), '
+        f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s), objective '
+        f'{_describe(objective, spec)}, seed {settings.pso.seed}'
+        + (f', seeded with {", ".join(settings.seed_designs)}' if settings.seed_designs else '')
+        + f', backend {options["backend"]}')
     result = tuning.run()
     result['backend'] = options['backend']
     result['versions'] = software_versions()
@@ -214,17 +251,110 @@ def _tune(node, spinner, settings, options) -> int:
             'episodes_rerun': pool.reruns}
         for episode in result['episodes']:
             episode['worker'] = pool.assignments.get(episode['name'])
-    if options['record_best'] and pool is not None and math.isfinite(result['best_itse']):
-        result['best_episode'] = _record_best(node, spinner, pool, settings, options, result)
+    if not math.isfinite(result['best_cost']) or result['best_cost'] >= PENALTY_BASE:
+        write_result(options['output'], result)
+        raise TunerError(_infeasible(objective, specs, result, options['output']))
+    measured = _measure(node, spinner, pool, settings, options, result, passive)
+    result.update(measured)
+    result['tuning_wall_time'] = round(time.monotonic() - started, 3)
     write_result(options['output'], result)
-    log(f'best ITSE {result["best_itse"]:.6g} with K = {result["best_gains"]} (run '
-        f'{result["best_run"]}); result in {options["output"]}; '
+    comparison = result['comparison']
+    log(f'best cost {result["best_cost"]:.6g} with K = {result["best_gains"]} (run '
+        f'{result["best_run"]}): {_percent(comparison["vs_passive_percent"])} against passive, '
+        f'{_percent(comparison["vs_best_lqr_percent"])} against the best plain LQR '
+        f'({comparison["best_lqr"]}); result in {options["output"]}; '
         f'{time.monotonic() - started:.1f} s in all')
     return 0
 
 
-def _record_best(node, spinner, pool, settings, options, result) -> dict:
-    """Re-run the best gains on the first worker left while ``record`` records its topics."""
+def _first(metrics: dict) -> dict:
+    return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}
+
+
+def _percent(value) -> str:
+    return 'n/a' if value is None else f'{value:+.1f} %'
+
+
+def _describe(objective, spec) -> str:
+    text = (f'ITSE of e = {spec.itse_signal}' if objective.name == 'itse' else
+            'Wk RMS / passive' + (f' + {objective.road_holding_weight:g} x tyre load RMS / '
+                                  'passive' if objective.road_holding_weight else ''))
+    limits = [f'{name} {value:g} {unit}' for name, value, unit in (
+        ('travel_limit', objective.travel_limit, 'm'),
+        ('force_limit', objective.force_limit, 'N')) if value > 0]
+    if objective.no_lift_off:
+        limits.append('no lift-off')
+    return text + (f' under {", ".join(limits)}' if limits else '')
+
+
+def _infeasible(objective, specs, result, output) -> str:
+    """Why no candidate met the limits, naming them and how close the best came."""
+    best = _first(offline_metrics(specs[0], [result['best_gains']]))
+    broken = []
+    if objective.travel_limit > 0:
+        broken.append(f'travel_limit {objective.travel_limit:g} m (best: peak travel '
+                      f'{best["travel_peak"]:.4g} m)')
+    if objective.force_limit > 0:
+        broken.append(f'force_limit {objective.force_limit:g} N (best: peak force '
+                      f'{best["force_peak"]:.4g} N)')
+    if objective.no_lift_off:
+        broken.append(f'no_lift_off (best: the dynamic tyre load takes '
+                      f'{100 * best["lift_off_ratio"]:.0f} % of the static load)')
+    return ('no candidate met the limits ' + '; '.join(broken) + ' on road '
+            f'{specs[0].road.profile}: loosen them or widen the search (the tuning, without '
+            f'feasible gains, is in {output})')
+
+
+def _measure(node, spinner, pool, settings, options, result, passive) -> dict:
+    """The best gains and the baselines on every road: over DDS on a worker (the best ones
+    recorded when ``record_best``), or offline with the offline backend. Returns the result's
+    ``best_metrics``, ``baselines``, ``comparison`` and ``best_episode``."""
+    specs, objective = settings.road_specs(), settings.objective
+    designs = baseline_designs(settings.episode.vehicle)
+    best = (result['best_gains'], settings.episode.state_convention)
+    measured = {name: {} for name in ('tuned', *designs)}
+    for spec in specs:
+        road = spec.road.profile
+        for name, (gains, convention) in designs.items():
+            if pool is None:
+                measured[name][road] = _first(offline_metrics(
+                    _with_convention(spec, convention), [gains]))
+            else:
+                pool.use_road(spec, passive[road])
+                measured[name][road] = pool.measure(f'baseline_{name}_{road}', gains,
+                                                    convention)
+        if pool is None:
+            measured['tuned'][road] = _first(offline_metrics(spec, [best[0]]))
+    best_episode = None
+    if pool is not None:
+        if options['record_best']:
+            best_episode = _record_best(spinner, pool, specs, passive, options, result,
+                                        measured['tuned'])
+        else:
+            for spec in specs:
+                pool.use_road(spec, passive[spec.road.profile])
+                measured['tuned'][spec.road.profile] = pool.measure(
+                    f'tuned_best_{spec.road.profile}', *best)
+    tuned = measured.pop('tuned')
+    comparison = compare(objective, tuned, measured, passive)
+    if result['best_itse'] is None:
+        result['best_itse'] = float(np.mean([m['itse'] for m in tuned.values()]))
+    out = {'best_metrics': tuned, 'baselines': measured, 'comparison': comparison,
+           'measured_by': 'middleware' if pool is not None else 'offline'}
+    if best_episode is not None:
+        out['best_episode'] = best_episode
+    return out
+
+
+def _with_convention(spec, convention):
+    from dataclasses import replace
+
+    return replace(spec, state_convention=convention)
+
+
+def _record_best(spinner, pool, specs, passive, options, result, tuned) -> dict:
+    """Re-run the best gains on each road on the first worker left while ``record`` records
+    its topics; fills ``tuned`` ({road: metrics}); returns the result's ``best_episode``."""
     from qc_bag.record import RECORDER_READY
     from qc_client.processes import start_node
 
@@ -232,7 +362,7 @@ def _record_best(node, spinner, pool, settings, options, result) -> dict:
     namespace = pool.workers[0].namespace
     os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
     names = topics.in_namespace(namespace)
-    # volatile: the bag holds the re-run only, not the streams' history of the tuning episodes
+    # volatile: the bag holds the re-runs only, not the streams' history of the tuning episodes
     overrides = f'{bag}.qos_overrides.yaml'
     with open(overrides, 'w', encoding='utf-8') as f:
         f.writelines(f'{name}: {{durability: volatile}}\n' for name in names)
@@ -240,23 +370,30 @@ def _record_best(node, spinner, pool, settings, options, result) -> dict:
                           [*names, '-o', bag, '--qos-profile-overrides-path', overrides,
                            '--custom-data', f'qc.tuner.result={options["output"]}'],
                           f'{bag}.record.log', name='record')
+    episodes = []
     try:
         if not recorder.wait_for_output(RECORDER_READY, options['connect_timeout'],
                                         spinner.spin_some):
             raise TunerError(f'the recorder did not start; its output is in '
                              f'{recorder.log_path}')
+        for spec in specs:
+            road = spec.road.profile
+            name = f'tuned_best_{road}'
 
-        def announce(client):
-            client.announce_settings('tuned_best', client.node_settings(options['answer_timeout']),
-                                     tuner_best_itse=result['best_itse'], seed=result['seed'])
-        episode = pool.rerun_best('tuned_best', result['best_gains'], announce)
+            def announce(client, name=name):
+                client.announce_settings(name, client.node_settings(options['answer_timeout']),
+                                         tuner_best_cost=result['best_cost'],
+                                         seed=result['seed'])
+            pool.use_road(spec, passive[road])
+            tuned[road] = pool.measure(name, result['best_gains'], spec.state_convention,
+                                       announce)
+            episodes.append({'name': name, 'road': road, 'itse': tuned[road]['itse']})
     finally:
         recorder.stop()
-    rerun = received_itse(settings.episode.itse_signal, episode)
-    node.get_logger().info(f'best episode re-run on {namespace or "/"}: ITSE {rerun:.9g}, '
-                           f'recorded to {bag}')
-    return {'bag': bag, 'worker': namespace or '/', 'itse': rerun,
-            'outcome': episode.outcome.value}
+    pool.log(f'best gains re-run on {namespace or "/"} on {len(specs)} road(s), recorded to '
+             f'{bag}')
+    return {'bag': bag, 'worker': namespace or '/', 'episodes': episodes,
+            'itse': episodes[0]['itse'], 'outcome': 'done'}
 
 
 if __name__ == '__main__':

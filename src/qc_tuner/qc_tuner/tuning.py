@@ -4,8 +4,9 @@ a checkpoint after each, a progress line, and the result (ROS-free; the backend 
     tuning = Tuning(TuningSettings(...), evaluate, log=print, checkpoint='tune.ckpt.json')
     result = tuning.run()          # or Tuning.resume('tune.ckpt.json', evaluate)
 
-``evaluate(jobs)`` takes a list of ``Job`` (a name and 4 gains) and returns their ITSE in the same
-order (+inf for an unstable or diverged one). The runs advance together, so one iteration's
+``evaluate(jobs)`` takes a list of ``Job`` (a name and 4 gains) and returns their costs in the
+same order (+inf for an unstable or diverged one): the objective's cost (``objectives.py``),
+the mean over the tuning's roads. The runs advance together, so one iteration's
 batch holds every run's swarm: the offline backend vectorises over it, the middleware backend
 spreads it over its workers. Each run's seed is ``seed + run``; the episodes of a swarm are
 deterministic, so a resumed tuning gives the identical result.
@@ -19,13 +20,24 @@ import time
 
 import numpy as np
 
+from qc_controller.lqr import lqr_gains
+from qc_model.choices import not_allowed
+from qc_model.conventions import parse_convention
+from qc_road.profiles import PROFILES
 from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.objectives import Objective
 from qc_tuner.pso import ParticleSwarm, PsoSettings
-from qc_tuner.search_space import gains_of
+from qc_tuner.search_space import gains_of, lqr_design_position
 
-__all__ = ['CHECKPOINT_FORMAT', 'Job', 'Tuning', 'TuningSettings']
+__all__ = ['CHECKPOINT_FORMAT', 'DESIGN_Q', 'DESIGN_R', 'Job', 'SEED_DESIGNS', 'Tuning',
+           'TuningSettings']
 
-CHECKPOINT_FORMAT = 'qc_tuner checkpoint 1'
+CHECKPOINT_FORMAT = 'qc_tuner checkpoint 2'
+SEED_DESIGNS = ('lqr', 'passive')
+"""Known designs that may seed the swarm's first particles: ``lqr`` (Q = DESIGN_Q I, R = DESIGN_R
+in the tuning's state convention, the plain LQR the tuning must beat) and ``passive`` (K = 0,
+in the ``gains`` search space only)."""
+DESIGN_Q, DESIGN_R = 1000.0, 1e-4
 
 
 @dataclass(frozen=True)
@@ -44,8 +56,27 @@ class TuningSettings:
     pso: PsoSettings = field(default_factory=lambda: PsoSettings(seed=1))
     runs: int = 1
     search_space: str = 'gains'
+    objective: Objective = field(default_factory=Objective)
+    roads: tuple = ()           # profile names, each with the episode road's settings
+    seed_designs: tuple = ()    # SEED_DESIGNS
 
     def __post_init__(self):
+        object.__setattr__(self, 'roads', tuple(self.roads))
+        object.__setattr__(self, 'seed_designs', tuple(self.seed_designs))
+        for road in self.roads:
+            if road not in PROFILES:
+                raise ValueError(not_allowed('roads', road, PROFILES))
+        if len(set(self.roads)) != len(self.roads):
+            raise ValueError(f'roads = {list(self.roads)} names a road twice')
+        for design in self.seed_designs:
+            if design not in SEED_DESIGNS:
+                raise ValueError(not_allowed('seed_designs', design, SEED_DESIGNS))
+        if 'passive' in self.seed_designs and self.search_space != 'gains':
+            raise ValueError("seed_designs 'passive' (K = 0) needs search_space 'gains': no "
+                             'LQR weights give K = 0')
+        if len(self.seed_designs) > self.pso.population:
+            raise ValueError(f'seed_designs = {list(self.seed_designs)} are more than the '
+                             f'{self.pso.population} particles')
         if isinstance(self.runs, bool) or not isinstance(self.runs, int) or self.runs < 1:
             raise ValueError(f'runs = {self.runs!r} must be a whole number >= 1')
         if self.pso.seed is None:
@@ -60,7 +91,29 @@ class TuningSettings:
         pso = asdict(self.pso)
         pso['lower'], pso['upper'] = list(pso['lower']), list(pso['upper'])
         return {**self.episode.to_dict(), **pso, 'runs': self.runs,
-                'search_space': self.search_space}
+                'search_space': self.search_space, **self.objective.to_dict(),
+                'roads': [spec.road.profile for spec in self.road_specs()],
+                'seed_designs': list(self.seed_designs)}
+
+    def road_specs(self) -> list:
+        """One EpisodeSpec per road the cost is the mean over (the episode's own road if
+        ``roads`` is empty); each road takes the episode road's settings but its profile."""
+        return [replace(self.episode, road=replace(self.episode.road, profile=name))
+                for name in self.roads] or [self.episode]
+
+    def initial_positions(self) -> list:
+        """The positions of ``seed_designs`` in the search space."""
+        positions = []
+        for design in self.seed_designs:
+            if design == 'passive':
+                positions.append([0.0] * 4)
+            elif self.search_space == 'lqr_weights':
+                positions.append(lqr_design_position(DESIGN_Q, DESIGN_R))
+            else:
+                positions.append(list(lqr_gains(self.episode.vehicle, [DESIGN_Q] * 4, DESIGN_R,
+                                                parse_convention(
+                                                    self.episode.state_convention))))
+        return positions
 
 
 class Tuning:
@@ -73,7 +126,8 @@ class Tuning:
         self.log = log
         self.checkpoint = checkpoint
         self.swarms = _swarms or [
-            ParticleSwarm(replace(settings.pso, seed=settings.pso.seed + run))
+            ParticleSwarm(replace(settings.pso, seed=settings.pso.seed + run),
+                          settings.initial_positions())
             for run in range(settings.runs)]
         self.episodes = _episodes if _episodes is not None else []  # scored, in order
         self._elapsed = _elapsed  # wall time of the iterations before a resume [s]
@@ -135,8 +189,9 @@ class Tuning:
         population = self.settings.pso.population
         for run, swarm in enumerate(self.swarms):
             swarm.tell([costs[job.name] for job in jobs[run * population:(run + 1) * population]])
+        key = 'itse' if self.settings.objective.name == 'itse' else 'cost'
         self.episodes.extend({'name': job.name, 'gains': list(job.gains),
-                              'itse': float(costs[job.name])} for job in jobs)
+                              key: float(costs[job.name])} for job in jobs)
         seconds = time.monotonic() - started
         self._elapsed += seconds
         if self.checkpoint:
@@ -148,7 +203,8 @@ class Tuning:
         best = self._best_run()
         rate = episodes / max(seconds, 1e-9)
         eta = (total - self.iteration) * self._elapsed / max(self.iteration, 1)
-        return (f'iteration {self.iteration}/{total}: best ITSE {best.best_cost:.6g} '
+        what = 'ITSE' if self.settings.objective.name == 'itse' else 'cost'
+        return (f'iteration {self.iteration}/{total}: best {what} {best.best_cost:.6g} '
                 f'K = [{", ".join(f"{k:.6g}" for k in self._best_gains(best))}] | '
                 f'{episodes} episodes in {seconds:.1f} s ({rate:.2f} episodes/s), '
                 f'ETA {_duration(eta)}')
@@ -181,7 +237,10 @@ class Tuning:
                  'history': [float(c) for c in swarm.history]}
                 for run, swarm in enumerate(self.swarms)]
         history = np.min([swarm.history for swarm in self.swarms], axis=0)
-        return {'best_gains': self._best_gains(best), 'best_itse': float(best.best_cost),
+        itse = self.settings.objective.name == 'itse'
+        return {'best_gains': self._best_gains(best), 'objective': self.settings.objective.name,
+                'best_cost': float(best.best_cost),
+                'best_itse': float(best.best_cost) if itse else None,
                 'best_run': self.swarms.index(best), 'history': [float(c) for c in history],
                 'seed': self.settings.pso.seed, 'settings': self.settings.to_dict(),
                 'runs': runs, 'episodes_scored': len(self.episodes),

@@ -3,10 +3,11 @@
 Each worker is a road + plant + controller set in its own namespace, on this host or another of
 the same ROS domain. For each episode the pool sets the controller's ``gains`` through its
 parameter service, starts the episode on ``start_episode``, takes every ``state`` the plant
-publishes and integrates the ITSE from them. An episode is scored only if it ended ``done`` with
-every state received (``diverged`` scores +inf); any other end (an input timeout, a lost state,
-a preemption) puts it back in the queue. A worker that does not answer (its parameter service or
-its plant) is dropped, and its episode goes to another.
+publishes and every ``actuator_force`` the controller answers, and scores the objective from
+them (``objectives.episode_metrics``). An episode is scored only if it ended ``done`` with every
+state and force received (``diverged`` scores +inf); any other end (an input timeout, a lost
+state, a preemption) puts it back in the queue. A worker that does not answer (its parameter
+service or its plant) is dropped, and its episode goes to another.
 """
 
 import collections
@@ -15,12 +16,12 @@ import math
 import time
 import uuid
 
-from qc_analysis.itse import error_signal, itse
 from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
 from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.objectives import Objective, episode_metrics
 
-__all__ = ['TunerError', 'WorkerPool', 'received_itse']
+__all__ = ['TunerError', 'WorkerPool', 'received_metrics']
 
 RESEND_SEC = 1.0
 """A parameter request unanswered this long is sent again (a request sent while the service
@@ -29,9 +30,10 @@ MAX_FAILURES = 3
 """Episodes in a row a worker may fail (input timeouts, lost states) before it is dropped."""
 
 
-def received_itse(signal: str, result) -> float:
-    """ITSE of ``signal`` over an episode's states as received (``SilClient`` EpisodeResult)."""
-    return itse(result.time, error_signal(signal, *result.positions.T, result.velocities[:, 0]))
+def received_metrics(spec: EpisodeSpec, result) -> dict:
+    """``objectives.episode_metrics`` of an episode as received (``SilClient`` EpisodeResult)."""
+    return episode_metrics(spec.vehicle, spec.itse_signal, result.time, result.positions,
+                           result.velocities, result.force)
 
 
 class TunerError(RuntimeError):
@@ -74,18 +76,20 @@ class WorkerPool:
     """
 
     def __init__(self, node, spinner, namespaces, spec: EpisodeSpec, log=print,
-                 answer_timeout: float = 5.0, episode_timeout: float = 60.0):
+                 answer_timeout: float = 5.0, episode_timeout: float = 60.0,
+                 objective: Objective = None):
         if not namespaces:
             raise TunerError('workers is empty: name at least one node set namespace')
         if len(set(namespaces)) != len(namespaces):
             raise TunerError(f'workers = {list(namespaces)} names a set twice')
         self.spinner = spinner
         self.spec = spec
+        self.objective = objective or Objective()
+        self.passive = None  # the passive car's metrics on the road in use (objective ride)
         self.log = log
         self.answer_timeout = answer_timeout
         self.episode_timeout = episode_timeout
-        self.workers = [_Worker(ns, SilClient(node, spinner, ns, forces=False))
-                        for ns in namespaces]
+        self.workers = [_Worker(ns, SilClient(node, spinner, ns)) for ns in namespaces]
         self.dropped = []
         self.reruns = 0
         self.assignments = {}  # episode name -> namespace that scored it
@@ -118,8 +122,23 @@ class WorkerPool:
 
     # ---- evaluation -------------------------------------------------------------------------
 
+    def use_road(self, spec: EpisodeSpec, passive=None) -> None:
+        """Run the next episodes on ``spec``'s road (the same car and sample time), scored with
+        ``passive``, the passive car's metrics on that road; a worker that does not take the
+        road is dropped."""
+        for worker in list(self.workers):
+            try:
+                worker.client.set_parameters('road', spec.node_parameters()['road'],
+                                             self.answer_timeout)
+            except SilError as exc:
+                self._drop(worker, str(exc))
+        if not self.workers:
+            raise TunerError('every worker set stopped answering: ' + '; '.join(self.dropped))
+        self.spec, self.passive = spec, passive
+
     def evaluate(self, jobs) -> list:
-        """ITSE of each job (``qc_tuner.tuning.Job``), in order; every job scored once."""
+        """The objective's cost of each job (``qc_tuner.tuning.Job``) on the road in use, in
+        order; every job scored once."""
         queue = collections.deque((job, 1) for job in jobs)
         costs = {}
         while len(costs) < len(jobs):
@@ -178,7 +197,7 @@ class WorkerPool:
     def _score(self, worker, queue, costs, result):
         outcome = result.outcome
         if outcome is Outcome.DONE and result.status.states == self.spec.steps + 1:
-            cost = received_itse(self.spec.itse_signal, result)
+            cost = self.objective.cost(received_metrics(self.spec, result), self.passive)
         elif outcome is Outcome.DIVERGED:
             cost = math.inf
         else:
@@ -208,16 +227,33 @@ class WorkerPool:
         self.dropped.append(f'{worker.namespace or "/"}: {why}')
         self.log(f'dropped worker {worker.namespace or "/"}: {why}')
 
-    def rerun_best(self, name: str, gains, announce=None):
-        """Run one more episode ``name`` with ``gains`` on the first worker left (the best
-        episode, for the record); ``announce(client)`` is called just before its start.
-        Returns the EpisodeResult."""
-        worker = self.workers[0]
-        worker.client.set_parameters('controller', {'gains': [float(k) for k in gains]},
-                                     self.answer_timeout)
-        if announce is not None:
-            announce(worker.client)
-        return worker.client.run_episode(name, self.episode_timeout)
+    def measure(self, name: str, gains, state_convention: str, announce=None) -> dict:
+        """Run one more episode ``name`` on the road in use with ``gains`` on
+        ``state_convention``, on the first worker left (the best gains, and the baselines, for
+        the record); ``announce(client)`` is called just before its start. Returns its
+        metrics (``received_metrics``), with ``outcome``; the worker's convention is put back.
+
+        Raises
+        ------
+        SilError
+            If the worker does not answer, or the episode does not end ``done``.
+        """
+        client = self.workers[0].client
+        client.set_parameters('controller', {'gains': [float(k) for k in gains],
+                                             'state_convention': state_convention},
+                              self.answer_timeout)
+        try:
+            if announce is not None:
+                announce(client)
+            result = client.run_episode(name, self.episode_timeout)
+        finally:
+            client.set_parameters('controller', {'state_convention':
+                                                 self.spec.state_convention},
+                                  self.answer_timeout)
+        if result.outcome is not Outcome.DONE:
+            raise SilError(f'episode {name!r} ended {result.outcome.value} '
+                           f'({result.status.reason or "no reason given"})')
+        return {**received_metrics(self.spec, result), 'outcome': result.outcome.value}
 
     def close(self):
         for worker in self.workers:

@@ -1,0 +1,162 @@
+"""What a tuning minimises: the paper's ITSE, or ride comfort and road holding, under hard limits
+(ROS-free).
+
+Every cost comes from an episode's states and forces, by ``episode_metrics``, whoever ran the
+episode: the middleware backend from what it received, the offline backend from its own
+simulation (many episodes at once: arrays with a trailing episode axis). So both give the same
+cost to rounding.
+
+``itse``: ``ITSE = integral of t e^2 dt`` of the episode's ITSE signal (the paper).
+``ride``: ISO 2631-1 Wk-weighted RMS body acceleration over the passive car's on the same road,
+plus ``road_holding_weight`` times the RMS dynamic tyre load over the passive car's.
+
+Hard limits (0 or False: none): ``travel_limit`` [m] on the peak suspension travel
+``|z1 - z2|``, ``force_limit`` [N] on the peak ``|u|``, and ``no_lift_off`` (the tyre never
+pulls: the dynamic load never takes away more than the static load). A candidate that breaks a
+limit costs ``PENALTY_BASE * (1 + violation)``, where ``violation`` adds how far it breaks each
+limit, relative to the limit: more than any feasible candidate (whose cost is kept below
+``PENALTY_BASE``), and graded, so the swarm can find its way back.
+"""
+
+from dataclasses import asdict, dataclass
+import math
+
+import numpy as np
+
+from qc_analysis.itse import error_signal, itse
+from qc_analysis.ride_metrics import (
+    body_acceleration,
+    dynamic_tire_load,
+    static_tire_load,
+    wk_weighted,
+)
+from qc_model.choices import not_allowed
+
+__all__ = ['METRICS', 'OBJECTIVES', 'Objective', 'PENALTY_BASE', 'episode_metrics']
+
+OBJECTIVES = ('itse', 'ride')
+PENALTY_BASE = 1e12
+"""The cost of breaking a limit by nothing; feasible costs are capped just below it."""
+METRICS = ('itse', 'wk_rms', 'vdv', 'travel_peak', 'travel_rms', 'tyre_load_rms_ratio',
+           'tyre_load_peak_ratio', 'force_peak', 'lift_off_ratio')
+"""What ``episode_metrics`` returns: ITSE [m^2 s^2 for a height signal], Wk-weighted RMS body
+acceleration [m/s^2], its VDV [m/s^1.75], peak and RMS suspension travel [m], RMS and peak
+dynamic tyre load over the static load, peak |u| [N], and the largest share of the static load
+the dynamic load takes away (above 1: the wheel left the road)."""
+
+
+def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, force) -> dict:
+    """Every metric of METRICS for one episode, or for p at once.
+
+    Parameters
+    ----------
+    vehicle : VehicleParameters
+        The car the episode ran with.
+    itse_signal : str
+        The error signal of the ITSE (``qc_analysis.itse.ITSE_SIGNALS``).
+    time : ndarray, shape (n,)
+        Sim time of each state [s], evenly spaced.
+    positions, velocities : ndarray, shape (n, 3) or (n, 3, p)
+        z1, z2, zr [m] and their rates [m/s].
+    force : ndarray, shape (n,) or (n, p)
+        The actuator force answered to each state [N].
+
+    Returns
+    -------
+    dict
+        ``{name: float}`` for one episode, ``{name: ndarray (p,)}`` for p.
+    """
+    time = np.asarray(time, dtype=float)
+    p, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
+    force = np.asarray(force, dtype=float)
+    dt = float(time[1] - time[0])
+    with np.errstate(over='ignore', invalid='ignore'):
+        error = error_signal(itse_signal, p[:, 0], p[:, 1], p[:, 2], v[:, 0])
+        weighted = wk_weighted(body_acceleration(vehicle, p, v, force), dt, axis=0)
+        static = static_tire_load(vehicle)
+        tyre = dynamic_tire_load(vehicle, p, v) / static
+        travel = np.abs(p[:, 0] - p[:, 1])
+        metrics = {
+            'itse': itse(time, error, axis=0),
+            'wk_rms': np.sqrt(np.mean(weighted ** 2, axis=0)),
+            'vdv': (np.sum(weighted ** 4, axis=0) * dt) ** 0.25,
+            'travel_peak': np.max(travel, axis=0),
+            'travel_rms': np.sqrt(np.mean(travel ** 2, axis=0)),
+            'tyre_load_rms_ratio': np.sqrt(np.mean(tyre ** 2, axis=0)),
+            'tyre_load_peak_ratio': np.max(np.abs(tyre), axis=0),
+            'force_peak': np.max(np.abs(force), axis=0),
+            'lift_off_ratio': np.max(-tyre, axis=0),
+        }
+    if force.ndim == 1:
+        return {name: float(value) for name, value in metrics.items()}
+    return metrics
+
+
+@dataclass(frozen=True)
+class Objective:
+    """The cost of a tuning (see the module docstring); ValueError names a bad value."""
+
+    name: str = 'itse'
+    road_holding_weight: float = 0.0
+    travel_limit: float = 0.0
+    force_limit: float = 0.0
+    no_lift_off: bool = False
+
+    def __post_init__(self):
+        if self.name not in OBJECTIVES:
+            raise ValueError(not_allowed('objective', self.name, OBJECTIVES))
+        for field in ('road_holding_weight', 'travel_limit', 'force_limit'):
+            value = getattr(self, field)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value < 0:
+                raise ValueError(f'{field} = {value!r} must be a finite number >= 0 '
+                                 '(0: no limit)' if field != 'road_holding_weight' else
+                                 f'{field} = {value!r} must be a finite number >= 0')
+        if self.road_holding_weight > 0 and self.name != 'ride':
+            raise ValueError(f'road_holding_weight = {self.road_holding_weight!r} needs '
+                             "objective 'ride'")
+
+    @property
+    def normalised(self) -> bool:
+        """True if the cost divides by the passive car's metrics on the same road."""
+        return self.name == 'ride'
+
+    def to_dict(self) -> dict:
+        return {'objective': self.name, **{k: v for k, v in asdict(self).items()
+                                            if k != 'name'}}
+
+    def violation(self, metrics: dict):
+        """How far ``metrics`` break the limits (0: feasible), relative to each limit."""
+        total = np.zeros_like(np.asarray(metrics['itse'], dtype=float))
+        for limit, value in ((self.travel_limit, metrics['travel_peak']),
+                             (self.force_limit, metrics['force_peak'])):
+            if limit > 0:
+                total = total + np.maximum(0.0, (np.asarray(value) - limit) / limit)
+        if self.no_lift_off:
+            total = total + np.maximum(0.0, np.asarray(metrics['lift_off_ratio']) - 1.0)
+        return total
+
+    def raw_cost(self, metrics: dict, passive: dict = None):
+        """The objective's value for ``metrics`` (``episode_metrics``), limits aside;
+        ``passive``: the passive car's metrics on the same road (needed by ``ride``)."""
+        if self.name == 'itse':
+            return np.asarray(metrics['itse'], dtype=float)
+        if passive is None:
+            raise ValueError("objective 'ride' needs the passive car's metrics")
+        raw = np.asarray(metrics['wk_rms'], dtype=float) / passive['wk_rms']
+        if self.road_holding_weight > 0:
+            raw = raw + self.road_holding_weight * (
+                np.asarray(metrics['tyre_load_rms_ratio'], dtype=float)
+                / passive['tyre_load_rms_ratio'])
+        return raw
+
+    def cost(self, metrics: dict, passive: dict = None):
+        """The cost of episodes with ``metrics``: ``raw_cost`` if within the limits, else the
+        graded penalty (see the module docstring). Non-finite metrics cost +inf."""
+        raw = self.raw_cost(metrics, passive)
+        violation = self.violation(metrics)
+        feasible = np.minimum(raw, np.nextafter(PENALTY_BASE, 0.0))
+        with np.errstate(over='ignore', invalid='ignore'):
+            cost = np.where(violation > 0, PENALTY_BASE * (1.0 + violation), feasible)
+        cost = np.where(np.isfinite(raw) & np.isfinite(violation), cost, math.inf)
+        return float(cost) if cost.ndim == 0 else cost
