@@ -16,6 +16,7 @@ from scipy import signal
 from support.bags import read_bag
 from support.environment import isolated_env
 from support.reference_model import TABLE1, closed_loop_trajectory, second_order, state_space
+from support.ride import iso_wk
 import yaml
 
 ROADS = 'pothole,rough'
@@ -72,20 +73,6 @@ def episodes_from(messages):
 def read_csv(path):
     with open(path, newline='') as f:
         return list(csv.DictReader(f))
-
-
-def iso_wk():
-    """ISO 2631-1 Wk as a product of its four factors (Annex A), as an LTI system."""
-    w = {k: 2 * np.pi * f for k, f in dict(f1=0.4, f2=100, f3=12.5, f4=12.5, f5=2.37,
-                                             f6=3.35).items()}
-    factors = [signal.lti([1, 0, 0], [1, w['f1'] * np.sqrt(2), w['f1'] ** 2]),
-               signal.lti([w['f2'] ** 2], [1, w['f2'] * np.sqrt(2), w['f2'] ** 2]),
-               signal.lti([1 / w['f3'], 1], [1 / w['f4'] ** 2, 1 / (0.63 * w['f4']), 1]),
-               signal.lti([1, w['f5'] / 0.91, w['f5'] ** 2], [1, w['f6'] / 0.91, w['f6'] ** 2])]
-    num, den = np.array([1.0]), np.array([1.0])
-    for f in factors:
-        num, den = np.polymul(num, f.num), np.polymul(den, f.den)
-    return signal.lti(num, den)
 
 
 def test_main_job_records_every_run_with_its_settings(main_job):

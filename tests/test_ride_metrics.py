@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from support.reference_model import TABLE1, second_order
+from support.ride import ISO_WK_TABLE, iso_wk
 
 from qc_analysis.ride_metrics import (
     body_acceleration,
@@ -12,10 +13,6 @@ from qc_analysis.ride_metrics import (
     wk_weighted,
 )
 from qc_model.vehicle import vehicle_preset
-
-# ISO 2631-1:1997 Table 3, weighting Wk (factors x 1000), at some one-third-octave bands
-ISO_WK_TABLE = {0.5: 418, 1.0: 482, 2.0: 531, 4.0: 967, 5.0: 1039, 6.3: 1054, 8.0: 1036,
-                16.0: 768, 31.5: 405}
 
 
 @pytest.mark.parametrize('frequency', sorted(ISO_WK_TABLE))
@@ -76,3 +73,9 @@ def test_ride_metrics_summaries():
     static = (TABLE1['m1'] + TABLE1['m2']) * 9.80665
     assert m.dynamic_tire_load_share == pytest.approx(m.rms_dynamic_tire_load / static)
     assert 0 < m.rms_weighted_acceleration < m.rms_body_acceleration
+
+
+@pytest.mark.parametrize('frequency', sorted(ISO_WK_TABLE))
+def test_the_tests_own_wk_filter_matches_the_iso_table(frequency):
+    _, response = iso_wk().freqresp([2 * np.pi * frequency])
+    assert abs(response[0]) == pytest.approx(ISO_WK_TABLE[frequency] / 1000.0, rel=0.02)

@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -166,11 +167,11 @@ def main(args=None):
     rclpy.init(args=args)
     node = spinner = None
     try:
-        node = TunerNode()
         try:
+            node = TunerNode()
             settings, options = node.settings()
-        except (ValueError, TypeError) as exc:
-            print(f'tuner: bad parameter: {exc}', file=sys.stderr)
+        except (ValueError, TypeError, ParameterException) as exc:
+            print(f'tuner: bad parameter: {exc}'.splitlines()[0], file=sys.stderr)
             return 2
         spinner = spinner_for(node, make_hot_group())
         return _tune(node, spinner, settings, options)
@@ -214,11 +215,12 @@ def _tune(node, spinner, settings, options) -> int:
         pool = WorkerPool(node, spinner, options['workers'], specs[0], log,
                           options['answer_timeout'], options['episode_timeout'], objective)
         pool.connect(options['connect_timeout'])
+        pool.use_road(specs[0], passive[specs[0].road.profile])
 
         def evaluate(jobs):
             costs = []
             for spec in specs:
-                if len(specs) > 1 or pool.spec is not spec:
+                if len(specs) > 1:
                     pool.use_road(spec, passive[spec.road.profile])
                 costs.append(pool.evaluate(jobs))
             return np.mean(costs, axis=0)
