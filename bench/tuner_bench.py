@@ -9,7 +9,12 @@ once (400), best of 3, in-process;
 (b) middleware: ``ros2 run qc_tuner tuner`` on 1 and on 2 worker sets (three ``ros2 run``
 processes each), population x iterations episodes; episodes/s from its per-iteration lines, and
 each episode's wall time against the plant's own time for it (the tuner's overhead);
-(c) with --paper-protocol: the paper's Table 2 protocol over the middleware (target <= 10 min),
+(c) variants: for the paper's budget (20 x 50), the ITSE each PSO variant reaches in the
+Table 2 box (median of 5 seeds, offline), against the box optimum found by scipy's
+differential evolution, as a ratio;
+(d) the middleware's episodes/s against the bound the lock-step rate sets (steps/s of a long
+episode on the same kind of set / steps per episode; target >= 0.8);
+(e) with --paper-protocol: the paper's Table 2 protocol over the middleware (target <= 10 min),
 its best ITSE against the offline backend's for the same gains, and how much the ITSE of the
 best gains changes at dt = 1 ms. Resident memory of every process is sampled along the way.
 """
@@ -45,6 +50,55 @@ def _timed(call) -> float:
     start = time.perf_counter()
     call()
     return time.perf_counter() - start
+
+
+def variants_against_the_box_optimum(spec, seeds=5):
+    """{variant: median best ITSE} for 20 x 50 in the Table 2 box, and the box optimum."""
+    from scipy.optimize import differential_evolution
+
+    from qc_tuner.offline import offline_itse
+    from qc_tuner.pso import PAPER_LOWER, PAPER_UPPER, VARIANTS, ParticleSwarm, PsoSettings
+
+    reached = {}
+    for variant in VARIANTS:
+        costs = []
+        for seed in range(1, seeds + 1):
+            swarm = ParticleSwarm(PsoSettings(20, 50, variant, seed=seed))
+            while not swarm.done:
+                swarm.tell(offline_itse(spec, swarm.ask()))
+            costs.append(swarm.best_cost)
+        reached[variant] = statistics.median(costs)
+    optimum = differential_evolution(
+        lambda x: offline_itse(spec, np.asarray(x).T), list(zip(PAPER_LOWER, PAPER_UPPER)),
+        vectorized=True, seed=1, maxiter=300, popsize=30, tol=1e-10, polish=False)
+    return reached, float(optimum.fun), int(optimum.nfev)
+
+
+def lockstep_rate(env, log_dir, steps: int) -> float:
+    """Steps/s of one long episode on a fresh set, as the plant times it (the bound's base)."""
+    import rclpy
+
+    from qc_client.processes import SetProcesses
+    from qc_client.sil_client import SilClient
+    from qc_common.spin import make_hot_group, spinner_for
+    from qc_tuner.episode_spec import EpisodeSpec
+
+    spec = EpisodeSpec()
+    plant = {'autostart': False, 'dt': spec.dt, 'duration': steps * spec.dt}
+    with SetProcesses('/bench_rate', plant=plant, log_dir=log_dir, env=env):
+        rclpy.init()
+        node = rclpy.create_node('bench_rate')
+        spinner = spinner_for(node, make_hot_group())
+        try:
+            client = SilClient(node, spinner, '/bench_rate', collect=False)
+            client.wait_until_connected(30.0)
+            client.run_episode('warm-up')
+            status = client.run_episode('long').status
+        finally:
+            spinner.shutdown()
+            node.destroy_node()
+            rclpy.shutdown()
+    return status.steps / status.wall_time
 
 
 def middleware_run(workers: int, params: dict, env, log_dir: str, label: str):
@@ -108,18 +162,30 @@ def main():
     for batch, rate in offline.items():
         print(f'offline, {batch:3d} episodes at once: {rate:8.0f} episodes/s (best of 3)')
     small = {'population': args.population, 'iterations': args.iterations}
-    per_worker = {}
+    per_worker, per_worker_median = {}, {}
     for workers in (1, 2):
         rates, wall, plant_times, memory, _ = middleware_run(workers, small, env, log_dir,
                                                              f'w{workers}')
         episodes = args.population * args.iterations
         per_worker[workers] = episodes / wall
+        per_worker_median[workers] = statistics.median(rates)
         print(f'middleware, {workers} worker(s): {statistics.median(rates):6.2f} episodes/s '
               f'(median of {len(rates)} iterations: {", ".join(f"{r:.2f}" for r in rates)}); '
               f'{episodes} episodes in {wall:.1f} s with start-up; plant time per episode '
               f'{statistics.median(plant_times):.3f} s (median)')
         print('  RSS at the end: ' + ', '.join(f'{n} {m:.0f} MiB' for n, m in memory[-1].items()))
     print(f'ratio 2 workers / 1 worker: {per_worker[2] / per_worker[1]:.2f}')
+    rate = lockstep_rate(env, log_dir, 7500)
+    bound = rate / (spec.steps + 1)
+    print(f'lock-step rate {rate:.0f} steps/s -> bound {bound:.2f} episodes/s of '
+          f'{spec.steps + 1} states; middleware, 1 worker: {per_worker_median[1]:.2f} '
+          f'episodes/s = {per_worker_median[1] / bound:.2f} of the bound (target >= 0.8)')
+    reached, optimum, evaluations = variants_against_the_box_optimum(spec)
+    print(f'box optimum (differential evolution, {evaluations} episodes, offline): ITSE '
+          f'{optimum:.6g}')
+    for variant, cost in reached.items():
+        print(f'  {variant:12s} 20 x 50, median of 5 seeds: ITSE {cost:.6g} = '
+              f'{cost / optimum:.3f} x the box optimum')
     print(f'ratio offline (400 at once) / middleware (1 worker): '
           f'{offline[400] / per_worker[1]:.0f}')
     if args.paper_protocol:

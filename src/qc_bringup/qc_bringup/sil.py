@@ -40,6 +40,12 @@ TUNING = {
               'state_convention': 'deflection', 'seed_designs': ['lqr']},
     # the paper's Table 2 box and protocol, exactly
     'paper': {'population': 20, 'iterations': 50},
+    # comfort (Wk RMS over passive) on three roads within 0.15 m of travel (the passive car's
+    # peak on the 0.1 m pot-hole is 0.13 m), and the trade-off
+    # with road holding: three more weightings, the non-dominated ones kept and drawn
+    'ride': {'population': 8, 'iterations': 6, 'objective': 'ride', 'travel_limit': 0.15,
+             'roads': ['pothole', 'bump', 'iso8608'], 'search_space': 'lqr_weights',
+             'state_convention': 'deflection', 'seed_designs': ['lqr'], 'pareto_points': 3},
 }
 FORCE_LIMITED = ('short',)
 """Tunings whose force limit is the largest peak force of the plain LQR designs."""
@@ -55,9 +61,11 @@ def _parse_args(argv):
     parser.add_argument('--controllers', default=None,
                         help='comma-separated controllers (default: all of '
                              f'{", ".join(CONTROLLERS)}, and {TUNED} unless --tune none)')
-    parser.add_argument('--tune', default='short', choices=['short', 'paper', 'none'],
-                        help='tuning step first: short (10 particles x 5 iterations, default), '
-                             "paper (the paper's 20 x 50) or none")
+    parser.add_argument('--tune', default='short', choices=[*TUNING, 'none'],
+                        help='tuning step first: short (ITSE under the plain LQR\'s peak force, '
+                             "12 x 15, default), paper (the paper's box and 20 x 50), ride "
+                             '(ISO 2631-1 comfort on pothole, bump and ISO 8608 class C within '
+                             '0.15 m of travel, with a Pareto front) or none')
     parser.add_argument('--tune-population', type=int, default=None,
                         help="particles (default: the --tune choice's)")
     parser.add_argument('--tune-iterations', type=int, default=None,
@@ -136,10 +144,12 @@ def _tune(args, spinner, log_dir):
         size['force_limit'] = _lqr_peak_force()
         limit = (f', peak force at most {size["force_limit"]:.0f} N (the larger plain LQR '
                  'design\'s)')
+    objective = ('ISO 2631-1 Wk RMS over passive within 0.15 m of travel, with a Pareto front'
+                 if size.get('objective') == 'ride' else 'ITSE of z1 - zr')
     print(f'tuning over DDS on {namespace}: {size["population"]} particles x '
           f'{size["iterations"]} iterations, {size.get("search_space", "gains")} on the '
-          f'{size.get("state_convention", "absolute")} state, paper pothole, ITSE of z1 - zr'
-          f'{limit}', flush=True)
+          f'{size.get("state_convention", "absolute")} state, '
+          f'{", ".join(size.get("roads", ["pothole"]))}, {objective}{limit}', flush=True)
     workers = SetProcesses(namespace, plant={'autostart': False}, log_dir=log_dir,
                            config_dir=config_dir())
     tuner = start_node('qc_tuner', 'tuner', ros_args('', {
@@ -152,7 +162,7 @@ def _tune(args, spinner, log_dir):
             spinner.spin_some(0.2)
             lines = tuner.log().splitlines()
             for line in lines[printed:]:
-                if 'iteration ' in line:
+                if 'iteration ' in line or 'pareto: ' in line:
                     print('  ' + line.split('[tuner]: ', 1)[-1], flush=True)
             printed = len(lines)
     finally:
@@ -163,7 +173,8 @@ def _tune(args, spinner, log_dir):
                        f'{tuner.log_path}')
     result = read_result(output)
     comparison = result['comparison']
-    print(f'tuned: ITSE {result["best_itse"]:.6g}, K = '
+    what = 'ITSE' if result['objective'] == 'itse' else f'{result["objective"]} cost'
+    print(f'tuned: {what} {result["best_cost"]:.6g}, K = '
           f'[{", ".join(f"{k:.6g}" for k in result["best_gains"])}]; '
           f'{_percent(comparison["vs_passive_percent"])} against passive, '
           f'{_percent(comparison["vs_best_lqr_percent"])} against the best plain LQR '
@@ -259,6 +270,9 @@ def main(argv=None):
             return 1
         if tuning is not None:
             shutil.copy(os.path.join(log_dir, 'tuning.yaml'), os.path.join(bag, 'tuning.yaml'))
+            if tuning.get('pareto_plot'):
+                shutil.copy(tuning['pareto_plot'], os.path.join(bag, 'tuning_pareto.png'))
+                print(f"Pareto front of the tuning: {os.path.join(bag, 'tuning_pareto.png')}")
         report = build_report([bag], os.path.join(bag, 'report'))
         print('\n' + report.markdown)
         print('plots:\n' + '\n'.join(f'  {path}' for path in report.plots))

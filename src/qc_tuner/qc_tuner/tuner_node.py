@@ -38,6 +38,7 @@ from qc_tuner.comparison import baseline_designs, compare
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import OBJECTIVES, PENALTY_BASE, Objective
 from qc_tuner.offline import offline_costs, offline_metrics
+from qc_tuner.pareto import non_dominated, normalised_pair, plot_front, weightings
 from qc_tuner.pso import BOUNDARIES, VARIANTS, PsoSettings
 from qc_tuner.results import software_versions, write_result
 from qc_tuner.search_space import SEARCH_SPACES, default_bounds
@@ -83,6 +84,8 @@ class TunerNode(Node):
         d('travel_limit', 0.0, 'largest allowed peak |z1 - z2| [m]; 0: no limit', 0.0, 10.0)
         d('force_limit', 0.0, 'largest allowed peak |u| [N]; 0: no limit', 0.0, 1e9)
         d('no_lift_off', False, 'the wheel must never leave the road')
+        d('pareto_points', 0, 'ride: also tune this many road-holding weights (log-spaced '
+          '0.01 .. 100) and keep the non-dominated set; 0: none', 0, 100)
         self.declare_parameter('roads', Parameter.Type.STRING_ARRAY)
         # the episode
         declare_road_parameters(self, 'road.')
@@ -137,6 +140,12 @@ class TunerNode(Node):
                                  + ', '.join(map(repr, PROFILES)))
         settings = TuningSettings(spec, pso, v['runs'], v['search_space'], objective,
                                   tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()))
+        if v['pareto_points']:
+            weightings(v['pareto_points'])  # names a bad count
+            if objective.name != 'ride':
+                raise ValueError(f"pareto_points = {v['pareto_points']} needs objective 'ride' "
+                                 f"(not {objective.name!r}): it trades comfort against road "
+                                 'holding')
         if v['backend'] not in BACKENDS:
             raise ValueError(f"backend = {v['backend']!r} is not allowed; allowed: "
                              + ', '.join(map(repr, BACKENDS)))
@@ -150,6 +159,7 @@ class TunerNode(Node):
             'episode_timeout': v['episode_timeout'], 'output': output,
             'checkpoint': v['checkpoint'] or f'{output}.checkpoint.json',
             'resume': v['resume'], 'record_best': v['record_best'],
+            'pareto_points': v['pareto_points'], 'pareto_plot': f'{stem}_pareto.png',
             'best_episode_bag': v['best_episode_bag'] or f'{stem}_best'}
         return settings, options
 
@@ -206,24 +216,12 @@ def _tune(node, spinner, settings, options) -> int:
     # the ride objective's normaliser, the same number for both backends (offline is exact)
     passive = {spec.road.profile: _first(offline_metrics(spec, [[0.0] * 4])) for spec in specs}
     pool = None
-    if options['backend'] == 'offline':
-        def evaluate(jobs):
-            gains = [job.gains for job in jobs]
-            return np.mean([offline_costs(spec, objective, gains, passive[spec.road.profile])
-                            for spec in specs], axis=0)
-    else:
+    if options['backend'] != 'offline':
         pool = WorkerPool(node, spinner, options['workers'], specs[0], log,
                           options['answer_timeout'], options['episode_timeout'], objective)
         pool.connect(options['connect_timeout'])
         pool.use_road(specs[0], passive[specs[0].road.profile])
-
-        def evaluate(jobs):
-            costs = []
-            for spec in specs:
-                if len(specs) > 1:
-                    pool.use_road(spec, passive[spec.road.profile])
-                costs.append(pool.evaluate(jobs))
-            return np.mean(costs, axis=0)
+    evaluate = _evaluator(pool, specs, objective, passive)
     checkpoint = options['checkpoint']
     if options['resume'] and os.path.exists(checkpoint):
         try:
@@ -258,6 +256,8 @@ def _tune(node, spinner, settings, options) -> int:
         raise TunerError(_infeasible(objective, specs, result, options['output']))
     measured = _measure(node, spinner, pool, settings, options, result, passive)
     result.update(measured)
+    if options['pareto_points']:
+        result.update(_pareto(pool, settings, options, passive, measured, log))
     result['tuning_wall_time'] = round(time.monotonic() - started, 3)
     write_result(options['output'], result)
     comparison = result['comparison']
@@ -267,6 +267,63 @@ def _tune(node, spinner, settings, options) -> int:
         f'({comparison["best_lqr"]}); result in {options["output"]}; '
         f'{time.monotonic() - started:.1f} s in all')
     return 0
+
+
+def _evaluator(pool, specs, objective, passive):
+    """``evaluate(jobs)``: each job's cost, the mean over the roads, offline (``pool`` None)
+    or on the pool's workers."""
+    if pool is None:
+        def evaluate(jobs):
+            gains = [job.gains for job in jobs]
+            return np.mean([offline_costs(spec, objective, gains, passive[spec.road.profile])
+                            for spec in specs], axis=0)
+        return evaluate
+
+    def evaluate(jobs):
+        pool.objective = objective
+        costs = []
+        for spec in specs:
+            if len(specs) > 1 or pool.spec is not spec:
+                pool.use_road(spec, passive[spec.road.profile])
+            costs.append(pool.evaluate(jobs))
+        return np.mean(costs, axis=0)
+    return evaluate
+
+
+def _pareto(pool, settings, options, passive, measured, log) -> dict:
+    """Tune once per weighting, measure each best on every road, keep the non-dominated set
+    (``pareto``) and draw it (``pareto_plot``)."""
+    from dataclasses import replace
+
+    specs = settings.road_specs()
+    points = []
+    for weight in weightings(options['pareto_points']):
+        weighted = replace(settings, objective=replace(settings.objective,
+                                                       road_holding_weight=weight))
+        log(f'pareto: tuning with road_holding_weight {weight:.4g}')
+        best = Tuning(weighted, _evaluator(pool, specs, weighted.objective, passive),
+                      log).run()
+        metrics = {}
+        for spec in specs:
+            road = spec.road.profile
+            if pool is None:
+                metrics[road] = _first(offline_metrics(spec, [best['best_gains']]))
+            else:
+                pool.use_road(spec, passive[road])
+                metrics[road] = pool.measure(f'pareto_{len(points)}_{road}', best['best_gains'],
+                                             spec.state_convention)
+        if best['best_cost'] < PENALTY_BASE:  # within the limits
+            points.append({'road_holding_weight': weight, 'gains': best['best_gains'],
+                           'cost': best['best_cost'], 'metrics': metrics})
+    pairs = [normalised_pair(p['metrics'], passive) for p in points]
+    front = [points[i] for i in non_dominated(pairs)]
+    baselines = {name: normalised_pair(by_road, passive)
+                 for name, by_road in measured['baselines'].items()}
+    plot_front(options['pareto_plot'], [(p['road_holding_weight'], pair) for p, pair in
+                                        zip(points, pairs) if p in front], baselines)
+    log(f'pareto: {len(front)} of {len(points)} weightings non-dominated; picture in '
+        f"{options['pareto_plot']}")
+    return {'pareto': front, 'pareto_plot': options['pareto_plot']}
 
 
 def _first(metrics: dict) -> dict:

@@ -196,7 +196,8 @@ class Tuning:
         self._elapsed += seconds
         if self.checkpoint:
             self.save(self.checkpoint)
-        self.log(self._progress_line(len(dispatched), seconds))
+        self.log(self._progress_line(len(dispatched) * len(self.settings.road_specs()),
+                                     seconds))
 
     def _progress_line(self, episodes: int, seconds: float) -> str:
         total = self.settings.pso.iterations
