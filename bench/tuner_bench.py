@@ -181,7 +181,7 @@ def main():
           f'{spec.steps + 1} states; middleware, 1 worker: {per_worker_median[1]:.2f} '
           f'episodes/s = {per_worker_median[1] / bound:.2f} of the bound (target >= 0.8)')
     reached, optimum, evaluations = variants_against_the_box_optimum(spec)
-    print(f'box optimum (differential evolution, {evaluations} episodes, offline): ITSE '
+    print(f'box optimum (differential evolution, {evaluations} vectorised calls, offline): ITSE '
           f'{optimum:.6g}')
     for variant, cost in reached.items():
         print(f'  {variant:12s} 20 x 50, median of 5 seeds: ITSE {cost:.6g} = '

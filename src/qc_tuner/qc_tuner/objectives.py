@@ -117,6 +117,12 @@ class Objective:
                              "objective 'ride'")
 
     @property
+    def needs_forces(self) -> bool:
+        """True if the cost reads the actuator forces (``ride``, or a force limit); ITSE alone
+        needs the states only."""
+        return self.name == 'ride' or self.force_limit > 0
+
+    @property
     def normalised(self) -> bool:
         """True if the cost divides by the passive car's metrics on the same road."""
         return self.name == 'ride'

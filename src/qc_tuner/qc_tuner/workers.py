@@ -89,7 +89,13 @@ class WorkerPool:
         self.log = log
         self.answer_timeout = answer_timeout
         self.episode_timeout = episode_timeout
-        self.workers = [_Worker(ns, SilClient(node, spinner, ns)) for ns in namespaces]
+        # a second reader of actuator_force slows the loop: take the forces only if the cost
+        # reads them (``measure`` takes them in any case, on a client of its own)
+        self._node = node
+        self._forces = self.objective.needs_forces
+        self._measurer = None
+        self.workers = [_Worker(ns, SilClient(node, spinner, ns, forces=self._forces))
+                        for ns in namespaces]
         self.dropped = []
         self.reruns = 0
         self.assignments = {}  # episode name -> namespace that scored it
@@ -238,7 +244,7 @@ class WorkerPool:
         SilError
             If the worker does not answer, or the episode does not end ``done``.
         """
-        client = self.workers[0].client
+        client = self._measuring_client()
         client.set_parameters('controller', {'gains': [float(k) for k in gains],
                                              'state_convention': state_convention},
                               self.answer_timeout)
@@ -254,6 +260,15 @@ class WorkerPool:
             raise SilError(f'episode {name!r} ended {result.outcome.value} '
                            f'({result.status.reason or "no reason given"})')
         return {**received_metrics(self.spec, result), 'outcome': result.outcome.value}
+
+    def _measuring_client(self) -> SilClient:
+        worker = self.workers[0]
+        if self._forces:
+            return worker.client
+        if self._measurer is None or self._measurer.namespace != worker.namespace.rstrip('/'):
+            self._measurer = SilClient(self._node, self.spinner, worker.namespace)
+            self._measurer.wait_until_connected(self.answer_timeout * 4)
+        return self._measurer
 
     def close(self):
         for worker in self.workers:
