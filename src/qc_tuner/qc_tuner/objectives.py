@@ -122,11 +122,6 @@ class Objective:
         needs the states only."""
         return self.name == 'ride' or self.force_limit > 0
 
-    @property
-    def normalised(self) -> bool:
-        """True if the cost divides by the passive car's metrics on the same road."""
-        return self.name == 'ride'
-
     def to_dict(self) -> dict:
         return {'objective': self.name, **{k: v for k, v in asdict(self).items()
                                             if k != 'name'}}

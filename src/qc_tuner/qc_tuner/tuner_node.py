@@ -11,6 +11,7 @@ result (YAML) to ``output``, and re-runs the best gains on a worker while ``reco
     ros2 run qc_tuner tuner --ros-args -p output:=tune.yaml -p resume:=true   # after a kill
 """
 
+from dataclasses import replace
 import math
 import os
 import signal
@@ -293,8 +294,6 @@ def _evaluator(pool, specs, objective, passive):
 def _pareto(pool, settings, options, passive, measured, log) -> dict:
     """Tune once per weighting, measure each best on every road, keep the non-dominated set
     (``pareto``) and draw it (``pareto_plot``)."""
-    from dataclasses import replace
-
     specs = settings.road_specs()
     points = []
     for weight in weightings(options['pareto_points']):
@@ -406,8 +405,6 @@ def _measure(node, spinner, pool, settings, options, result, passive) -> dict:
 
 
 def _with_convention(spec, convention):
-    from dataclasses import replace
-
     return replace(spec, state_convention=convention)
 
 
