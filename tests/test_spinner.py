@@ -90,3 +90,27 @@ def test_spinner_for_picks_the_fast_spinner_here(context_node):
         assert isinstance(spinner, LockstepSpinner)
     finally:
         spinner.shutdown()
+
+
+@pytest.mark.parametrize('kind', ['lockstep', 'events'])
+def test_a_subscription_destroyed_between_spins_is_left_alone(context_node, kind):
+    node = context_node
+    hot_group = make_hot_group()
+    spinner = SPINNERS[kind](node, hot_group, None)
+    received = []
+    pub = node.create_publisher(String, 'spin_gone', EPISODE_QOS)
+    sub = node.create_subscription(String, 'spin_gone', received.append, EPISODE_QOS,
+                                   callback_group=hot_group, raw=True)
+    kept = []
+    node.create_subscription(String, 'spin_gone', kept.append, EPISODE_QOS,
+                             callback_group=hot_group, raw=True)
+    try:
+        assert spinner.spin_until(lambda: pub.get_subscription_count() >= 2, 10.0)
+        pub.publish(String(data='one'))
+        assert spinner.spin_until(lambda: received and kept, 10.0)
+        node.destroy_subscription(sub)
+        pub.publish(String(data='two'))
+        assert spinner.spin_until(lambda: len(kept) == 2, 10.0)
+        assert len(received) == 1
+    finally:
+        spinner.shutdown()

@@ -243,7 +243,11 @@ class LockstepSpinner(_Spinner):
             with_info = self._with_info[sub] = rclpy_private.callback_takes_message_info(callback)
         taken = 0
         while True:
-            message = take(msg_type, True)
+            try:
+                message = take(msg_type, True)
+            except rclpy_private.RCLError:  # destroyed since the last look at the node
+                self._entities()
+                return taken
             if message is None:
                 return taken
             if with_info:  # (data, MessageInfo), as rclpy's executor calls such callbacks
