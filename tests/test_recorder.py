@@ -194,7 +194,11 @@ def test_sigkilled_recorder_leaves_a_readable_file(start_set, start_node, ros_no
         f'the file ends {(killed_at - last_time) / 1e9:.2f} s before the kill')
     stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in states])
     assert stamps[0] == 0
-    np.testing.assert_array_equal(np.diff(stamps), 10**6)  # every step, in order, none lost
+    # the plant sends state 0 again until it is answered (discovery can be slow): from the last
+    # of those on, every step, in order, none lost
+    resent = np.flatnonzero(stamps == 0)
+    np.testing.assert_array_equal(resent, np.arange(len(resent)))
+    np.testing.assert_array_equal(np.diff(stamps[resent[-1]:]), 10**6)
 
 
 @pytest.mark.parametrize('args, message', [
