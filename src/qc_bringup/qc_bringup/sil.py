@@ -132,6 +132,7 @@ def _tune(args, spinner, log_dir):
     episodes); print its progress; return (result path, tuned case)."""
     from qc_client.processes import ros_args
     from qc_client.sil_client import SilError
+    from qc_tuner.comparison import format_change
     from qc_tuner.results import read_result
 
     size = dict(TUNING[args.tune])
@@ -176,15 +177,11 @@ def _tune(args, spinner, log_dir):
     what = 'ITSE' if result['objective'] == 'itse' else f'{result["objective"]} cost'
     print(f'tuned: {what} {result["best_cost"]:.6g}, K = '
           f'[{", ".join(f"{k:.6g}" for k in result["best_gains"])}]; '
-          f'{_percent(comparison["vs_passive_percent"])} against passive, '
-          f'{_percent(comparison["vs_best_lqr_percent"])} against the best plain LQR '
+          f'{format_change(comparison["vs_passive_percent"])} against passive, '
+          f'{format_change(comparison["vs_best_lqr_percent"])} against the best plain LQR '
           f'({comparison["best_lqr"]}), measured over DDS\n', flush=True)
     return result, tuned_controller(result['best_gains'],
                                     result['settings']['state_convention'])
-
-
-def _percent(value) -> str:
-    return 'n/a' if value is None else f'{value:+.1f} %'
 
 
 def _lqr_peak_force() -> float:

@@ -14,7 +14,7 @@ from qc_controller.lqr import lqr_gains
 from qc_model.conventions import StateConvention
 from qc_tuner.tuning import DESIGN_Q, DESIGN_R
 
-__all__ = ['BASELINES', 'LQR_BASELINES', 'baseline_designs', 'compare']
+__all__ = ['BASELINES', 'LQR_BASELINES', 'baseline_designs', 'compare', 'format_change']
 
 BASELINES = ('passive', 'lqr_absolute', 'lqr_deflection')
 LQR_BASELINES = ('lqr_absolute', 'lqr_deflection')
@@ -34,6 +34,11 @@ def _change(tuned, base):
     if not (math.isfinite(tuned) and math.isfinite(base)) or base == 0:
         return None
     return 100.0 * (tuned / base - 1.0)
+
+
+def format_change(percent) -> str:
+    """A ``compare`` percentage as printed: ``-14.3 %``, or ``n/a``."""
+    return 'n/a' if percent is None else f'{percent:+.1f} %'
 
 
 def compare(objective, tuned: dict, baselines: dict, passive: dict) -> dict:

@@ -35,7 +35,7 @@ from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, DT_RANGE, TUNING_DURATION_RA
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
 from qc_road.profiles import PROFILES
 from qc_road.road_parameters import declare_road_parameters, road_from_parameters
-from qc_tuner.comparison import baseline_designs, compare
+from qc_tuner.comparison import baseline_designs, compare, format_change
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import OBJECTIVES, PENALTY_BASE, Objective
 from qc_tuner.offline import offline_costs, offline_metrics
@@ -263,8 +263,9 @@ def _tune(node, spinner, settings, options) -> int:
     write_result(options['output'], result)
     comparison = result['comparison']
     log(f'best cost {result["best_cost"]:.6g} with K = {result["best_gains"]} (run '
-        f'{result["best_run"]}): {_percent(comparison["vs_passive_percent"])} against passive, '
-        f'{_percent(comparison["vs_best_lqr_percent"])} against the best plain LQR '
+        f'{result["best_run"]}): {format_change(comparison["vs_passive_percent"])} against '
+        'passive, '
+        f'{format_change(comparison["vs_best_lqr_percent"])} against the best plain LQR '
         f'({comparison["best_lqr"]}); result in {options["output"]}; '
         f'{time.monotonic() - started:.1f} s in all')
     return 0
@@ -329,10 +330,6 @@ def _first(metrics: dict) -> dict:
     return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}
 
 
-def _percent(value) -> str:
-    return 'n/a' if value is None else f'{value:+.1f} %'
-
-
 def _describe(objective, spec) -> str:
     text = (f'ITSE of e = {spec.itse_signal}' if objective.name == 'itse' else
             'Wk RMS / passive' + (f' + {objective.road_holding_weight:g} x tyre load RMS / '
@@ -373,12 +370,13 @@ def _measure(node, spinner, pool, settings, options, result, passive) -> dict:
     measured = {name: {} for name in ('tuned', *designs)}
     for spec in specs:
         road = spec.road.profile
+        if pool is not None:
+            pool.use_road(spec, passive[road])
         for name, (gains, convention) in designs.items():
             if pool is None:
                 measured[name][road] = _first(offline_metrics(
                     _with_convention(spec, convention), [gains]))
             else:
-                pool.use_road(spec, passive[road])
                 measured[name][road] = pool.measure(f'baseline_{name}_{road}', gains,
                                                     convention)
         if pool is None:
