@@ -13,7 +13,9 @@ each episode's wall time against the plant's own time for it (the tuner's overhe
 Table 2 box (median of 5 seeds, offline), against the box optimum found by scipy's
 differential evolution, as a ratio;
 (d) the middleware's episodes/s against the bound the lock-step rate sets (steps/s of a long
-episode on the same kind of set / steps per episode; target >= 0.8);
+episode on the same kind of set / steps per episode; target >= 0.8), beside what 750-step
+episodes run back to back reach on that set with nothing read but their status, and with a
+client taking every state (what any tuner that scores from the ``state`` stream pays);
 (e) with --paper-protocol: the paper's Table 2 protocol over the middleware (target <= 10 min),
 its best ITSE against the offline backend's for the same gains, and how much the ITSE of the
 best gains changes at dt = 1 ms. Resident memory of every process is sampled along the way.
@@ -74,8 +76,11 @@ def variants_against_the_box_optimum(spec, seeds=5):
     return reached, float(optimum.fun), int(optimum.nfev)
 
 
-def lockstep_rate(env, log_dir, steps: int) -> float:
-    """Steps/s of one long episode on a fresh set, as the plant times it (the bound's base)."""
+def lockstep_ceilings(env, log_dir, long_steps: int, episodes: int = 15) -> dict:
+    """Episodes/s on one fresh set, as the plant times them: ``bound`` (steps/s of one long
+    episode / states per tuning episode), ``alone`` (tuning episodes back to back, nothing read
+    but their status) and ``read`` (the same with a client taking every state, as any tuner
+    scoring from the ``state`` stream must)."""
     import rclpy
 
     from qc_client.processes import SetProcesses
@@ -84,7 +89,7 @@ def lockstep_rate(env, log_dir, steps: int) -> float:
     from qc_tuner.episode_spec import EpisodeSpec
 
     spec = EpisodeSpec()
-    plant = {'autostart': False, 'dt': spec.dt, 'duration': steps * spec.dt}
+    plant = {'autostart': False, 'dt': spec.dt, 'duration': long_steps * spec.dt}
     with SetProcesses('/bench_rate', plant=plant, log_dir=log_dir, env=env):
         rclpy.init()
         node = rclpy.create_node('bench_rate')
@@ -94,11 +99,23 @@ def lockstep_rate(env, log_dir, steps: int) -> float:
             client.wait_until_connected(30.0)
             client.run_episode('warm-up')
             status = client.run_episode('long').status
+            ceilings = {'bound': status.steps / status.wall_time / (spec.steps + 1)}
+            client.set_parameters('plant', {'duration': spec.duration})
+
+            def back_to_back(driver, label):
+                walls = [driver.run_episode(f'{label}_{i}').status.wall_time
+                         for i in range(episodes)]
+                return 1.0 / statistics.median(walls)
+
+            ceilings['alone'] = back_to_back(client, 'alone')
+            reader = SilClient(node, spinner, '/bench_rate', forces=False)
+            reader.wait_until_connected(30.0)
+            ceilings['read'] = back_to_back(reader, 'read')
         finally:
             spinner.shutdown()
             node.destroy_node()
             rclpy.shutdown()
-    return status.steps / status.wall_time
+    return ceilings
 
 
 def middleware_run(workers: int, params: dict, env, log_dir: str, label: str):
@@ -175,11 +192,17 @@ def main():
               f'{statistics.median(plant_times):.3f} s (median)')
         print('  RSS at the end: ' + ', '.join(f'{n} {m:.0f} MiB' for n, m in memory[-1].items()))
     print(f'ratio 2 workers / 1 worker: {per_worker[2] / per_worker[1]:.2f}')
-    rate = lockstep_rate(env, log_dir, 7500)
-    bound = rate / (spec.steps + 1)
-    print(f'lock-step rate {rate:.0f} steps/s -> bound {bound:.2f} episodes/s of '
-          f'{spec.steps + 1} states; middleware, 1 worker: {per_worker_median[1]:.2f} '
-          f'episodes/s = {per_worker_median[1] / bound:.2f} of the bound (target >= 0.8)')
+    ceilings = lockstep_ceilings(env, log_dir, 7500)
+    bound = ceilings['bound']
+    tuner = per_worker_median[1]
+    print(f'bound the lock-step rate sets: {bound:.2f} episodes/s of {spec.steps + 1} states '
+          f'({bound * (spec.steps + 1):.0f} steps/s in one long episode)')
+    print(f'  back-to-back episodes, only their status read: {ceilings["alone"]:.2f} '
+          f'episodes/s = {ceilings["alone"] / bound:.2f} of the bound')
+    print(f'  the same, every state taken by a client: {ceilings["read"]:.2f} episodes/s = '
+          f'{ceilings["read"] / bound:.2f} of the bound')
+    print(f'  the tuner, 1 worker: {tuner:.2f} episodes/s = {tuner / bound:.2f} of the bound '
+          f'(target >= 0.8) = {tuner / ceilings["read"]:.2f} of the state-reading ceiling')
     reached, optimum, evaluations = variants_against_the_box_optimum(spec)
     print(f'box optimum (differential evolution, {evaluations} vectorised calls, offline): ITSE '
           f'{optimum:.6g}')

@@ -50,7 +50,7 @@ def test_the_files_are_taken_and_p_overrides_still_win(start_set, ros_node):
     client = SilClient(node, spinner, '/configured', collect=False)
     client.wait_until_connected(20.0)
     plant = client.get_parameters('plant', ['dt', 'autostart', 'road_preview'])
-    assert plant == {'dt': 0.002, 'autostart': False, 'road_preview': 32}
+    assert plant == {'dt': 0.002, 'autostart': False, 'road_preview': 256}
     assert client.run_episode('configured').outcome.value == 'done'
 
 

@@ -93,7 +93,10 @@ def test_a_tuner_reruns_the_episode_of_a_killed_and_restarted_controller(start_s
     kill(controller)
     start_node('qc_controller', 'controller', ros_args('/w0'))
     assert tuner.process.wait(240) == 0, tuner.log()[-3000:]
-    assert 'runs again' in tuner.log() or 'ended input_timeout' in tuner.log()
+    # killed during an episode, that episode runs again; killed while the tuner waited for the
+    # gains to be taken, it asks again
+    assert any(recovery in tuner.log() for recovery in ('runs again', 'ended input_timeout',
+                                                        'asking again')), tuner.log()[-3000:]
     result = read_result(str(output))
     assert result['workers']['dropped'] == []
     assert_scored_once_and_as_offline(result, EpisodeSpec(), 18)

@@ -77,6 +77,30 @@ def test_layout_with_frame_id_and_tolerant_decoding():
     assert fields is None and "expected names ['actuator']" in reason
 
 
+def test_decoding_many_messages_at_once_equals_what_rclpy_reads():
+    layout = topics.state_layout()
+    rng = np.random.default_rng(3)
+    stamps_in = [(k // 7) * 10**9 + (k * 4_000_037) % 10**9 for k in range(200)]
+    messages = [layout.encode(stamp, rng.normal(size=3), rng.normal(size=3))
+                for stamp in stamps_in]
+    stamps, arrays = layout.decode_many(messages)
+    expected = [deserialize_message(data, JointState) for data in messages]
+    assert stamps.tolist() == [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                               for m in expected]
+    assert arrays['position'].tolist() == [list(m.position) for m in expected]
+    assert arrays['velocity'].tolist() == [list(m.velocity) for m in expected]
+    assert set(arrays) == {'position', 'velocity'}
+    assert stamps.tolist() == stamps_in
+    # one message of another layout (other names, a frame_id, cut short, or rclpy's own
+    # serialisation, whose padding bytes are not zero): no batch answer at all
+    tagged = JointStateLayout(layout.names, frame_id='e1').encode(0, (0,) * 3, (0,) * 3)
+    for odd in (layout.encode(0, (0,) * 3, (0,) * 3).replace(b'roa', b'roA'), tagged,
+                messages[0][:-8], serialize_message(expected[0])):
+        assert layout.decode_many(messages[:3] + [odd]) is None
+    stamps, arrays = layout.decode_many([])
+    assert stamps.shape == (0,) and arrays['position'].shape == (0, 3)
+
+
 def test_road_request_parsing():
     request = RoadRequest('abc', 1_000_000, 32)
     assert parse_road_request(request.to_json()) == request

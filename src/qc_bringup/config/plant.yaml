@@ -14,6 +14,6 @@
     input_timeout: 5.0
     divergence_limit: 10.0
     autostart: true
-    road_preview: 32
+    road_preview: 256
     road_input: displacement
     road_force_gain: 1.0

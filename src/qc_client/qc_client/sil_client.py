@@ -76,6 +76,7 @@ class SilClient:
         self.namespace = namespace.rstrip('/')
         prefix = self.namespace + '/'
         self._force_layout = topics.actuator_layout()
+        self._state_layout = topics.state_layout()
         self._states = []
         self._episode_start = 0  # index in _states of the last state stamped 0
         self._forces = {}
@@ -259,13 +260,21 @@ class SilClient:
                           for d in self._states[self._episode_start:])
             raise SilError(f'episode {name!r}: no actuator force received for {missing} of its '
                            f'{received} states')
-        decoded = [decode_joint_state(d) for d in self._states[self._episode_start:]]
-        return EpisodeResult(
-            status,
-            np.array([m.stamp_ns * 1e-9 for m in decoded]),
-            np.array([m.position for m in decoded], dtype=float).reshape(-1, 3),
-            np.array([m.velocity for m in decoded], dtype=float).reshape(-1, 3),
-            np.array([self._forces.get(m.stamp_ns, np.nan) for m in decoded]))
+        stamps, positions, velocities = self._decode_states(self._states[self._episode_start:])
+        return EpisodeResult(status, stamps * 1e-9, positions, velocities,
+                             np.array([self._forces.get(int(s), np.nan) for s in stamps]))
+
+    def _decode_states(self, messages):
+        """Stamps [ns], positions and velocities (n, 3) of ``state`` messages: at once when all
+        are the plant's own layout, else one by one (another frame_id, big-endian CDR)."""
+        decoded = self._state_layout.decode_many(messages)
+        if decoded is not None:
+            stamps, arrays = decoded
+            return stamps, arrays['position'], arrays['velocity']
+        each = [decode_joint_state(d) for d in messages]
+        return (np.array([m.stamp_ns for m in each], dtype=np.int64),
+                np.array([m.position for m in each], dtype=float).reshape(-1, 3),
+                np.array([m.velocity for m in each], dtype=float).reshape(-1, 3))
 
     def states_received(self) -> int:
         """How many ``state`` messages of the episode last started have come in so far."""

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import math
 import struct
 
+import numpy as np
+
 __all__ = ['DecodedJointState', 'JointStateLayout', 'all_finite', 'decode_expected',
            'decode_joint_state',
            'encode_time', 'read_stamp_ns']
@@ -121,6 +123,24 @@ class JointStateLayout:
         arrays = [self._doubles.unpack_from(data, offset) if offset is not None else ()
                   for offset in self._offsets]
         return (sec * 1_000_000_000 + nanosec, *arrays)
+
+    def decode_many(self, messages):
+        """``(stamps_ns, {field: array (n, len(names))})`` of messages that are all of exactly
+        this layout, decoded at once with numpy (an episode of states in a fraction of a
+        millisecond instead of milliseconds); None if any message is of another layout."""
+        size = len(self._template)
+        if any(len(data) != size for data in messages):
+            return None
+        block = np.frombuffer(b''.join(messages), dtype=np.uint8).reshape(len(messages), size)
+        fixed = np.frombuffer(self._template, dtype=np.uint8)
+        keep = np.r_[0:_HEADER, _HEADER + 8:self._fixed_end]
+        if not (block[:, keep] == fixed[keep]).all():
+            return None
+        stamp = block[:, _HEADER:_HEADER + 8].copy().view('<u4').astype(np.int64)
+        n = len(self.names)
+        arrays = {field: block[:, offset:offset + 8 * n].copy().view('<f8')
+                  for field, offset in zip(_ARRAYS, self._offsets) if offset is not None}
+        return stamp[:, 0] * 1_000_000_000 + stamp[:, 1], arrays
 
 
 def decode_joint_state(data: bytes) -> DecodedJointState:

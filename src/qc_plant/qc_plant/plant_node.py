@@ -58,7 +58,7 @@ def declare_plant_parameters(node):
     declare(node, 'autostart', True,
             'start the first episode once a controller and a road are connected',
             read_only=True)
-    declare(node, 'road_preview', 32,
+    declare(node, 'road_preview', 256,
             'road samples asked for ahead of the current step (asked again at half)', 1,
             LockstepEpisode.MAX_ROAD_AHEAD)
     declare(node, 'road_input', 'displacement',

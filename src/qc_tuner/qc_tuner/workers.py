@@ -178,6 +178,8 @@ class WorkerPool:
                                    f'{self.answer_timeout} s')
             elif now - worker.sent > RESEND_SEC:
                 worker.future.cancel()
+                self.log(f'worker {worker.namespace or "/"}: its controller did not answer the '
+                         f'gains request within {RESEND_SEC} s; asking again')
                 self._request_gains(worker, now)
         elif worker.phase == 'running':
             try:
