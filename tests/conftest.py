@@ -8,6 +8,7 @@ import os
 
 import pytest
 from support.environment import isolated_env
+from support.fuzz import CASES_RUN
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
@@ -76,3 +77,10 @@ def start_node(ros_env, tmp_path):
     yield start
     for node in started:
         node.stop()
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The bad-input fuzz tests' case counts, per executable (docs/reliability.md)."""
+    if CASES_RUN:
+        terminalreporter.write_line('bad-input fuzz cases run: ' + ', '.join(
+            f'{name} {count}' for name, count in sorted(CASES_RUN.items())))

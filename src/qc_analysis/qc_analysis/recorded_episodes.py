@@ -21,6 +21,7 @@ import numpy as np
 from qc_bag.bag_reader import open_bag
 from qc_common.cdr import decode_joint_state
 from qc_common.episode import EpisodeFinished, EpisodeStarted, parse_settings, parse_status
+from qc_common.topics import JOINT_STATE_TYPE_NAME, STATE_NAMES
 from qc_model.conventions import StateConvention, parse_convention
 from qc_model.vehicle import vehicle_from_parameters
 from qc_road.profiles import RoadProfile
@@ -124,7 +125,7 @@ def _namespaces(bag):
     found = []
     for name, info in bag.topics.items():
         head, _, tail = name.rpartition('/')
-        if tail == _STATE and info.type == 'sensor_msgs/msg/JointState':
+        if tail == _STATE and info.type == JOINT_STATE_TYPE_NAME:
             found.append(head or '/')
     return found
 
@@ -150,7 +151,7 @@ def _segments(messages):
 
 def _set_topics(bag, namespace):
     """The names of a set's topics that the bag holds with the expected types."""
-    wanted = {_STATE: 'sensor_msgs/msg/JointState', _FORCE: 'sensor_msgs/msg/JointState',
+    wanted = {_STATE: JOINT_STATE_TYPE_NAME, _FORCE: JOINT_STATE_TYPE_NAME,
               _STATUS: _STRING_TYPE, _SETTINGS: _STRING_TYPE}
     return [_topic(namespace, name) for name, type_name in wanted.items()
             if getattr(bag.topics.get(_topic(namespace, name)), 'type', None) == type_name]
@@ -166,13 +167,22 @@ def _strings(messages):
     return texts
 
 
-def _joint_states(messages):
+def _joint_states(messages, topic=None):
+    """(stamp_ns, DecodedJointState) of each message; with ``topic`` (a ``state`` topic) a
+    message whose names or array lengths are not the contract's raises ValueError naming
+    what it has."""
     decoded = []
     for data in messages:
         try:
             message = decode_joint_state(data)
         except ValueError:
             continue  # a torn or foreign message: not part of any episode
+        if topic is not None and (message.name != STATE_NAMES or len(message.position) != 3
+                                  or len(message.velocity) != 3):
+            raise ValueError(f'{topic} has a message with names {list(message.name)}, '
+                             f'{len(message.position)} positions and {len(message.velocity)} '
+                             f'velocities; a state has names {list(STATE_NAMES)} with 3 '
+                             'positions and 3 velocities')
         decoded.append((message.stamp_ns, message))
     return decoded
 
@@ -182,7 +192,7 @@ def _set_episodes(bag, namespace, by_topic):
     def messages(name):
         return by_topic.get(_topic(namespace, name), [])
 
-    state_segments = _segments(_joint_states(messages(_STATE)))
+    state_segments = _segments(_joint_states(messages(_STATE), _topic(namespace, _STATE)))
     force_segments = _segments(_joint_states(messages(_FORCE)))
     statuses = []
     for text in _strings(messages(_STATUS)):
@@ -237,3 +247,27 @@ def read_episodes(path) -> list:
         by_topic.setdefault(topic, []).append(data)
     return [episode for namespace in namespaces
             for episode in _set_episodes(bag, namespace, by_topic)]
+
+
+def recording_warnings(bags, episodes) -> list:
+    """What a reader of results from ``bags`` (paths) must know about ``episodes`` (read from
+    them): a bag cut short by a killed recorder (how many of its episodes are complete), and
+    episodes with non-finite samples. One sentence each."""
+    warnings = []
+    for path in bags:
+        bag = open_bag(path)
+        if not bag.truncated:
+            continue
+        own = [e for e in episodes if e.bag == bag.path]
+        complete = sum(e.finished is not None for e in own)
+        warnings.append(f'{path} is truncated (its recorder was stopped before closing it): '
+                        f'{complete} of its {len(own)} episodes are complete; the rest end at '
+                        'their last recorded state')
+    for e in episodes:
+        bad = int(np.count_nonzero(~np.isfinite(e.positions).all(axis=1)
+                                   | ~np.isfinite(e.velocities).all(axis=1)))
+        if bad:
+            warnings.append(f'{e.bag} {e.namespace} {e.name!r}: {bad} of its {len(e.time)} '
+                            'states hold non-finite values (NaN or infinity); its metrics are '
+                            'not meaningful')
+    return warnings

@@ -24,9 +24,10 @@ import sys
 import numpy as np
 import yaml
 
-from qc_analysis.recorded_episodes import describe_road, read_episodes
+from qc_analysis.recorded_episodes import describe_road, read_episodes, recording_warnings
 from qc_analysis.ride_metrics import peak_force
 from qc_analysis.run_analysis import SIGNALS, analyse
+from qc_common.startup import ArgumentParser, check_output, entry_point
 
 __all__ = ['RIDE_COLUMNS', 'Report', 'build_report', 'main', 'tuning_section']
 
@@ -50,12 +51,14 @@ _RIDE_SCALE = {'rms_suspension_travel': 1e3, 'dynamic_tire_load_share': 100.0}
 
 
 class Report:
-    """A written report: ``markdown`` (its text), ``paths`` (every file written), ``plots``."""
+    """A written report: ``markdown`` (its text), ``paths`` (every file written), ``plots``,
+    ``warnings`` (what the reader must know about the recordings, also at the report's top)."""
 
-    def __init__(self, markdown, paths, plots):
+    def __init__(self, markdown, paths, plots, warnings=()):
         self.markdown = markdown
         self.paths = paths
         self.plots = plots
+        self.warnings = list(warnings)
 
 
 def _figure(value, scale=1.0):
@@ -283,6 +286,7 @@ def build_report(bags, out_dir, plots=True) -> Report:
         If a bag cannot be read or none holds an episode with at least two states.
     """
     episodes = [e for bag in bags for e in read_episodes(bag)]
+    warnings = recording_warnings(bags, episodes)
     episodes = [e for e in episodes if e.time.size >= 2]
     if not episodes:
         raise ValueError(f'no episode with at least 2 states in {", ".join(bags)}')
@@ -306,11 +310,15 @@ def build_report(bags, out_dir, plots=True) -> Report:
     if tuning is not None:
         title, _, rest = markdown.partition('\n')
         markdown = f'{title}\n\n{tuning_section(tuning)}{rest}'
+    if warnings:
+        title, _, rest = markdown.partition('\n')
+        markdown = f'{title}\n\n' + ''.join(f'> **Warning:** {w}.\n>\n' for w in warnings) \
+            + rest
     md_path = os.path.join(out_dir, 'report.md')
     with open(md_path, 'w') as f:
         f.write(markdown)
     paths = [md_path] + _write_csvs(analyses, labels, out_dir) + plot_paths
-    return Report(markdown, paths, plot_paths)
+    return Report(markdown, paths, plot_paths, warnings)
 
 
 def default_output(bags) -> str:
@@ -324,9 +332,10 @@ def default_output(bags) -> str:
     return os.path.join('recordings', f'report_{stamp}')
 
 
+@entry_point(PROG)
 def main(argv=None):
     """Entry point of ``ros2 run qc_analysis report``; returns the exit status."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bags', nargs='+', metavar='BAG',
                         help='bag directories or .mcap files recorded from node sets')
@@ -334,13 +343,19 @@ def main(argv=None):
                         help='directory to write into (default: see above)')
     parser.add_argument('--no-plots', action='store_true', help='write tables only')
     parser.add_argument('--quiet', action='store_true', help='do not print the Markdown')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace the files of an existing output directory')
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     out_dir = args.output or default_output(args.bags)
+    check_output(out_dir, 'output directory', overwrite=args.overwrite, directory=True,
+                 how_to_overwrite='--overwrite')
     try:
         report = build_report(args.bags, out_dir, plots=not args.no_plots)
     except (ValueError, OSError) as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return 2
+    for warning in report.warnings:
+        print(f'{PROG}: warning: {warning}', file=sys.stderr)
     if not args.quiet:
         print(report.markdown)
     for path in report.paths:

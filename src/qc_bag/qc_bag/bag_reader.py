@@ -19,7 +19,8 @@ import time
 
 import yaml
 
-__all__ = ['Bag', 'TopicInfo', 'format_file_size', 'format_time_point', 'open_bag', 'summary']
+__all__ = ['Bag', 'TopicInfo', 'format_file_size', 'format_time_point', 'is_service_event_topic',
+           'open_bag', 'summary']
 
 
 @dataclass
@@ -62,6 +63,7 @@ class Bag:
     topics: dict = field(default_factory=dict)   # name -> TopicInfo, in bag order
     custom_data: dict = field(default_factory=dict)
     version: int = 0
+    truncated: bool = False           # a file ends in a torn record (its recorder was killed)
 
     @property
     def end_time_ns(self):
@@ -167,9 +169,10 @@ def _from_metadata(path, meta_path):
 
 def _from_mcap_files(path, files):
     """Describe .mcap files from their summaries (or by reading them through)."""
-    topics, start, end, count, distro = {}, None, None, 0, ''
+    topics, start, end, count, distro, truncated = {}, None, None, 0, '', False
     for file_path in files:
         desc = _describe_mcap(file_path)
+        truncated = truncated or desc['truncated']
         for name, (type_name, encoding, qos, type_hash, n) in desc['topics'].items():
             topic = topics.get(name)
             if topic is None:
@@ -186,7 +189,7 @@ def _from_mcap_files(path, files):
     return Bag(path=path, files=list(files), relative_file_paths=rel, storage_identifier='mcap',
                ros_distro=distro, starting_time_ns=start or 0,
                duration_ns=(end - start) if start is not None else 0, message_count=count,
-               topics=topics)
+               topics=topics, truncated=truncated)
 
 
 def _distro_from_metadata_record(data):
@@ -231,7 +234,7 @@ def _describe_mcap(file_path):
                     pass
                 return {'topics': topics, 'count': stats.message_count,
                         'start': stats.message_start_time, 'end': stats.message_end_time,
-                        'distro': distro}
+                        'distro': distro, 'truncated': False}
     except OSError as exc:
         raise _error(file_path, f'cannot read ({exc.strerror})') from None
     except (McapError, EOFError, ValueError, KeyError) as exc:
@@ -253,7 +256,7 @@ def _describe_mcap(file_path):
         start = t if start is None else min(start, t)
         end = t if end is None else max(end, t)
     return {'topics': {k: tuple(v) for k, v in topics.items()}, 'count': count,
-            'start': start or 0, 'end': end or 0, 'distro': ''}
+            'start': start or 0, 'end': end or 0, 'distro': '', 'truncated': True}
 
 
 def _is_torn(exc):
@@ -371,12 +374,24 @@ def format_time_point(ns):
     return f"{date} {time.strftime('%H:%M:%S', local)}.{ms:03d} ({sec}.{ms:03d})"
 
 
-def summary(bag):
-    """The text ``ros2 bag info BAG`` prints (rosbag2 Jazzy layout), without trailing newline.
+SERVICE_EVENT_SUFFIX = '/_service_event'
 
-    Topics are listed sorted by name (rosbag2's default ``--sort name``).
-    """
+
+def is_service_event_topic(name: str, type_name: str) -> bool:
+    """A recorded service's event topic (``/SERVICE/_service_event`` of ``pkg/srv/Name_Event``),
+    as rosbag2 tells them apart from topics."""
+    return (len(name) > len(SERVICE_EVENT_SUFFIX) and name.endswith(SERVICE_EVENT_SUFFIX)
+            and '/srv/' in type_name and type_name.endswith('_Event')
+            and len(type_name) > len('_Event'))
+
+
+def summary(bag):
+    """The text ``ros2 bag info BAG`` prints (rosbag2 Jazzy, 0.26): topics in the bag's order,
+    recorded services (their event topics) counted and listed apart, and their events left
+    out of ``Messages``."""
     pad = ' ' * INDENT
+    topics = [t for t in bag.topics.values() if not is_service_event_topic(t.name, t.type)]
+    services = [t for t in bag.topics.values() if is_service_event_topic(t.name, t.type)]
     lines = ['']
     files = bag.relative_file_paths or ['']
     lines.append('Files:             ' + files[0])
@@ -387,14 +402,17 @@ def summary(bag):
     lines.append('Duration:          ' + format_duration(bag.duration_ns) + 's')
     lines.append('Start:             ' + format_time_point(bag.starting_time_ns))
     lines.append('End:               ' + format_time_point(bag.end_time_ns))
-    lines.append('Messages:          ' + str(bag.message_count))
-    topics = sorted(bag.topics.values(), key=lambda t: t.name)
+    lines.append('Messages:          '
+                 + str(bag.message_count - sum(t.message_count for t in services)))
     topic_lines = [f'Topic: {t.name} | Type: {t.type} | Count: {t.message_count} | '
                    f'Serialization Format: {t.serialization_format}' for t in topics]
     lines.append('Topic information: ' + (topic_lines[0] if topic_lines else ''))
     lines.extend(pad + line for line in topic_lines[1:])
-    lines.append('')  # rosbag2 ends the metadata block with an empty line
-    # Recorded service events (hidden topics) are not told apart: listed as topics above.
-    lines.append('Service:           0')
-    lines.append('Service information: ')
-    return '\n'.join(lines)
+    lines.append(f'Service:           {len(services)}')
+    service_lines = [f'Service: {t.name[:-len(SERVICE_EVENT_SUFFIX)]} | Type: '
+                     f'{t.type[:-len("_Event")]} | Event Count: {t.message_count} | '
+                     f'Serialization Format: {t.serialization_format}' for t in services]
+    lines.append('Service information: ' + (service_lines[0] if service_lines else ''))
+    lines.extend(' ' * (INDENT + 2) + line for line in service_lines[1:])
+    # rosbag2 ends a service line with a newline, and nothing after an empty list
+    return '\n'.join(lines) + ('\n' if service_lines else '')

@@ -22,6 +22,7 @@ import sys
 import time
 
 from qc_bag.bag_cli import ArgumentParser, init_ros, message_class, shutdown_ros
+from qc_common.startup import entry_point, finite_option, int_option, ros_arguments
 
 __all__ = ['RECORDER_READY', 'main']
 
@@ -47,13 +48,15 @@ def build_parser(prog=PROG):
                         help="Storage identifier (only 'mcap').")
     parser.add_argument('--use-sim-time', action='store_true',
                         help='Use simulation time (/clock) for message timestamps.')
-    parser.add_argument('--polling-interval', type=int, default=100, metavar='MS',
+    parser.add_argument('--polling-interval', type=int_option('--polling-interval', 1, 3_600_000),
+                        default=100, metavar='MS',
                         help='Time in ms between checks for new topics (default 100).')
     parser.add_argument('--custom-data', nargs='*', default=[], metavar='KEY=VALUE',
                         help='Store KEY=VALUE pairs in metadata.yaml custom_data.')
     parser.add_argument('--compression', default='zstd', choices=['zstd', 'lz4', 'none'],
                         help='MCAP chunk compression (default zstd).')
-    parser.add_argument('--flush-period', type=float, default=0.5, metavar='SEC',
+    parser.add_argument('--flush-period', default=0.5, metavar='SEC',
+                        type=finite_option('--flush-period', 0.0, 3600.0, low_open=True),
                         help='End the MCAP chunk at least this often (default 0.5 s).')
     parser.add_argument('--qos-profile-overrides-path', default=None, metavar='FILE',
                         help='YAML of the QoS to ask for per topic, as rosbag2 takes it '
@@ -245,22 +248,17 @@ def _parse_custom(pairs):
     return custom
 
 
+@entry_point(PROG)
 def main(argv=None):
     """Entry point of ``ros2 run qc_bag record``; returns the exit status."""
-    from rclpy.utilities import remove_ros_args
-
     full_argv = sys.argv if argv is None else [PROG] + list(argv)
-    args_only = remove_ros_args(full_argv)[1:]
+    args_only = ros_arguments(full_argv)[1:]
     parser = build_parser()
     args = parser.parse_args(args_only)
     if not args.topics and not args.all:
         parser.error('no topics given: name topics to record or use -a/--all')
     if args.topics and args.all:
         parser.error('give either topics or -a/--all, not both')
-    if args.polling_interval <= 0:
-        parser.error(f'--polling-interval must be positive, got {args.polling_interval}')
-    if not args.flush_period > 0:
-        parser.error(f'--flush-period must be positive, got {args.flush_period}')
     try:
         custom = _parse_custom(args.custom_data)
         overrides = (load_qos_overrides(args.qos_profile_overrides_path)
@@ -280,9 +278,7 @@ def _run(args, custom, qos_overrides, full_argv):
     from qc_common.rclpy_private import RCLError
     from qc_common.spin import make_hot_group, spinner_for
 
-    stop = init_ros(PROG, full_argv)
-    if stop is None:
-        return 2
+    stop = init_ros(full_argv)
     node = spinner = writer = None
     try:
         overrides = [Parameter('use_sim_time', value=True)] if args.use_sim_time else []

@@ -15,12 +15,12 @@ argument or bag exits 2 with one line on stderr. Remapping works as for any node
 (``--ros-args -r /state:=/car1/state``).
 """
 
-import argparse
 import itertools
 import sys
 import time
 
 from qc_bag.bag_cli import ArgumentParser, init_ros, message_class, shutdown_ros
+from qc_common.startup import entry_point, finite_option, ros_arguments
 
 __all__ = ['main']
 
@@ -30,21 +30,10 @@ DEFAULT_CLOCK_HZ = 40.0
 SLEEP_CHUNK = 0.05  # longest sleep, so a signal is acted on promptly [s]
 
 
-def _nonnegative(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected a number, got {text!r}') from None
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f'must be >= 0, got {text!r}')
-    return value
-
-
-def _positive(text):
-    value = _nonnegative(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError(f'must be > 0, got {text!r}')
-    return value
+MAX_RATE = 1e6
+"""Largest playback rate (and /clock frequency) accepted."""
+MAX_WAIT_SEC = 1e6
+"""Largest offset, delay or wait accepted [s] (about 11 days; a bag's times are nanoseconds)."""
 
 
 def build_parser(prog=PROG):
@@ -52,21 +41,26 @@ def build_parser(prog=PROG):
     parser.add_argument('bag_path', help='Bag directory or .mcap file to open')
     parser.add_argument('-s', '--storage', default='mcap', choices=['mcap'],
                         help="Storage identifier (only 'mcap').")
-    parser.add_argument('-r', '--rate', type=_positive, default=1.0,
+    parser.add_argument('-r', '--rate', default=1.0,
+                        type=finite_option('--rate', 0.0, MAX_RATE, low_open=True),
                         help='Rate at which to play back messages (default 1.0).')
     parser.add_argument('-l', '--loop', action='store_true',
                         help='Enable loop playback when playing a bag file.')
     parser.add_argument('--topics', nargs='+', default=None, metavar='TOPIC',
                         help='Topics to replay (default: all recorded topics).')
-    parser.add_argument('--clock', type=_positive, nargs='?', const=DEFAULT_CLOCK_HZ,
+    parser.add_argument('--clock', type=finite_option('--clock', 0.0, MAX_RATE, low_open=True),
+                        nargs='?', const=DEFAULT_CLOCK_HZ,
                         default=0.0, metavar='HZ',
                         help='Publish /clock at HZ (default when given: 40) from the bag time.')
-    parser.add_argument('--start-offset', type=_nonnegative, default=0.0, metavar='SEC',
+    parser.add_argument('--start-offset', type=finite_option('--start-offset', 0.0, MAX_WAIT_SEC),
+                        default=0.0, metavar='SEC',
                         help='Start the playback this many seconds into the bag.')
-    parser.add_argument('-d', '--delay', type=_nonnegative, default=0.0, metavar='SEC',
+    parser.add_argument('-d', '--delay', type=finite_option('--delay', 0.0, MAX_WAIT_SEC),
+                        default=0.0, metavar='SEC',
                         help='Sleep SEC seconds before playing.')
-    parser.add_argument('--wait-for-subscribers', type=_nonnegative, default=0.0,
-                        metavar='SEC',
+    parser.add_argument('--wait-for-subscribers',
+                        type=finite_option('--wait-for-subscribers', 0.0, MAX_WAIT_SEC),
+                        default=0.0, metavar='SEC',
                         help='Before playing, wait up to SEC for every topic to have a '
                              'subscriber.')
     parser.add_argument('--wait-for-all-acked', type=int, default=2000, metavar='MS',
@@ -101,14 +95,13 @@ def _publisher_qos(topic):
                                   else DurabilityPolicy.VOLATILE))
 
 
+@entry_point(PROG)
 def main(argv=None):
     """Entry point of ``ros2 run qc_bag replay``; returns the exit status."""
-    from rclpy.utilities import remove_ros_args
-
     from qc_bag.bag_reader import open_bag
 
     full_argv = sys.argv if argv is None else [PROG] + list(argv)
-    args = build_parser().parse_args(remove_ros_args(full_argv)[1:])
+    args = build_parser().parse_args(ros_arguments(full_argv)[1:])
     try:
         bag = open_bag(args.bag_path)
     except ValueError as exc:
@@ -226,9 +219,7 @@ def _run(args, bag, topics, full_argv):
     import rclpy
 
 
-    stop = init_ros(PROG, full_argv)
-    if stop is None:
-        return 2
+    stop = init_ros(full_argv)
     node = None
     try:
         node = rclpy.create_node('rosbag2_player')

@@ -4,7 +4,7 @@ import datetime
 import os
 import tempfile
 
-__all__ = ['RunSetupError', 'config_dir', 'prepare_run']
+__all__ = ['RunSetupError', 'config_dir', 'prepare_run', 'release_run']
 
 
 def config_dir() -> str:
@@ -26,17 +26,43 @@ def prepare_run(prog: str, recordings: str, run_name=None, log_dir=None):
     Returns ``(recording path, log dir)``: ``<recordings>/<run name>`` (default
     ``<prog>_YYYY_MM_DD-HH_MM_SS``), which must not exist yet, and ``log_dir`` or a new temporary
     directory (``ROS_LOG_DIR`` goes inside it unless set).
+
+    The recording path is made at once, empty, so that a second run given the same name fails
+    now rather than after its tuning; the job empties it again (``release_run``) just before
+    its recorder creates the bag there, or when it ends without one.
     """
     from qc_common.node_main import check_environment
+    from qc_common.startup import BadInput, check_output
 
     error = check_environment()
     if error:
         raise RunSetupError(error)
+    if run_name is not None and (not run_name or '/' in run_name or run_name in ('.', '..')):
+        raise RunSetupError(f'--run-name {run_name!r} must be a plain directory name')
     run_name = run_name or datetime.datetime.now().strftime(f'{prog}_%Y_%m_%d-%H_%M_%S')
     path = os.path.join(recordings, run_name)
-    if os.path.exists(path):
+    if os.path.lexists(path):
         raise RunSetupError(f'{path} exists already; choose another --run-name')
+    try:
+        check_output(path, 'the recording', directory=True)
+        os.makedirs(path)
+    except BadInput as exc:
+        raise RunSetupError(str(exc)) from None
+    except FileExistsError:
+        raise RunSetupError(f'{path} exists already (another run took that name just now); '
+                            'choose another --run-name') from None
+    except OSError as exc:
+        raise RunSetupError(f'cannot create the recording {path}: {exc.strerror}') from None
     log_dir = log_dir or tempfile.mkdtemp(prefix=f'qc_{prog}_')
     os.makedirs(log_dir, exist_ok=True)
     os.environ.setdefault('ROS_LOG_DIR', os.path.join(log_dir, 'ros'))
     return path, log_dir
+
+
+def release_run(path: str) -> None:
+    """Remove the recording path ``prepare_run`` made if it is still empty (the recorder is
+    about to create the bag there, or the job ends without one)."""
+    try:
+        os.rmdir(path)
+    except OSError:
+        pass  # not empty (the bag is there) or already gone

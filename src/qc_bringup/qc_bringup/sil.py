@@ -25,10 +25,11 @@ import time
 
 from qc_analysis.report import build_report
 from qc_bag.record import RECORDER_READY
-from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run
+from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run, release_run
 from qc_bringup.scenarios import CONTROLLERS, ROADS, TUNED, tuned_controller
 from qc_client.processes import SetProcesses, start_node
 from qc_common import topics
+from qc_common.startup import ArgumentParser, BadInput, entry_point, finite_option, int_option
 from qc_model.ranges import DT_RANGE
 
 __all__ = ['main']
@@ -53,7 +54,7 @@ FORCE_LIMITED = ('short',)
 
 
 def _parse_args(argv):
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='ros2 run qc_bringup sil', description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--roads', default=','.join(ROADS),
@@ -66,16 +67,22 @@ def _parse_args(argv):
                              "12 x 15, default), paper (the paper's box and 20 x 50), ride "
                              '(ISO 2631-1 comfort on pothole, bump and ISO 8608 class C within '
                              '0.15 m of travel, with a Pareto front) or none')
-    parser.add_argument('--tune-population', type=int, default=None,
+    parser.add_argument('--tune-population', type=int_option('--tune-population', 1, 100000),
+                        default=None,
                         help="particles (default: the --tune choice's)")
-    parser.add_argument('--tune-iterations', type=int, default=None,
+    parser.add_argument('--tune-iterations', type=int_option('--tune-iterations', 1, 100000),
+                        default=None,
                         help="iterations (default: the --tune choice's)")
-    parser.add_argument('--tune-seed', type=int, default=1, help='seed of the tuning')
-    parser.add_argument('--duration', type=float, default=5.0, help='episode length [s]')
-    parser.add_argument('--dt', type=float, default=0.001, help='sample time [s]')
+    parser.add_argument('--tune-seed', type=int_option('--tune-seed', 0, 2 ** 31 - 1), default=1,
+                        help='seed of the tuning')
+    parser.add_argument('--duration', type=finite_option('--duration', 0.0, 1e6, low_open=True),
+                        default=5.0, help='episode length [s]')
+    parser.add_argument('--dt', type=finite_option('--dt', *DT_RANGE), default=0.001,
+                        help='sample time [s]')
     parser.add_argument('--namespace', default='/sil', help='namespace of the node set')
     parser.add_argument('--log-dir', default=None, help="where the nodes' output goes")
-    parser.add_argument('--connect-timeout', type=float, default=30.0,
+    parser.add_argument('--connect-timeout', default=30.0,
+                        type=finite_option('--connect-timeout', 0.0, 3600.0, low_open=True),
                         help='how long to wait for the nodes to connect [s]')
     parser.add_argument('--run-name', default=None,
                         help='name of the recording (default sil_YYYY_MM_DD-HH_MM_SS)')
@@ -89,10 +96,6 @@ def _parse_args(argv):
         args.controllers = ','.join([*CONTROLLERS] + ([TUNED] if args.tune != 'none' else []))
     if args.tune == 'none' and TUNED in args.controllers.split(','):
         parser.error(f'--controllers {TUNED} needs a tuning step: drop --tune none')
-    for option in ('--tune-population', '--tune-iterations'):
-        value = getattr(args, option[2:].replace('-', '_'))
-        if value is not None and value < 1:
-            parser.error(f'{option} {value} must be >= 1')
     for option, chosen, allowed in (('--roads', args.roads, ROADS),
                                     ('--controllers', args.controllers, [*CONTROLLERS, TUNED])):
         unknown = [name for name in chosen.split(',') if name not in allowed]
@@ -205,6 +208,7 @@ def _lqr_peak_force() -> float:
                for name in LQR_BASELINES)
 
 
+@entry_point('sil')
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parse_args(argv)
@@ -212,8 +216,7 @@ def main(argv=None):
     try:
         bag, log_dir = prepare_run('sil', args.recordings, args.run_name, args.log_dir)
     except RunSetupError as exc:
-        print(f'sil: {exc}', file=sys.stderr)
-        return 2
+        raise BadInput(str(exc)) from None
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -241,11 +244,11 @@ def main(argv=None):
         tuning = None
         if TUNED in args.controllers.split(','):  # first: the bag holds the comparison runs
             tuning, controllers[TUNED] = _tune(args, spinner, log_dir)
+        release_run(bag)
         recorder = _start_recorder(args, bag, log_dir, command_line)
         # spinning meanwhile: the recorder must see the settings publisher matched
         if not recorder.wait_for_output(RECORDER_READY, args.connect_timeout, spinner.spin_some):
-            print(f'sil: the recorder did not match every topic within {args.connect_timeout} '
-                  f's; its output is in {recorder.log_path}', file=sys.stderr)
+            print(f'sil: {_recorder_failure(recorder, args.connect_timeout)}', file=sys.stderr)
             return 1
         print(f'quarter-car SIL: road, plant, controller in {args.namespace} over DDS; '
               f'dt {args.dt} s, {args.duration} s episodes; recording to {bag}; node logs in '
@@ -293,6 +296,19 @@ def main(argv=None):
         if recorder is not None:
             recorder.stop()
         nodes.stop()
+        release_run(bag)
+
+
+def _recorder_failure(recorder, timeout) -> str:
+    """Why the recorder did not get ready: its own error line if it exited, else a timeout."""
+    if recorder.process.poll() is not None:
+        errors = [line for line in recorder.log().splitlines() if ': error: ' in line]
+        if errors:
+            return f'the recorder failed: {errors[-1].strip()}'
+        return (f'the recorder exited with status {recorder.process.returncode}; its output is '
+                f'in {recorder.log_path}')
+    return (f'the recorder did not match every topic within {timeout} s; its output is in '
+            f'{recorder.log_path}')
 
 
 if __name__ == '__main__':

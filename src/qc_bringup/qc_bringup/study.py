@@ -30,6 +30,7 @@ from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run
 from qc_bringup.scenarios import ROADS
 from qc_client.processes import SetProcesses, start_node
 from qc_common import topics
+from qc_common.startup import ArgumentParser, BadInput, check_output, entry_point, finite_option
 
 # a node set per part: a bag of one part holds none of the other's transient-local history
 NAMESPACES = {'paper': '/study_paper', 'physical': '/study_car'}
@@ -40,8 +41,8 @@ _NO_DESIGN = {'lqr_q_diag': [0.0] * 4, 'lqr_r': 0.0}
 
 
 def _parse_args(argv):
-    parser = argparse.ArgumentParser(prog='ros2 run qc_bringup study', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser(prog='ros2 run qc_bringup study', description=__doc__,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--reduced', action='store_true',
                         help='shorter episodes, fewer runs, a small tuning (for CI)')
     parser.add_argument('--output', default='docs/paper_study.md',
@@ -50,8 +51,14 @@ def _parse_args(argv):
     parser.add_argument('--recordings', default='recordings', help='where the bags go')
     parser.add_argument('--run-name', default=None,
                         help='name of the recording (default study_YYYY_MM_DD-HH_MM_SS)')
-    parser.add_argument('--connect-timeout', type=float, default=30.0)
-    return parser.parse_args(argv)
+    parser.add_argument('--connect-timeout', default=30.0,
+                        type=finite_option('--connect-timeout', 0.0, 3600.0, low_open=True))
+    args = parser.parse_args(argv)
+    try:  # the document is the study's own, remade each run: only its kind and place are checked
+        check_output(args.output, '--output', overwrite=True)
+    except BadInput as exc:
+        parser.error(str(exc))
+    return args
 
 
 class _Runner:
@@ -130,15 +137,14 @@ def tune_offline(reduced):
     return result
 
 
+@entry_point('study')
 def main(argv=None):
     args = _parse_args(sys.argv[1:] if argv is None else argv)
     try:
         root, log_dir = prepare_run('study', args.recordings, args.run_name)
     except RunSetupError as exc:
-        print(f'study: {exc}', file=sys.stderr)
-        return 2
-    os.makedirs(root)
-    started = time.monotonic()
+        raise BadInput(str(exc)) from None
+    started = time.monotonic()  # root: made, empty, by prepare_run
     study = ps.as_published()
     tuning = tune_offline(args.reduced)
     print(f'PSO (offline backend, {len(tuning["history"])} iterations): ITSE '

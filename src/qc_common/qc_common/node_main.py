@@ -1,16 +1,17 @@
 """The ``main()`` every node executable shares: safe environment, init, spin, clean shutdown."""
 
 import os
+import signal
 import sys
 
 import rclpy
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
-from qc_common.rclpy_private import RCLError
 from qc_common.spin import make_hot_group, spinner_for
+from qc_common.startup import BadInput, entry_point, init_rclpy
 
-__all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'fastdds_profile', 'run_node']
+__all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'fastdds_profile',
+           'ignore_further_interrupts', 'program_name', 'run_node']
 
 _MAX_DOMAIN_ID = 232  # the largest domain id Fast DDS's port mapping allows
 
@@ -42,6 +43,18 @@ def check_environment(environ=os.environ) -> str:
     return ''
 
 
+def program_name() -> str:
+    """The running executable's name, as errors name it (``plant``, ``tuner``...)."""
+    return os.path.basename(sys.argv[0]) or 'node'
+
+
+def ignore_further_interrupts() -> None:
+    """From now on a SIGINT is ignored: once shutdown has begun, a second Ctrl-C (``ros2
+    launch`` sends its own after the terminal's) must not break the clean-up with a
+    KeyboardInterrupt traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
     """Construct ``node_class(hot_group)`` and spin it (``spinner_for``) until shutdown.
 
@@ -51,34 +64,33 @@ def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
     ``poll_sec`` is how long the spinner polls before blocking (see LockstepSpinner): nodes on
     the lock-step loop's critical path (plant, controller) poll.
 
-    A bad parameter override (out of range, wrong type, refused by the node's checks) exits with
-    status 2 and one line on stderr, not a traceback.
+    Bad ROS arguments or parameter files, and a bad parameter override (out of range, wrong
+    type, refused by the node's checks), exit with status 2 and one line on stderr, not a
+    traceback (``qc_common.startup``).
     """
+    return entry_point(program_name())(_run_node)(node_class, args, poll_sec)
+
+
+def _run_node(node_class, args, poll_sec):
     error = check_environment()
     if error:
-        print(error, file=sys.stderr)
-        return 2
-    try:
-        rclpy.init(args=args)
-    except RCLError as exc:  # e.g. malformed --ros-args or a missing --params-file
-        print(f'{sys.argv[0].rsplit("/", 1)[-1]}: bad arguments: {exc}'.splitlines()[0],
-              file=sys.stderr)
-        return 2
+        raise BadInput(error)
+    init_rclpy(args)
     node = None
     spinner = None
     try:
         hot_group = make_hot_group()
         try:
             node = node_class(hot_group)
-        except (ValueError, ParameterException) as exc:
-            print(f'{sys.argv[0].rsplit("/", 1)[-1]}: bad parameter: {exc}', file=sys.stderr)
-            return 2
+        except ValueError as exc:
+            raise BadInput(f'bad parameter: {exc}') from None
         alarm = node if callable(getattr(node, 'next_alarm', None)) else None
         spinner = spinner_for(node, hot_group, poll_sec, alarm)
         spinner.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        ignore_further_interrupts()
         if spinner is not None:
             spinner.shutdown()
         if node is not None:

@@ -7,6 +7,7 @@ from sensor_msgs.msg import JointState
 from qc_common.cdr import JointStateLayout
 
 JOINT_STATE_TYPE = JointState
+JOINT_STATE_TYPE_NAME = 'sensor_msgs/msg/JointState'
 CLOCK_TYPE = Clock
 
 ROAD_PROFILE = 'road_profile'

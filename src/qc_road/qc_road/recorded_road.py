@@ -60,16 +60,25 @@ def _from_bag(path):
     # qc_bag reads every bag of the tree: bag directories, bare and truncated .mcap files.
     from qc_bag.bag_reader import open_bag
     from qc_common.cdr import decode_joint_state
+    from qc_common.topics import JOINT_STATE_TYPE_NAME, ROAD_NAMES
 
     try:
         bag = open_bag(path)
         topic = next((name for name in bag.topics if name.rpartition('/')[2] == 'road_profile'),
                      None)
         if topic is None:
-            raise ValueError(f'file = {path!r} has no road_profile topic')
+            raise ValueError(f'file = {path!r} has no road_profile topic; its topics: '
+                             + (', '.join(bag.topics) or 'none'))
+        if bag.topics[topic].type != JOINT_STATE_TYPE_NAME:
+            raise ValueError(f'file = {path!r}: {topic} is of type {bag.topics[topic].type}; '
+                             f'a road is {JOINT_STATE_TYPE_NAME}')
         times, heights = [], []
         for _, _, _, data in bag.messages(topics=[topic]):
             decoded = decode_joint_state(data)
+            if decoded.name != ROAD_NAMES or len(decoded.position) != 1:
+                raise ValueError(f'file = {path!r}: {topic} has a message with names '
+                                 f'{list(decoded.name)} and {len(decoded.position)} positions; '
+                                 f'a road sample has names {list(ROAD_NAMES)} and 1 position')
             if times and decoded.stamp_ns <= times[-1]:
                 if decoded.stamp_ns == 0:  # the next episode starts
                     break

@@ -20,16 +20,16 @@ import time
 
 import numpy as np
 import rclpy
-from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from qc_analysis.itse import ITSE_SIGNALS
 from qc_common import topics
-from qc_common.node_main import check_environment
+from qc_common.node_main import check_environment, ignore_further_interrupts
 from qc_common.params import declare, parameter_values
 from qc_common.spin import make_hot_group, spinner_for
+from qc_common.startup import BadInput, check_output, entry_point, init_rclpy
 from qc_model.conventions import CONVENTIONS
 from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, DT_RANGE, TUNING_DURATION_RANGE
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
@@ -114,6 +114,7 @@ class TunerNode(Node):
         d('checkpoint', '', 'checkpoint file, written after every iteration; empty: '
           '<output>.checkpoint.json')
         d('resume', False, 'continue the run saved in checkpoint')
+        d('overwrite', False, 'replace an existing output and its checkpoint (else refused)')
         d('record_best', True, 're-run the best gains on a worker and record it')
         d('best_episode_bag', '', 'bag of the best episode; empty: <output without .yaml>_best')
 
@@ -150,6 +151,10 @@ class TunerNode(Node):
         if v['backend'] not in BACKENDS:
             raise ValueError(f"backend = {v['backend']!r} is not allowed; allowed: "
                              + ', '.join(map(repr, BACKENDS)))
+        workers = list(v['workers'] or ())
+        if v['backend'] == 'middleware' and (not workers or len(set(workers)) != len(workers)):
+            raise ValueError(f'workers = {workers} must name one or more node set namespaces, '
+                             'each once')
         output = v['output']
         if not output:
             raise ValueError("output = '' must name the result file")
@@ -159,7 +164,8 @@ class TunerNode(Node):
             'connect_timeout': v['connect_timeout'], 'answer_timeout': v['answer_timeout'],
             'episode_timeout': v['episode_timeout'], 'output': output,
             'checkpoint': v['checkpoint'] or f'{output}.checkpoint.json',
-            'resume': v['resume'], 'record_best': v['record_best'],
+            'resume': v['resume'], 'overwrite': v['overwrite'],
+            'record_best': v['record_best'],
             'pareto_points': v['pareto_points'], 'pareto_plot': f'{stem}_pareto.png',
             'best_episode_bag': v['best_episode_bag'] or f'{stem}_best'}
         return settings, options
@@ -169,49 +175,70 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt()
 
 
+@entry_point('tuner')
 def main(args=None):
     error = check_environment()
     if error:
-        print(f'tuner: {error}', file=sys.stderr)
-        return 2
+        raise BadInput(error)
     signal.signal(signal.SIGTERM, _interrupt)  # leave the checkpoint, stop the recorder
-    rclpy.init(args=args)
+    init_rclpy(args)
     node = spinner = None
+    options = {}
     try:
         try:
             node = TunerNode()
             settings, options = node.settings()
-        except (ValueError, TypeError, ParameterException) as exc:
-            print(f'tuner: bad parameter: {exc}'.splitlines()[0], file=sys.stderr)
-            return 2
+        except (ValueError, TypeError) as exc:
+            raise BadInput(f'bad parameter: {exc}') from None
+        check_outputs(options)
         spinner = spinner_for(node, make_hot_group())
         return _tune(node, spinner, settings, options)
     except TunerError as exc:
         print(f'tuner: {exc}', file=sys.stderr)
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
-        return 130
+        return _interrupted(options)
     finally:
+        ignore_further_interrupts()
         for release in (spinner and spinner.shutdown, node and node.destroy_node):
             if release:
                 release()
         rclpy.try_shutdown()
 
 
+def check_outputs(options) -> None:
+    """Refuse, before any work, every file the tuning would write that cannot be written or
+    that holds what a user made earlier (BadInput naming it): ``output`` and its checkpoint
+    unless ``resume`` or ``overwrite``, the best episode's bag in any case."""
+    keep = options['resume'] or options['overwrite']
+    check_output(options['output'], 'output', overwrite=keep,
+                 how_to_overwrite='overwrite:=true (resume:=true continues its checkpoint)')
+    checkpoint = options['checkpoint']
+    if os.path.exists(checkpoint) and not keep and not os.path.isdir(checkpoint):
+        raise BadInput(f'checkpoint {checkpoint!r} of an earlier tuning exists: continue it '
+                       'with resume:=true, or start afresh with overwrite:=true')
+    check_output(checkpoint, 'checkpoint', overwrite=True)
+    if options['record_best']:
+        check_output(options['best_episode_bag'], 'best_episode_bag', directory=True)
+
+
+def _interrupted(options) -> int:
+    """Exit status of a tuning stopped by SIGINT or SIGTERM: 0 once it has saved a checkpoint
+    (it says how to go on), 130 before."""
+    checkpoint = options.get('checkpoint')
+    if checkpoint and os.path.isfile(checkpoint):
+        print(f'tuner: interrupted; the tuning so far is saved in {checkpoint}: continue it '
+              f"with -p output:={options['output']} -p resume:=true", file=sys.stderr)
+        return 0
+    print('tuner: interrupted before the first checkpoint', file=sys.stderr)
+    return 130
+
+
 def _tune(node, spinner, settings, options) -> int:
     log = node.get_logger().info
     started = time.monotonic()
-    for path in (options['output'], options['checkpoint']):  # fail now, not after the tuning
-        try:
-            os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-            with open(f'{path}.tmp', 'w', encoding='utf-8'):
-                pass
-            os.remove(f'{path}.tmp')
-        except OSError as exc:
-            raise TunerError(f'cannot write {path!r}: {exc}') from None
-    if options['record_best'] and os.path.exists(options['best_episode_bag']):
-        raise TunerError(f"best_episode_bag {options['best_episode_bag']!r} exists already; "
-                         'choose another (or record_best:=false)')
+    for path in (options['output'], options['checkpoint']):  # checked: they can be made
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     specs = settings.road_specs()
     objective = settings.objective
     # the ride objective's normaliser, the same number for both backends (offline is exact)

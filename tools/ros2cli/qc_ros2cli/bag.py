@@ -51,7 +51,7 @@ def _add_forwarding_verb(verbs, name, summary_text, executable, what):
 def info_verb(args):
     """Print the bag's summary as ``ros2 bag info`` does."""
     try:
-        from qc_bag.bag_reader import open_bag, summary
+        from qc_bag.bag_reader import is_service_event_topic, open_bag, summary
     except ImportError as e:
         raise CliError(f'cannot read bags: {e} (source install/setup.bash first)') from None
     try:
@@ -59,8 +59,9 @@ def info_verb(args):
     except ValueError as e:
         raise CliError(str(e)) from None
     if args.topic_name:
-        for name in bag.topics:
-            print(name)
+        for name, topic in bag.topics.items():
+            if not is_service_event_topic(name, topic.type):
+                print(name)
     else:
         print(summary(bag))
     return 0

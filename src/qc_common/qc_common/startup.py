@@ -1,0 +1,180 @@
+"""The one start-up path of every executable: bad input ends in one line and exit code 2.
+
+Every ``main`` of the workspace (the nodes, the tuner, record, replay, report, sil, study) is
+wrapped in ``entry_point``; what the user got wrong is raised as ``BadInput`` (or is one of the
+rclpy and argparse errors below) and is printed as ``PROGRAM: error: WHAT`` on stderr, with exit
+code 2 and never a traceback:
+
+- malformed ``--ros-args`` and unreadable ``--params-file`` (``init_rclpy``, ``ros_arguments``);
+- a parameter override of the wrong type or out of range (rclpy's ``ParameterException``);
+- a bad command-line option (``ArgumentParser``: one line, not the usage block);
+- a file the program would write that exists, is a directory, or cannot be created
+  (``check_output``), checked before any work starts.
+"""
+
+import argparse
+import functools
+import os
+import re
+import sys
+import tempfile
+
+__all__ = ['ArgumentParser', 'BadInput', 'check_output', 'entry_point', 'finite_option',
+           'init_rclpy', 'int_option', 'ros_arguments']
+
+EXIT_BAD_INPUT = 2
+
+
+class BadInput(Exception):
+    """Input the user gave cannot be used; the message names the value and what is allowed."""
+
+
+def _one_line(text) -> str:
+    """The first line of an error, without the rcl source location (``, at /path/file.c:12``)
+    and rcl's filler (``Error: error not set``)."""
+    line = str(text).strip().splitlines()[0] if str(text).strip() else 'unknown error'
+    line = re.sub(r',? at /\S+:\d+', '', line)
+    line = line.replace(' Error: error not set', '').strip()
+    return line.rstrip('.,') if line.endswith(('.', ',')) else line
+
+
+def entry_point(program: str):
+    """Decorate ``main(argv=None) -> int``: bad input (``BadInput``, rclpy's parameter and
+    argument errors) exits 2 with one line naming it, never a traceback."""
+    def decorate(main):
+        @functools.wraps(main)
+        def wrapped(*args, **kwargs):
+            from rclpy.exceptions import ParameterException
+
+            from qc_common.rclpy_private import RCLError
+
+            try:
+                return main(*args, **kwargs)
+            except BadInput as exc:
+                reason = _one_line(exc)
+            except ParameterException as exc:
+                reason = f'bad parameter: {_one_line(exc)}'
+            except RCLError as exc:  # from rclpy.init or remove_ros_args: the ROS arguments
+                reason = f'bad ROS arguments: {_one_line(exc)}'
+            print(f'{program}: error: {reason}', file=sys.stderr)
+            return EXIT_BAD_INPUT
+        return wrapped
+    return decorate
+
+
+def _parsing_ros_arguments(call):
+    """``call()``, which parses ROS arguments; their errors raise BadInput. rcl also logs such
+    an error on stderr itself (``[ERROR] [rcl]: Failed to parse global arguments``): what the
+    call writes there is kept back and shown only if the call succeeds, so that a bad argument
+    is still one line."""
+    from qc_common.rclpy_private import RCLError
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            result = call()
+        except RCLError as exc:
+            raise BadInput(f'bad ROS arguments: {_one_line(exc)}') from None
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        held.seek(0)
+        os.write(2, held.read())
+    return result
+
+
+def init_rclpy(args=None, **init_options) -> None:
+    """``rclpy.init(args=args, **init_options)``; malformed ROS arguments raise BadInput."""
+    import rclpy
+
+    _parsing_ros_arguments(lambda: rclpy.init(args=args, **init_options))
+
+
+def ros_arguments(argv) -> list:
+    """``argv`` without its ROS arguments (``rclpy.utilities.remove_ros_args``), checking them
+    as ``rclpy.init`` would; malformed ones raise BadInput."""
+    from rclpy.utilities import remove_ros_args
+
+    return _parsing_ros_arguments(lambda: remove_ros_args(list(argv)))
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse, with an error as one line (``PROG: error: WHAT (see --help)``) and exit 2."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f'{self.prog}: error: {message} (see --help)\n')
+
+
+def finite_option(name: str, low: float = None, high: float = None, low_open=False):
+    """An argparse ``type`` for a finite number in [low, high] (``low_open``: (low, high]),
+    naming ``name`` and the range when the value is not one."""
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{name} {text!r} is not a number') from None
+        below = low is not None and (value <= low if low_open else value < low)
+        if value != value or value in (float('inf'), float('-inf')) or below or (
+                high is not None and value > high):
+            allowed = ('> ' if low_open else '>= ') + f'{low:g}' if low is not None else ''
+            if high is not None:
+                allowed += (' and ' if allowed else '') + f'<= {high:g}'
+            raise argparse.ArgumentTypeError(
+                f'{name} {text!r} is not allowed: use a finite number'
+                + (f' {allowed}' if allowed else ''))
+        return value
+    return parse
+
+
+def int_option(name: str, low: int, high: int):
+    """An argparse ``type`` for a whole number in [low, high], naming ``name`` and the range
+    when the value is not one."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{name} {text!r} is not a whole number') from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f'{name} {text!r} is not allowed: use a whole '
+                                             f'number from {low} to {high}')
+        return value
+    return parse
+
+
+def check_output(path: str, what: str, overwrite: bool = False, directory: bool = False,
+                 how_to_overwrite: str = ''):
+    """Check, before any work, that ``path`` can be written as ``what`` (a file, or with
+    ``directory`` a folder the program creates): it does not exist (unless ``overwrite``, and
+    then it must be of the same kind), and its parent exists and is writable or can be created.
+    Raises BadInput naming the path and why (and ``how_to_overwrite``, the option that would
+    allow it, when it exists)."""
+    path = os.fspath(path)
+    if not path:
+        raise BadInput(f'{what} is empty: name a path')
+    full = os.path.abspath(path)
+    if directory and os.path.isdir(full) and not os.listdir(full):
+        return  # an empty folder made for the purpose holds nothing to lose
+    if os.path.lexists(full):
+        if os.path.isdir(full) and not directory:
+            raise BadInput(f'{what} {path!r} is a directory; name a file')
+        if not overwrite:
+            raise BadInput(f'{what} {path!r} exists already; choose another path'
+                           + (f' or {how_to_overwrite}' if how_to_overwrite else ''))
+        if directory and not os.path.isdir(full):
+            raise BadInput(f'{what} {path!r} is a file; name a folder')
+        if not os.access(full, os.W_OK):
+            raise BadInput(f'{what} {path!r} is not writable')
+        return
+    parent = os.path.dirname(full)
+    while not os.path.isdir(parent):
+        if os.path.lexists(parent):
+            raise BadInput(f'{what} {path!r}: {parent!r} is not a folder')
+        parent = os.path.dirname(parent)
+    try:  # a real try, not os.access: root passes that, not a read-only file system
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        raise BadInput(f'{what} {path!r} cannot be created in {parent!r}: '
+                       f'{exc.strerror or exc}') from None

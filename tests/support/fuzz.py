@@ -1,0 +1,169 @@
+"""What the executable fuzz tests share: bad values by kind of parameter, the files a user may
+hand an executable by mistake, and one run of an executable with every check a bad input needs
+(exit code, no traceback, time limit, no process left behind, no file changed)."""
+
+import collections
+from dataclasses import dataclass
+import hashlib
+import os
+import signal
+import subprocess
+import time
+
+from hypothesis import strategies as st
+
+CASES_RUN = collections.Counter()
+"""Cases run per executable, for the terminal summary."""
+
+# The kinds of a parameter, and values of the wrong type or out of any range there is for it,
+# as they are typed after `-p NAME:=` (YAML, parsed by rcl).
+F, INT, B, C, A4, SA = 'double', 'integer', 'bool', 'choice', 'double[4]', 'string[]'
+BAD_VALUES = {
+    F: ['abc', "''", 'true', '[1.0, 2.0]', '.nan', '.inf', '-.inf', '1e300', '-1e300', '12'],
+    INT: ['abc', '1.5', 'true', '1e300', '-99999999999', '99999999999', '[1, 2]', '.nan'],
+    B: ['maybe', '3', '1.5', '[true]', "''"],
+    C: ['not_a_choice', '3', 'true', '[a, b]', '1.5'],
+    A4: ['[1.0, 2.0]', '[.nan, 0.0, 0.0, 0.0]', '[.inf, 1.0, 1.0, 1.0]', '[a, b, c, d]', '3.0',
+         '[1, 2, 3, 4]', '[1.0, 2.0, 3.0, 4.0, 5.0]'],
+    SA: ['3', '[/a, /a]', '[1.5]'],
+}
+
+# Every parameter each executable declares, by kind (written from the README's parameter
+# tables, not read from the nodes).
+_VEHICLE = {name: F for name in ('sprung_mass', 'unsprung_mass', 'suspension_stiffness',
+                                 'tire_stiffness', 'suspension_damping', 'tire_damping')}
+_ROAD = {'amplitude': F, 'frequency': F, 'length': F, 'seed': INT, 'spatial_frequency_max': F,
+         'spatial_frequency_min': F, 'speed': F, 'start_time': F, 'profile': C, 'iso_class': C}
+PARAMETERS = {
+    'road': _ROAD,
+    'plant': {**_VEHICLE, 'divergence_limit': F, 'dt': F, 'duration': F, 'input_timeout': F,
+              'real_time_factor': F, 'road_force_gain': F, 'road_preview': INT, 'road_input': C,
+              'vehicle': C, 'autostart': B},
+    'controller': {'gains': A4, 'lqr_q_diag': A4, 'lqr_r': F, 'state_convention': C,
+                   'vehicle': C},
+    'tuner': {**_VEHICLE, **{f'road.{name}': kind for name, kind in _ROAD.items()},
+              'answer_timeout': F, 'c1': F, 'c2': F, 'connect_timeout': F,
+              'divergence_limit': F, 'dt': F, 'duration': F, 'episode_timeout': F,
+              'force_limit': F, 'road_holding_weight': F, 'travel_limit': F,
+              'velocity_clamp': F, 'iterations': INT, 'pareto_points': INT, 'population': INT,
+              'runs': INT, 'seed': INT, 'backend': C, 'boundary': C, 'itse_signal': C,
+              'objective': C, 'search_space': C, 'state_convention': C, 'variant': C,
+              'vehicle': C, 'iwm_average': B, 'no_lift_off': B, 'overwrite': B,
+              'record_best': B, 'resume': B, 'lower_bounds': A4, 'upper_bounds': A4,
+              'workers': SA},
+}
+
+
+def bad_parameter(table):
+    """``['-p', 'NAME:=VALUE']`` with a value NAME can never take."""
+    return st.sampled_from(sorted(table)).flatmap(
+        lambda name: st.sampled_from(BAD_VALUES[table[name]]).map(
+            lambda value: ['-p', f'{name}:={value}']))
+
+
+def malformed_ros_arguments(files):
+    """ROS arguments rcl cannot parse, and parameter files that cannot be read or hold bad
+    values (an empty file is a valid one: no parameters)."""
+    return st.sampled_from([
+        ['-p', 'dt:='], ['-p', ':=1.0'], ['-p'], ['-r', '__ns:=//bad'], ['-r', '__node:=a b'],
+        ['--params-file', files.missing], ['--params-file', files.garbage],
+        ['--params-file', files.directory],
+        ['--params-file', files.bad_values], ['--log-level', 'shouting']])
+
+
+@dataclass
+class PlantedFiles:
+    """Files a user may pass by mistake, made once per module in ``root``."""
+
+    root: str
+    missing: str
+    empty: str
+    garbage: str
+    directory: str
+    bad_values: str
+    foreign_mcap: str
+    csv: str
+    existing_file: str
+
+    @classmethod
+    def make(cls, root):
+        root = str(root)
+        paths = {name: os.path.join(root, name) for name in (
+            'missing.yaml', 'empty.yaml', 'garbage.yaml', 'a_directory', 'bad_values.yaml',
+            'foreign.mcap', 'road.csv', 'existing.txt')}
+        for name, text in (('empty.yaml', ''), ('garbage.yaml', '{{{: [\n'),
+                           ('bad_values.yaml', '/**:\n  ros__parameters:\n    dt: -1.0\n'
+                                               '    amplitude: 9.0\n    gains: [1.0]\n'
+                                               '    population: 0\n'),
+                           ('road.csv', 'not,a,road\n1,2,3\n'),
+                           ('existing.txt', 'made by the user\n')):
+            with open(paths[name], 'w') as f:
+                f.write(text)
+        with open(paths['foreign.mcap'], 'wb') as f:
+            f.write(os.urandom(512))
+        os.makedirs(os.path.join(paths['a_directory'], 'inside'))
+        with open(os.path.join(paths['a_directory'], 'inside', 'keep.txt'), 'w') as f:
+            f.write('a user file\n')
+        return cls(root, paths['missing.yaml'], paths['empty.yaml'], paths['garbage.yaml'],
+                   paths['a_directory'], paths['bad_values.yaml'], paths['foreign.mcap'],
+                   paths['road.csv'], paths['existing.txt'])
+
+
+def snapshot(root) -> dict:
+    """{relative path: sha256} of every file under ``root`` (directories as ``/``)."""
+    result = {}
+    for folder, dirs, files in os.walk(root):
+        for name in dirs:
+            result[os.path.relpath(os.path.join(folder, name), root) + '/'] = ''
+        for name in files:
+            path = os.path.join(folder, name)
+            with open(path, 'rb') as f:
+                result[os.path.relpath(path, root)] = hashlib.sha256(f.read()).hexdigest()
+    return result
+
+
+@dataclass
+class Run:
+    command: list
+    code: int
+    output: str
+    seconds: float
+
+
+def run_executable(command, env, cwd, timeout_sec) -> Run:
+    """Run ``command`` in a process group of its own; fail the test if it outlives
+    ``timeout_sec`` or leaves a process of its group behind."""
+    started = time.monotonic()
+    process = subprocess.Popen(command, env=env, cwd=cwd, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                               start_new_session=True)
+    try:
+        output, _ = process.communicate(timeout=timeout_sec)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        output, _ = process.communicate()
+        raise AssertionError(f'{command} still ran after {timeout_sec} s:\n'
+                             f'{output.decode(errors="replace")[-2000:]}') from None
+    seconds = time.monotonic() - started
+    deadline = time.monotonic() + 5.0
+    while True:  # the group is gone once its last process has exited
+        try:
+            os.killpg(process.pid, 0)
+        except ProcessLookupError:
+            break
+        if time.monotonic() > deadline:
+            os.killpg(process.pid, signal.SIGKILL)
+            raise AssertionError(f'{command} left a process of its group running')
+        time.sleep(0.05)
+    return Run(command, process.returncode, output.decode(errors='replace'), seconds)
+
+
+def assert_refused(run: Run, codes=(2,)) -> None:
+    """The run ended with one of ``codes``, with no traceback and, for a refusal (2), an error
+    line naming what was wrong."""
+    shown = f'{run.command}\n--- output ---\n{run.output[-3000:]}'
+    assert 'Traceback' not in run.output, shown
+    assert run.code in codes, f'exit code {run.code}: {shown}'
+    if run.code == 2:
+        errors = [line for line in run.output.splitlines() if 'error' in line.lower()]
+        assert errors, shown

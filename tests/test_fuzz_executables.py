@@ -1,0 +1,232 @@
+"""Bad input to every executable (hypothesis, derandomised, EXAMPLES cases each): random bad
+``-p`` values of every declared parameter (wrong type, NaN, infinities, huge, empty, out of
+range), malformed ROS arguments and parameter files, random bad options and bad files
+(missing, empty, foreign, truncated, a directory). Each run must end within its time limit
+with exit code 2 and an error line, print no traceback, leave no process behind and change no
+file (hashes of every planted file before and after). The counts go to the terminal summary
+(``conftest.pytest_terminal_summary``).
+"""
+
+import os
+import shutil
+
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+import pytest
+from support.environment import isolated_env
+from support.fuzz import (
+    CASES_RUN,
+    PARAMETERS,
+    PlantedFiles,
+    assert_refused,
+    bad_parameter,
+    malformed_ros_arguments,
+    run_executable,
+    snapshot,
+)
+
+EXAMPLES = int(os.environ.get("QC_FUZZ_EXAMPLES", 100))  # >= 100 in CI
+NODE_TIME_LIMIT = 30.0
+TOOL_TIME_LIMIT = 60.0
+
+# no shrinking: a failing case is shown as found, and a run takes a bounded time
+fuzz = settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database=None,
+                phases=[Phase.explicit, Phase.generate],
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+@pytest.fixture(scope='module')
+def planted(tmp_path_factory):
+    """Planted files, a small real bag and a truncated copy, an environment of its own."""
+    root = tmp_path_factory.mktemp('fuzz_files')
+    files = PlantedFiles.make(root)
+    bag = os.path.join(files.root, 'good_bag')
+    _write_small_bag(bag)
+    mcap = next(os.path.join(bag, n) for n in os.listdir(bag) if n.endswith('.mcap'))
+    truncated = os.path.join(files.root, 'truncated.mcap')
+    with open(mcap, 'rb') as f:
+        data = f.read()
+    with open(truncated, 'wb') as f:
+        f.write(data[:len(data) * 2 // 3])
+    env = isolated_env(tmp_path_factory.mktemp('fuzz_logs'))
+    return files, bag, truncated, env
+
+
+def _write_small_bag(path):
+    from qc_bag.bag_writer import BagWriter
+    from qc_common import topics
+
+    layout = topics.state_layout()
+    writer = BagWriter(path)
+    writer.add_topic('/state', 'sensor_msgs/msg/JointState')
+    for k in range(50):
+        writer.write('/state', layout.encode(k * 1_000_000, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+                     1_000_000_000 + k * 1_000_000)
+    writer.close()
+
+
+def _executable(package, name):
+    from ament_index_python.packages import get_package_prefix
+
+    return os.path.join(get_package_prefix(package), 'lib', package, name)
+
+
+def _check(planted, name, command, time_limit, codes=(2,), cwd=None):
+    files, _, _, env = planted
+    before = snapshot(files.root)
+    run = run_executable(command, env, cwd or files.root, time_limit)
+    assert_refused(run, codes)
+    assert snapshot(files.root) == before, f'{command} changed planted files'
+    CASES_RUN[name] += 1
+
+
+def _node_case(planted, table):
+    files = planted[0]
+    entry = st.one_of(bad_parameter(table), malformed_ros_arguments(files))
+    return st.lists(entry, min_size=1, max_size=3)
+
+
+@pytest.mark.parametrize('package,name', [('qc_road', 'road'), ('qc_plant', 'plant'),
+                                          ('qc_controller', 'controller')])
+def test_nodes_refuse_bad_parameters_and_arguments(planted, package, name):
+    @fuzz
+    @given(entries=_node_case(planted, PARAMETERS[name]))
+    def case(entries):
+        args = ['--ros-args'] + [token for entry in entries for token in entry]
+        _check(planted, name, [_executable(package, name), *args], NODE_TIME_LIMIT)
+    case()
+
+
+def test_tuner_refuses_bad_parameters_arguments_and_outputs(planted):
+    files, bag, _, _ = planted
+    outputs = st.sampled_from([
+        ['-p', f'output:={files.directory}'], ['-p', f'output:={files.existing_file}'],
+        ['-p', 'output:=/proc/no/such/result.yaml'], ['-p', f'checkpoint:={files.directory}'],
+        ['-p', f'best_episode_bag:={files.existing_file}', '-p', 'record_best:=true'],
+        ['-p', "output:=''"],
+        ['-p', 'roads:=[pothole, cobbles]'], ['-p', 'seed_designs:=[bogus]'],
+        ['-p', 'pareto_points:=1'], ['-p', 'travel_limit:=-0.1']])
+    entry = st.one_of(bad_parameter(PARAMETERS['tuner']), malformed_ros_arguments(files),
+                      outputs)
+
+    @fuzz
+    @given(entries=st.lists(entry, min_size=1, max_size=3))
+    def case(entries):
+        # what keeps a tuning that wrongly ran offline and out of the planted files, for each
+        # name the case does not set itself (rcl has no clear rule for a name given twice)
+        tokens = [token for entry in entries for token in entry]
+        given_names = {t.split(':=')[0] for t in tokens if ':=' in t}
+        defaults = {'backend': 'offline', 'record_best': 'false',
+                    'output': os.path.join(files.root, 'never_written.yaml')}
+        args = ['--ros-args', *tokens] + [token for name, value in defaults.items()
+                                          if name not in given_names
+                                          for token in ('-p', f'{name}:={value}')]
+        _check(planted, 'tuner', [_executable('qc_tuner', 'tuner'), *args], TOOL_TIME_LIMIT)
+    case()
+
+
+def test_record_refuses_bad_options_and_outputs(planted):
+    files = planted[0]
+    bad = st.sampled_from([
+        ['-o', files.directory], ['-o', files.existing_file], ['-o', '/proc/no/bag'],
+        ['--polling-interval', '0'], ['--polling-interval', '-5'], ['--polling-interval', 'x'],
+        ['--flush-period', '0'], ['--flush-period', 'nan'], ['--flush-period', 'inf'],
+        ['--flush-period', '-1'], ['--qos-profile-overrides-path', files.missing],
+        ['--qos-profile-overrides-path', files.garbage],
+        ['--qos-profile-overrides-path', files.directory],
+        ['--compression-mode', 'bogus'], ['--custom-data', 'novalue'], ['--bogus-option'],
+        ['-a', '/state'], ['--ros-args', '-p', 'x:='], ['--ros-args', '-r', '__ns:=//x'],
+        ['/bad topic name'], ['--max-bag-size', 'abc']])
+    neutral = st.sampled_from([['/state'], ['--use-sim-time'], ['--include-hidden-topics']])
+
+    @fuzz
+    @given(bads=st.lists(bad, min_size=1, max_size=3), others=st.lists(neutral, max_size=2))
+    def case(bads, others):
+        args = [token for entry in others + bads for token in entry]
+        if not any(a.startswith('/') and ' ' not in a for a in args) and '-a' not in args:
+            args = ['/state', *args]
+        _check(planted, 'record', [_executable('qc_bag', 'record'), *args], TOOL_TIME_LIMIT)
+    case()
+
+
+def test_replay_refuses_bad_options_and_files(planted):
+    files, bag, truncated, _ = planted
+    bad_bags = st.sampled_from([files.missing, files.empty, files.foreign_mcap, files.directory,
+                                files.csv, os.path.join(files.root, 'empty.mcap')])
+    bad_options = st.sampled_from([
+        ['--rate', '0'], ['--rate', '-1'], ['--rate', 'inf'], ['--rate', 'nan'],
+        ['--rate', '1e300'], ['--rate', 'abc'], ['--clock', '0'], ['--clock', '-3'],
+        ['--clock', 'nan'], ['--start-offset', '-1'], ['--start-offset', '1e300'],
+        ['--start-offset', 'inf'], ['-d', '-1'], ['-d', 'nan'],
+        ['--wait-for-subscribers', 'inf'], ['--topics', '/not_in_the_bag'], ['--bogus'],
+        ['--storage', 'sqlite3'], ['--ros-args', '-p', 'x:=']])
+
+    @fuzz
+    @given(path=st.one_of(bad_bags, st.sampled_from([bag, truncated])),
+           options=st.lists(bad_options, max_size=2))
+    def case(path, options):
+        if path in (bag, truncated) and not options:
+            options = [['--rate', '0']]
+        args = [path] + [token for entry in options for token in entry]
+        _check(planted, 'replay', [_executable('qc_bag', 'replay'), *args], TOOL_TIME_LIMIT)
+    open(os.path.join(files.root, 'empty.mcap'), 'w').close()
+    case()
+
+
+def test_report_refuses_bad_files_and_outputs(planted):
+    files, bag, _, _ = planted
+    bad_bags = st.sampled_from([files.missing, files.empty, files.foreign_mcap, files.directory,
+                                files.csv, files.existing_file])
+    outputs = st.sampled_from([['-o', files.existing_file], ['-o', files.directory],
+                               ['-o', '/proc/no/report'], ['--bogus']])
+
+    @fuzz
+    @given(paths=st.lists(st.one_of(bad_bags, st.just(bag)), min_size=1, max_size=2),
+           options=st.lists(outputs, max_size=2))
+    def case(paths, options):
+        if all(p == bag for p in paths) and not options:
+            options = [['-o', files.directory]]
+        args = paths + [token for entry in options for token in entry]
+        _check(planted, 'report', [_executable('qc_analysis', 'report'), *args],
+               TOOL_TIME_LIMIT)
+    case()
+
+
+@pytest.mark.parametrize('name', ['sil', 'study'])
+def test_jobs_refuse_bad_options_before_starting_anything(planted, name):
+    files = planted[0]
+    common = [['--connect-timeout', '0'], ['--connect-timeout', 'nan'], ['--bogus'],
+              ['--run-name', 'a/b'], ['--run-name', '..'], ['--recordings', files.existing_file],
+              ['--recordings', '/proc/no/recordings']]
+    own = {'sil': [['--dt', '0'], ['--dt', 'nan'], ['--dt', '1'], ['--duration', '-1'],
+                   ['--duration', 'inf'], ['--tune', 'bogus'], ['--tune-population', '0'],
+                   ['--tune-iterations', 'x'], ['--tune-seed', '-1'], ['--roads', 'cobbles'],
+                   ['--controllers', 'magic'], ['--tune', 'none', '--controllers', 'tuned']],
+           'study': [['--output', files.directory], ['--output', '/proc/no/study.md']]}[name]
+
+    @fuzz
+    @given(entries=st.lists(st.sampled_from(common + own), min_size=1, max_size=3))
+    def case(entries):
+        args = ['--recordings', os.path.join(files.root, 'recordings_never_made')]
+        args += [token for entry in entries for token in entry]
+        _check(planted, name, [_executable('qc_bringup', name), *args], TOOL_TIME_LIMIT)
+        assert not os.path.exists(os.path.join(files.root, 'recordings_never_made'))
+    case()
+
+
+def test_ros2_command_refuses_bad_arguments_and_files(planted):
+    files, _, truncated, _ = planted
+    ros2 = shutil.which('ros2')
+    usage = st.sampled_from([['bogus'], ['topic', 'bogus'], ['param', 'get'], ['param', 'set',
+                             '/n'], ['bag', 'info'], ['topic', 'hz'], ['run'],
+                             ['topic', 'echo', '/x', 'not/a/Type', '--bogus'],
+                             ['bag', 'play'], ['node', '--bogus']])
+    bad_bags = st.sampled_from([files.missing, files.empty, files.foreign_mcap, files.directory])
+
+    @fuzz
+    @given(case_args=st.one_of(usage.map(lambda a: (a, (2,))),
+                               bad_bags.map(lambda p: (['bag', 'info', p], (1, 2)))))
+    def case(case_args):
+        args, codes = case_args
+        _check(planted, 'ros2', [ros2, *args], TOOL_TIME_LIMIT, codes)
+    case()
