@@ -214,18 +214,31 @@ def test_jobs_refuse_bad_options_before_starting_anything(planted, name):
     case()
 
 
-def test_ros2_command_refuses_bad_arguments_and_files(planted):
-    files, _, truncated, _ = planted
+def test_ros2_command_refuses_bad_arguments_and_files(planted, tmp_path_factory):
+    files = planted[0]
+    scratch = tmp_path_factory.mktemp('fuzz_ros2')
     ros2 = shutil.which('ros2')
     usage = st.sampled_from([['bogus'], ['topic', 'bogus'], ['param', 'get'], ['param', 'set',
-                             '/n'], ['bag', 'info'], ['topic', 'hz'], ['run'],
-                             ['topic', 'echo', '/x', 'not/a/Type', '--bogus'],
-                             ['bag', 'play'], ['node', '--bogus']])
+                             '/n'], ['bag', 'info'], ['topic', 'hz'], ['run'], ['bag', 'play'],
+                             ['topic', 'echo', '/x', 'not/a/Type'], ['node', 'list'],
+                             ['param', 'list'], ['topic', 'list']])
+    bogus = st.text('abcdefghijklmnopqrstuvwxyz-', min_size=1, max_size=8).map(
+        lambda text: '--bogus-' + text)
+    with_bogus = st.tuples(usage, st.lists(bogus, min_size=1, max_size=2)).map(
+        lambda t: (t[0] + t[1], (2,)))
     bad_bags = st.sampled_from([files.missing, files.empty, files.foreign_mcap, files.directory])
+    magic = b'\x89MCAP0\r\n'
+    random_bag = st.tuples(st.booleans(), st.binary(max_size=4000))
+
+    def random_file(case):
+        with_magic, data = case
+        path = scratch / 'random.mcap'
+        path.write_bytes((magic if with_magic else b'') + data)
+        return ['bag', 'info', str(path)], (1, 2)
 
     @fuzz
-    @given(case_args=st.one_of(usage.map(lambda a: (a, (2,))),
-                               bad_bags.map(lambda p: (['bag', 'info', p], (1, 2)))))
+    @given(case_args=st.one_of(with_bogus, bad_bags.map(lambda p: (['bag', 'info', p], (1, 2))),
+                               random_bag.map(random_file)))
     def case(case_args):
         args, codes = case_args
         _check(planted, 'ros2', [ros2, *args], TOOL_TIME_LIMIT, codes)
