@@ -55,6 +55,8 @@ class RecordedEpisode:
         The plant's reports, where recorded.
     settings : EpisodeSettings or None
         Every node's parameters for the episode, where recorded.
+    bag_truncated : bool
+        The bag ends in a torn record (its recorder was killed before closing it).
     """
 
     bag: str
@@ -67,6 +69,7 @@ class RecordedEpisode:
     started: object = None
     finished: object = None
     settings: object = None
+    bag_truncated: bool = False
 
     def node_parameters(self, node: str) -> dict:
         """The recorded parameters of ``node`` (road, plant or controller); {} if none."""
@@ -224,7 +227,7 @@ def _set_episodes(bag, namespace, by_topic):
             velocities=np.array([m.velocity for _, m in segment], dtype=float).reshape(-1, 3),
             force=np.array([forces.get(stamp, np.nan) for stamp in stamps], dtype=float),
             started=started, finished=finishes.get(name) if started else None,
-            settings=settings.get(name)))
+            settings=settings.get(name), bag_truncated=bag.truncated))
     return episodes
 
 
@@ -249,16 +252,16 @@ def read_episodes(path) -> list:
             for episode in _set_episodes(bag, namespace, by_topic)]
 
 
-def recording_warnings(bags, episodes) -> list:
-    """What a reader of results from ``bags`` (paths) must know about ``episodes`` (read from
-    them): a bag cut short by a killed recorder (how many of its episodes are complete), and
-    episodes with non-finite samples. One sentence each."""
+def recording_warnings(episodes) -> list:
+    """What a reader of results from ``episodes`` must know: a bag cut short by a killed
+    recorder (how many of its episodes are complete), and episodes with non-finite samples.
+    One sentence each."""
     warnings = []
-    for path in bags:
-        bag = open_bag(path)
-        if not bag.truncated:
-            continue
-        own = [e for e in episodes if e.bag == bag.path]
+    truncated = {}
+    for e in episodes:
+        if e.bag_truncated:
+            truncated.setdefault(e.bag, []).append(e)
+    for path, own in truncated.items():
         complete = sum(e.finished is not None for e in own)
         warnings.append(f'{path} is truncated (its recorder was stopped before closing it): '
                         f'{complete} of its {len(own)} episodes are complete; the rest end at '

@@ -286,7 +286,7 @@ def build_report(bags, out_dir, plots=True) -> Report:
         If a bag cannot be read or none holds an episode with at least two states.
     """
     episodes = [e for bag in bags for e in read_episodes(bag)]
-    warnings = recording_warnings(bags, episodes)
+    warnings = recording_warnings(episodes)
     episodes = [e for e in episodes if e.time.size >= 2]
     if not episodes:
         raise ValueError(f'no episode with at least 2 states in {", ".join(bags)}')

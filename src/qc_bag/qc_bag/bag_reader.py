@@ -390,8 +390,9 @@ def summary(bag):
     recorded services (their event topics) counted and listed apart, and their events left
     out of ``Messages``."""
     pad = ' ' * INDENT
-    topics = [t for t in bag.topics.values() if not is_service_event_topic(t.name, t.type)]
-    services = [t for t in bag.topics.values() if is_service_event_topic(t.name, t.type)]
+    topics, services = [], []
+    for t in bag.topics.values():
+        (services if is_service_event_topic(t.name, t.type) else topics).append(t)
     lines = ['']
     files = bag.relative_file_paths or ['']
     lines.append('Files:             ' + files[0])

@@ -35,7 +35,7 @@ def _one_line(text) -> str:
     line = str(text).strip().splitlines()[0] if str(text).strip() else 'unknown error'
     line = re.sub(r',? at /\S+:\d+', '', line)
     line = line.replace(' Error: error not set', '').strip()
-    return line.rstrip('.,') if line.endswith(('.', ',')) else line
+    return line.rstrip('.,')
 
 
 def entry_point(program: str):
