@@ -25,7 +25,7 @@ from qc_common.episode import (
     parse_road_request,
     parse_status,
 )
-from qc_model.discretize import discretize
+from qc_model.exact_step import ExactStep
 from qc_model.model import quarter_car
 from qc_model.vehicle import vehicle_preset
 from qc_plant.lockstep import LockstepEpisode
@@ -125,7 +125,8 @@ def test_malformed_bytes_raise_value_error(data):
 
 def test_episode_messages_round_trip():
     started = EpisodeStarted('run 1', 0.001, 5.0, 'abc123')
-    finished = EpisodeFinished('run 1', Outcome.DIVERGED, 10, 10, 0.01, 0.2, 'x too large')
+    finished = EpisodeFinished('run 1', Outcome.DIVERGED, 10, 10, 0.01, 0.2, 'x too large',
+                               0.0042)
     assert parse_status(started.to_json()) == started
     assert parse_status(finished.to_json()) == finished
     for bad in ('', 'null', '{"event": "paused"}', '{"event": "finished", "episode": "a"}'):
@@ -134,8 +135,8 @@ def test_episode_messages_round_trip():
 
 
 def make_episode(steps=3, limit=10.0):
-    return LockstepEpisode('t', discretize(quarter_car(vehicle_preset('table1')), 0.001),
-                           steps, limit)
+    vehicle = vehicle_preset('table1')
+    return LockstepEpisode('t', ExactStep(quarter_car(vehicle), vehicle, 0.001), steps, limit)
 
 
 def test_lockstep_needs_both_inputs_in_order():

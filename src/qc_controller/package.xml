@@ -11,6 +11,7 @@
   <exec_depend>qc_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <!-- rosdep has no key for python-control (control): ./setup.sh installs it from PyPI -->
 
   <test_depend>python3-pytest</test_depend>

@@ -11,18 +11,29 @@ episode of a set is the n-th ``started`` report on ``episode_status``, which giv
 its settings are the last ``episode_settings`` message with that name. A bag without status or
 settings (a user's ``ros2 bag record state``) still gives its episodes, named by their order,
 with no settings.
+
+Where recorded, an episode also has the force the actuator applied (``<ns>/actuator_applied``),
+the plant's sensor readings (``<ns>/sensors``), the controller's state estimate
+(``<ns>/state_estimate``) and the time its wheel spent off the ground (the ``finished``
+report's ``time_airborne``); each is taken at the ``state`` stamps, NaN where missing, and a bag
+without them reads as before. These topics are split into episodes at stamp 0 as ``state`` is;
+since a controller publishes an estimate only in the runs that use one, a topic with fewer
+episodes than ``state`` has its episodes matched to the ``state`` episode during which they
+were received.
 """
 
 from dataclasses import dataclass
+import json
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from qc_bag.bag_reader import open_bag
 from qc_common.cdr import decode_joint_state
 from qc_common.episode import EpisodeFinished, EpisodeStarted, parse_settings, parse_status
-from qc_common.topics import JOINT_STATE_TYPE_NAME, STATE_NAMES
-from qc_model.conventions import StateConvention, parse_convention
+from qc_common.topics import ACTUATOR_NAMES, JOINT_STATE_TYPE_NAME, STATE_NAMES
+from qc_model.conventions import SENSOR_NAMES, StateConvention, parse_convention
 from qc_model.vehicle import vehicle_from_parameters
 from qc_road.profiles import RoadProfile
 
@@ -30,7 +41,17 @@ __all__ = ['RecordedEpisode', 'read_episodes']
 
 _STATE, _FORCE, _STATUS, _SETTINGS = ('state', 'actuator_force', 'episode_status',
                                       'episode_settings')
+_APPLIED, _SENSORS, _ESTIMATE = 'actuator_applied', 'sensors', 'state_estimate'
 _STRING_TYPE = 'std_msgs/msg/String'
+# The plant's ``sensors`` readings, in ``position``: z1'' [m/s^2], z2'' [m/s^2], z1 - z2 [m]
+
+
+class _Sample(NamedTuple):
+    """One decoded JointState message of a bag."""
+
+    stamp: int        # its header stamp [ns]
+    message: object   # DecodedJointState
+    log_time: int     # when the recorder received it [ns]
 
 
 @dataclass(frozen=True)
@@ -57,6 +78,21 @@ class RecordedEpisode:
         Every node's parameters for the episode, where recorded.
     bag_truncated : bool
         The bag ends in a torn record (its recorder was killed before closing it).
+    applied_force : ndarray, shape (n,) or None
+        The force the actuator applied over the step that ended at each state [N], after its
+        force limit and lag (so with an ideal actuator the previous state's ``force``); NaN
+        where none was recorded (everywhere in a bag without ``actuator_applied``).
+    sensors : ndarray, shape (n, 3) or None
+        The plant's sensor readings at each state: body_acceleration z1'' [m/s^2],
+        wheel_acceleration z2'' [m/s^2], suspension_deflection z1 - z2 [m]; NaN rows where
+        missing, None if the episode has none.
+    estimate_positions, estimate_velocities : ndarray, shape (n, 3) or None
+        The controller's state estimate at each state: heights above the road under the wheel
+        z1 - zr, z2 - zr, 0 [m] and rates z1', z2', zr' [m/s]; NaN rows where missing, None if
+        the episode has none (its controller used the true state).
+    time_airborne : float or None
+        How long the wheel was off the ground [s], from the ``finished`` report; None if not
+        reported (no such report, or a plant from before it reported this).
     """
 
     bag: str
@@ -70,6 +106,11 @@ class RecordedEpisode:
     finished: object = None
     settings: object = None
     bag_truncated: bool = False
+    applied_force: object = None
+    sensors: object = None
+    estimate_positions: object = None
+    estimate_velocities: object = None
+    time_airborne: object = None
 
     def node_parameters(self, node: str) -> dict:
         """The recorded parameters of ``node`` (road, plant or controller); {} if none."""
@@ -137,33 +178,85 @@ def _topic(namespace, name):
     return ('' if namespace == '/' else namespace) + '/' + name
 
 
-def _segments(messages):
-    """Split ``[(stamp_ns, decoded)]`` into episodes at every return to stamp 0; of repeated
-    stamp-0 copies keep the last, and drop anything not newer than its predecessor."""
+def _segments(samples):
+    """Split ``[_Sample]`` into episodes at every return to stamp 0; of repeated stamp-0 copies
+    keep the last, and drop anything not newer than its predecessor."""
     segments = []
-    for stamp, decoded in messages:
-        if stamp == 0:
-            if segments and len(segments[-1]) == 1 and segments[-1][0][0] == 0:
-                segments[-1][0] = (stamp, decoded)  # the plant's repeat of state 0
+    for sample in samples:
+        if sample.stamp == 0:
+            if segments and len(segments[-1]) == 1 and segments[-1][0].stamp == 0:
+                segments[-1][0] = sample  # the plant's repeat of state 0
             else:
-                segments.append([(stamp, decoded)])
-        elif segments and stamp > segments[-1][-1][0]:
-            segments[-1].append((stamp, decoded))
+                segments.append([sample])
+        elif segments and sample.stamp > segments[-1][-1].stamp:
+            segments[-1].append(sample)
     return segments
+
+
+def _paired(segments, state_segments):
+    """{index of a ``state`` episode: its segment of another topic}. As many segments as
+    episodes pair in order; otherwise (a topic only some runs have, like an estimate) each goes
+    to the episode it was received during: the one whose receive times are nearest its median
+    receive time."""
+    if len(segments) == len(state_segments) or not segments:
+        return dict(enumerate(segments))
+    spans = [(min(s.log_time for s in states), max(s.log_time for s in states))
+             for states in state_segments]
+    paired = {}
+    for segment in segments:
+        middle = float(np.median([s.log_time for s in segment]))
+        gaps = [max(first - middle, middle - last, 0.0) for first, last in spans]
+        paired[int(np.argmin(gaps))] = segment
+    return paired
+
+
+def _well_formed(samples, names, field):
+    """The samples whose message has ``names`` and one value each in ``field`` (others are
+    foreign or torn: skipped)."""
+    return [s for s in samples
+            if s.message.name == names and len(getattr(s.message, field)) == len(names)]
+
+
+def _aligned(stamps, segment, field, width):
+    """``(n, width)``: ``field`` of the message of ``segment`` stamped like each of ``stamps``,
+    NaN where none is; None without a segment."""
+    if segment is None:
+        return None
+    if not segment:
+        return np.full((len(stamps), width), math.nan)
+    by_stamp = {s.stamp: getattr(s.message, field) for s in segment}
+    nan = (math.nan,) * width
+    return np.array([by_stamp.get(stamp, nan) for stamp in stamps],
+                    dtype=float).reshape(-1, width)
+
+
+def _reported_time_airborne(text):
+    """The ``time_airborne`` [s] of a ``finished`` report's JSON, None if it has none (a plant
+    from before it was reported: unknown, not 0)."""
+    value = json.loads(text).get('time_airborne')
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond any float
+        return None
+    return value if math.isfinite(value) else None
 
 
 def _set_topics(bag, namespace):
     """The names of a set's topics that the bag holds with the expected types."""
     wanted = {_STATE: JOINT_STATE_TYPE_NAME, _FORCE: JOINT_STATE_TYPE_NAME,
-              _STATUS: _STRING_TYPE, _SETTINGS: _STRING_TYPE}
+              _STATUS: _STRING_TYPE, _SETTINGS: _STRING_TYPE,
+              _APPLIED: JOINT_STATE_TYPE_NAME, _SENSORS: JOINT_STATE_TYPE_NAME,
+              _ESTIMATE: JOINT_STATE_TYPE_NAME}
     return [_topic(namespace, name) for name, type_name in wanted.items()
             if getattr(bag.topics.get(_topic(namespace, name)), 'type', None) == type_name]
 
 
 def _strings(messages):
-    """The ``data`` of std_msgs/String CDR messages, in order."""
+    """The ``data`` of std_msgs/String CDR messages (``[(log_time_ns, bytes)]``), in order."""
     texts = []
-    for data in messages:
+    for _, data in messages:
         # CDR string: 4-byte encapsulation, uint32 length (with the NUL), bytes
         length = int.from_bytes(data[4:8], 'little' if data[1] == 1 else 'big')
         texts.append(bytes(data[8:8 + length - 1]).decode('utf-8', errors='replace'))
@@ -171,11 +264,11 @@ def _strings(messages):
 
 
 def _joint_states(messages, topic=None):
-    """(stamp_ns, DecodedJointState) of each message; with ``topic`` (a ``state`` topic) a
-    message whose names or array lengths are not the contract's raises ValueError naming
-    what it has."""
+    """A _Sample of each message (``[(log_time_ns, bytes)]``); with ``topic`` (a ``state`` or
+    ``state_estimate`` topic) a message whose names or array lengths are not the contract's
+    raises ValueError naming what it has."""
     decoded = []
-    for data in messages:
+    for log_time, data in messages:
         try:
             message = decode_joint_state(data)
         except ValueError:
@@ -186,7 +279,7 @@ def _joint_states(messages, topic=None):
                              f'{len(message.position)} positions and {len(message.velocity)} '
                              f'velocities; a state has names {list(STATE_NAMES)} with 3 '
                              'positions and 3 velocities')
-        decoded.append((message.stamp_ns, message))
+        decoded.append(_Sample(message.stamp_ns, message, log_time))
     return decoded
 
 
@@ -197,12 +290,21 @@ def _set_episodes(bag, namespace, by_topic):
 
     state_segments = _segments(_joint_states(messages(_STATE), _topic(namespace, _STATE)))
     force_segments = _segments(_joint_states(messages(_FORCE)))
-    statuses = []
+    applied = _paired(_segments(_well_formed(_joint_states(messages(_APPLIED)), ACTUATOR_NAMES,
+                                             'effort')), state_segments)
+    sensors = _paired(_segments(_well_formed(_joint_states(messages(_SENSORS)), SENSOR_NAMES,
+                                             'position')), state_segments)
+    estimates = _paired(_segments(_joint_states(messages(_ESTIMATE),
+                                                _topic(namespace, _ESTIMATE))), state_segments)
+    statuses, airborne = [], {}
     for text in _strings(messages(_STATUS)):
         try:
-            statuses.append(parse_status(text))
+            status = parse_status(text)
         except ValueError:
-            pass
+            continue
+        statuses.append(status)
+        if isinstance(status, EpisodeFinished):
+            airborne[status.episode] = _reported_time_airborne(text)
     settings = {}
     for text in _strings(messages(_SETTINGS)):
         try:
@@ -218,16 +320,26 @@ def _set_episodes(bag, namespace, by_topic):
         name = started.episode if started else f'episode {index + 1}'
         forces = {}
         if index < len(force_segments):
-            forces = {stamp: m.effort[0] for stamp, m in force_segments[index] if m.effort}
-        stamps = [stamp for stamp, _ in segment]
+            forces = {s.stamp: s.message.effort[0] for s in force_segments[index]
+                      if s.message.effort}
+        stamps = [s.stamp for s in segment]
+        applied_force = _aligned(stamps, applied.get(index, []), 'effort', 1)
+        estimate = estimates.get(index)
         episodes.append(RecordedEpisode(
             bag=bag.path, namespace=namespace, name=name,
             time=np.array(stamps, dtype=float) * 1e-9,
-            positions=np.array([m.position for _, m in segment], dtype=float).reshape(-1, 3),
-            velocities=np.array([m.velocity for _, m in segment], dtype=float).reshape(-1, 3),
+            positions=np.array([s.message.position for s in segment],
+                               dtype=float).reshape(-1, 3),
+            velocities=np.array([s.message.velocity for s in segment],
+                                dtype=float).reshape(-1, 3),
             force=np.array([forces.get(stamp, np.nan) for stamp in stamps], dtype=float),
             started=started, finished=finishes.get(name) if started else None,
-            settings=settings.get(name), bag_truncated=bag.truncated))
+            settings=settings.get(name), bag_truncated=bag.truncated,
+            applied_force=applied_force[:, 0],
+            sensors=_aligned(stamps, sensors.get(index), 'position', 3),
+            estimate_positions=_aligned(stamps, estimate, 'position', 3),
+            estimate_velocities=_aligned(stamps, estimate, 'velocity', 3),
+            time_airborne=airborne.get(name) if started else None))
     return episodes
 
 
@@ -246,8 +358,8 @@ def read_episodes(path) -> list:
                          f'its topics: {", ".join(bag.topics) or "none"}')
     by_topic = {}  # one pass over the bag for every set's topics
     wanted = [topic for namespace in namespaces for topic in _set_topics(bag, namespace)]
-    for topic, _, _, data in bag.messages(topics=wanted):
-        by_topic.setdefault(topic, []).append(data)
+    for topic, _, log_time, data in bag.messages(topics=wanted):
+        by_topic.setdefault(topic, []).append((log_time, data))
     return [episode for namespace in namespaces
             for episode in _set_episodes(bag, namespace, by_topic)]
 

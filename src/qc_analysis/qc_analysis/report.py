@@ -9,8 +9,17 @@ z1 - z2, with times from the road event; ride metrics (RMS body acceleration, IS
 Wk-weighted RMS and VDV, RMS suspension travel, RMS dynamic tyre load and its share of the
 static load, peak |u|); the closed-loop poles from the recorded gains. Writes ``report.md``,
 ``response.csv``, ``ride.csv``, one ``time_<road>.png`` per road (each episode overlaid) and
-``poles.png``. The default output is ``<bag>/report`` for one bag directory. A bad argument or an
-unreadable bag exits 2 with one line on stderr.
+``poles.png``.
+
+Where the bags record them (``actuator_applied``, ``state_estimate``, a ``finished`` report's
+``time_airborne``), the report adds a section on the actuator, the wheel and the estimator: peak
+and RMS of the commanded and of the applied force, the time the wheel was off the ground, and
+the RMS error of the state estimate in z1 - z2, z1', z2 - zr and z2' (also as a share of each
+state's range); as ``realistic.csv``, with one ``estimate_<run>.png`` per run with an estimate
+(estimate against the true state). Bags without them give neither.
+
+The default output is ``<bag>/report`` for one bag directory. A bad argument or an unreadable
+bag exits 2 with one line on stderr.
 """
 
 import argparse
@@ -24,12 +33,18 @@ import sys
 import numpy as np
 import yaml
 
+from qc_analysis.realistic_metrics import (
+    ESTIMATED_STATES,
+    estimate_deflection_states,
+    true_deflection_states,
+)
 from qc_analysis.recorded_episodes import describe_road, read_episodes, recording_warnings
 from qc_analysis.ride_metrics import peak_force
 from qc_analysis.run_analysis import SIGNALS, analyse
 from qc_common.startup import ArgumentParser, check_output, entry_point
 
-__all__ = ['RIDE_COLUMNS', 'Report', 'build_report', 'main', 'tuning_section']
+__all__ = ['REALISTIC_COLUMNS', 'RIDE_COLUMNS', 'Report', 'build_report', 'main',
+           'tuning_section']
 
 PROG = 'report'
 _RESPONSE_COLUMNS = (  # (csv name, Markdown heading, ResponseMetrics field, is a time)
@@ -48,6 +63,12 @@ RIDE_COLUMNS = (  # (csv name, Markdown heading, RideMetrics field)
     ('dynamic_tire_load_share_pct', 'of static [%]', 'dynamic_tire_load_share'),
     ('peak_force_n', 'peak abs(u) [N]', 'peak_force'))
 _RIDE_SCALE = {'rms_suspension_travel': 1e3, 'dynamic_tire_load_share': 100.0}
+REALISTIC_COLUMNS = (  # (csv name, Markdown heading, RealisticMetrics field)
+    ('peak_force_n', 'peak abs(u) [N]', 'peak_force'),
+    ('rms_force_n', 'RMS u [N]', 'rms_force'),
+    ('peak_applied_force_n', 'peak abs(applied) [N]', 'peak_applied_force'),
+    ('rms_applied_force_n', 'RMS applied [N]', 'rms_applied_force'),
+    ('time_airborne_s', 'airborne [s]', 'time_airborne'))
 
 
 class Report:
@@ -83,8 +104,8 @@ def _road_key(episode):
     return describe_road(road) if road is not None else 'road not recorded'
 
 
-def _slug(text):
-    return re.sub(r'[^a-zA-Z0-9]+', '_', text).strip('_').lower() or 'road'
+def _slug(text, empty='road'):
+    return re.sub(r'[^a-zA-Z0-9]+', '_', text).strip('_').lower() or empty
 
 
 def _markdown(analyses, labels, bags, plots):
@@ -121,6 +142,8 @@ def _markdown(analyses, labels, bags, plots):
     for a, label in zip(analyses, labels):
         cells = [_ride_cell(a, f) for _, _, f in RIDE_COLUMNS]
         lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+    if _has_realistic(analyses):
+        lines += _realistic_lines(analyses, labels)
     lines += ['', '## Closed-loop poles [1/s]', '']
     for a, label in zip(analyses, labels):
         poles = ('not known (gains or car not recorded)' if a.poles is None
@@ -129,6 +152,113 @@ def _markdown(analyses, labels, bags, plots):
     if plots:
         lines += ['', '## Plots', ''] + [f'- `{os.path.basename(p)}`' for p in plots]
     return '\n'.join(lines) + '\n'
+
+
+def _has_realistic(analyses):
+    """Whether any run records an applied force, a time airborne or a state estimate."""
+    return any(a.realistic is not None and a.realistic.recorded for a in analyses)
+
+
+def _realistic_lines(analyses, labels):
+    """The Markdown lines of the actuator, wheel and estimator section."""
+    lines = ['', '## Actuator, wheel and estimator', '',
+             'Over the whole record. The force the controller commanded (u) and the one the '
+             'actuator applied after its force limit and lag; the time the wheel was off the '
+             'ground; — where not recorded.', '',
+             '| run | ' + ' | '.join(h for _, h, _ in REALISTIC_COLUMNS) + ' |',
+             '|---|' + '---:|' * len(REALISTIC_COLUMNS)]
+    for a, label in zip(analyses, labels):
+        cells = [_figure(getattr(a.realistic, f)) for _, _, f in REALISTIC_COLUMNS]
+        lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+    estimated = [(a, label) for a, label in zip(analyses, labels)
+                 if a.realistic.estimation_error_rms is not None]
+    if not estimated:
+        return lines
+    lines += ['', '### Estimation error (RMS)', '',
+              "The controller's state estimate against the true state at the same stamps, in "
+              "the deflection coordinates it can observe, and as a share of the true state's "
+              'range over the run.', '',
+              '| run | ' + ' | '.join(f'{name} [{unit}] | of range [%]'
+                                     for _, name, unit, _ in ESTIMATED_STATES) + ' |',
+              '|---|' + '---:|' * (2 * len(ESTIMATED_STATES))]
+    for a, label in estimated:
+        cells = []
+        for i, (_, _, _, scale) in enumerate(ESTIMATED_STATES):
+            cells += [_figure(a.realistic.estimation_error_rms[i], scale),
+                      _figure(a.realistic.estimation_error_share[i], 100.0)]
+        lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+    return lines
+
+
+def _estimate_columns():
+    """(csv name, index in ESTIMATED_STATES, scale) of the estimation error columns."""
+    columns = []
+    for i, (key, _, unit, scale) in enumerate(ESTIMATED_STATES):
+        columns += [(f'estimate_rms_{key}_{unit.replace("/", "_")}', i, scale),
+                    (f'estimate_rms_{key}_pct', i, None)]
+    return columns
+
+
+def _estimate_value(realistic, index, scale):
+    """An estimation error figure: the RMS in its unit, or (``scale`` None) its % of range."""
+    if realistic.estimation_error_rms is None:
+        return math.nan
+    if scale is None:
+        return float(realistic.estimation_error_share[index]) * 100.0
+    return float(realistic.estimation_error_rms[index]) * scale
+
+
+def _write_realistic_csv(analyses, labels, out_dir):
+    path = os.path.join(out_dir, 'realistic.csv')
+    estimate_columns = _estimate_columns()
+    with open(path, 'w', newline='') as f:
+        writer = csv.writer(f)
+        writer.writerow(['run', 'bag', 'namespace', 'episode']
+                        + [c for c, _, _ in REALISTIC_COLUMNS] + [c for c, _, _ in
+                                                                  estimate_columns])
+        for a, label in zip(analyses, labels):
+            e, r = a.episode, a.realistic
+            writer.writerow([label, e.bag, e.namespace, e.name]
+                            + [repr(getattr(r, f)) for _, _, f in REALISTIC_COLUMNS]
+                            + [repr(_estimate_value(r, i, scale))
+                               for _, i, scale in estimate_columns])
+    return path
+
+
+def _estimate_plot(path, label, episode):
+    """Estimate against truth over time, one panel per state of ESTIMATED_STATES."""
+    from matplotlib.figure import Figure
+
+    truth = true_deflection_states(episode.positions, episode.velocities)
+    estimate = estimate_deflection_states(episode.estimate_positions,
+                                          episode.estimate_velocities)
+    figure = Figure(figsize=(10, 10), layout='constrained')
+    axes = figure.subplots(len(ESTIMATED_STATES), 1, sharex=True)
+    for i, (axis, (_, name, unit, scale)) in enumerate(zip(axes, ESTIMATED_STATES)):
+        axis.plot(episode.time, truth[:, i] * scale, 'k', linewidth=1.2, label='true')
+        axis.plot(episode.time, estimate[:, i] * scale, linewidth=1.0, label='estimate')
+        axis.set_ylabel(f'{name} [{unit}]')
+        axis.grid(True, alpha=0.3)
+    axes[0].legend(loc='best', fontsize='small')
+    axes[0].set_title(f'{label}: state estimate against the true state')
+    axes[-1].set_xlabel('sim time [s]')
+    figure.savefig(path, dpi=90)
+
+
+def _estimate_plots(analyses, labels, out_dir):
+    """Write ``estimate_<run>.png`` for each run with an estimate; their paths."""
+    paths = []
+    for a, label in zip(analyses, labels):
+        if a.episode.estimate_positions is None or a.episode.estimate_velocities is None:
+            continue
+        stem = f'estimate_{_slug(label, "run")}'
+        path, n = os.path.join(out_dir, f'{stem}.png'), 1
+        while path in paths:  # two labels may give the same file name
+            n += 1
+            path = os.path.join(out_dir, f'{stem}_{n}.png')
+        _estimate_plot(path, label, a.episode)
+        paths.append(path)
+    return paths
 
 
 def _pole(p):
@@ -305,6 +435,7 @@ def build_report(bags, out_dir, plots=True) -> Report:
         poles_path = os.path.join(out_dir, 'poles.png')
         if _pole_plot(poles_path, analyses, labels):
             plot_paths.append(poles_path)
+        plot_paths += _estimate_plots(analyses, labels, out_dir)
     markdown = _markdown(analyses, labels, bags, plot_paths)
     tuning = _tuning_result(bags)
     if tuning is not None:
@@ -317,7 +448,10 @@ def build_report(bags, out_dir, plots=True) -> Report:
     md_path = os.path.join(out_dir, 'report.md')
     with open(md_path, 'w') as f:
         f.write(markdown)
-    paths = [md_path] + _write_csvs(analyses, labels, out_dir) + plot_paths
+    paths = [md_path] + _write_csvs(analyses, labels, out_dir)
+    if _has_realistic(analyses):
+        paths.append(_write_realistic_csv(analyses, labels, out_dir))
+    paths += plot_paths
     return Report(markdown, paths, plot_paths, warnings)
 
 

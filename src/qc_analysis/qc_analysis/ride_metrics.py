@@ -12,11 +12,10 @@ import math
 import numpy as np
 from scipy import signal
 
-__all__ = ['RideMetrics', 'STANDARD_GRAVITY', 'body_acceleration', 'dynamic_tire_load',
+__all__ = ['RideMetrics', 'body_acceleration', 'dynamic_tire_load',
            'peak_force', 'ride_metrics', 'static_tire_load', 'vibration_dose_value',
            'wk_transfer_function', 'wk_weighted']
 
-STANDARD_GRAVITY = 9.80665  # [m/s^2]
 
 # ISO 2631-1:1997 Annex A, Table A.2, weighting Wk (vertical whole-body vibration, seated):
 # band limits f1, f2 [Hz] (Q = 1/sqrt 2), a-v transition f3, f4, Q4, upward step f5, Q5, f6, Q6.
@@ -87,7 +86,7 @@ def peak_force(force) -> float:
 
 def static_tire_load(vehicle) -> float:
     """The tyre's load on the road at rest, ``(M1 + M2) g`` [N]."""
-    return (vehicle.sprung_mass + vehicle.unsprung_mass) * STANDARD_GRAVITY
+    return vehicle.static_tire_load
 
 
 def _rms(values) -> float:

@@ -1,16 +1,17 @@
 """The figures of one recorded episode: the paper's time-response columns for each state signal,
-ride metrics and closed-loop poles (ROS-free)."""
+ride metrics, closed-loop poles, and the actuator, wheel and estimator figures (ROS-free)."""
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from qc_analysis.realistic_metrics import realistic_metrics
 from qc_analysis.response_metrics import response_metrics
 from qc_analysis.ride_metrics import ride_metrics
 from qc_model.conventions import design_model
 from qc_model.model import quarter_car
 
-__all__ = ['RunAnalysis', 'SIGNALS', 'analyse', 'signal_values']
+__all__ = ['RunAnalysis', 'SIGNALS', 'acting_force', 'analyse', 'signal_values']
 
 # (name, unit, scale to the unit from SI): the signals of the paper's Tables 3-8, plus travel
 SIGNALS = (('z1', 'mm', 1e3), ("z1'", 'mm/s', 1e3), ('z2', 'mm', 1e3), ("z2'", 'mm/s', 1e3),
@@ -40,6 +41,9 @@ class RunAnalysis:
         Closed-loop poles [1/s] from the recorded gains and car, None if either is missing.
     onset : float
         The road event's time [s] (0 if the road is not recorded).
+    realistic : RealisticMetrics or None
+        Commanded and applied force, time airborne and estimation error (``recorded`` False
+        for a run with none of the last three).
     """
 
     episode: object
@@ -47,6 +51,18 @@ class RunAnalysis:
     ride: object
     poles: object
     onset: float
+    realistic: object = None
+
+
+def acting_force(episode) -> np.ndarray:
+    """The force on the car from each state on [N]: the command, clipped to the plant's
+    ``force_limit``; with an actuator lag, the recorded applied force (the lag's state is
+    continuous, so its value just before t_k is its value at t_k)."""
+    plant = episode.node_parameters('plant')
+    if plant.get('actuator_time_constant', 0.0) > 0.0 and episode.applied_force is not None:
+        return episode.applied_force
+    limit = plant.get('force_limit', 0.0)
+    return np.clip(episode.force, -limit, limit) if limit > 0.0 else episode.force
 
 
 def analyse(episode) -> RunAnalysis:
@@ -66,9 +82,12 @@ def analyse(episode) -> RunAnalysis:
     ride = poles = None
     if vehicle is not None:
         ride = ride_metrics(vehicle, episode.dt, episode.positions, episode.velocities,
-                            episode.force)
+                            acting_force(episode))
         gains = episode.gains
         if gains is not None and gains.shape == (4,):
             model = design_model(quarter_car(vehicle), episode.state_convention)
             poles = model.closed_loop_poles(gains.reshape(1, 4))
-    return RunAnalysis(episode, response, ride, poles, onset)
+    realistic = realistic_metrics(
+        episode.force, episode.applied_force, episode.time_airborne, episode.positions,
+        episode.velocities, episode.estimate_positions, episode.estimate_velocities)
+    return RunAnalysis(episode, response, ride, poles, onset, realistic)

@@ -6,3 +6,9 @@
     vehicle: table1
     lqr_q_diag: [0.0, 0.0, 0.0, 0.0]
     lqr_r: 0.0
+    # state: the plant's exact state; estimator: a Kalman filter on sensors and the applied
+    # force (LQG; needs state_convention deflection), with its road and sensor noise model
+    state_source: state
+    process_noise: 0.001
+    road_corner_frequency: 1.3823007675795087
+    sensor_noise: [0.05, 0.05, 0.0005]

@@ -17,3 +17,11 @@
     road_preview: 256
     road_input: displacement
     road_force_gain: 1.0
+    # the realistic car, all off: an actuator force limit [N] and lag [s], a wheel that can
+    # leave the road, and sensor noise std / bias per sensors channel [m/s^2, m/s^2, m]
+    force_limit: 0.0
+    actuator_time_constant: 0.0
+    tire_lift_off: false
+    noise_std: [0.0, 0.0, 0.0]
+    noise_bias: [0.0, 0.0, 0.0]
+    noise_seed: 0

@@ -37,6 +37,17 @@
     state_convention: absolute
     itse_signal: z1-zr
     divergence_limit: 10.0
+    # the realistic car (the plant's and controller's parameters of the same names)
+    plant.force_limit: 0.0
+    plant.actuator_time_constant: 0.0
+    plant.tire_lift_off: false
+    plant.noise_std: [0.0, 0.0, 0.0]
+    plant.noise_bias: [0.0, 0.0, 0.0]
+    plant.noise_seed: 0
+    controller.state_source: state
+    controller.process_noise: 0.001
+    controller.sensor_noise: [0.05, 0.05, 0.0005]
+    controller.road_corner_frequency: 1.3823007675795087
     backend: middleware
     connect_timeout: 30.0
     answer_timeout: 5.0

@@ -1,8 +1,11 @@
 """The main job's roads and controllers: the paper's three roads on the physical car."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-__all__ = ['CONTROLLERS', 'ROADS', 'TUNED', 'ControllerCase', 'RoadCase', 'tuned_controller']
+from qc_controller.lqg import DEFAULT_SENSOR_NOISE
+
+__all__ = ['CONTROLLERS', 'PLANT_IDEAL', 'ROADS', 'SENSOR_NOISE', 'TUNED', 'ControllerCase',
+           'RoadCase', 'tuned_controller']
 
 
 @dataclass(frozen=True)
@@ -15,10 +18,16 @@ class RoadCase:
 
 @dataclass(frozen=True)
 class ControllerCase:
-    """A controller, as ``controller`` node parameters."""
+    """A controller, as ``controller`` node parameters, and the car it runs on: ``plant``
+    holds the realistic options it changes from the ideal car (``PLANT_IDEAL``)."""
 
     name: str
     parameters: dict
+    plant: dict = field(default_factory=dict)
+
+    def plant_parameters(self) -> dict:
+        """The plant's realistic options for this case: ideal, with this case's changes."""
+        return {**PLANT_IDEAL, **self.plant}
 
 
 ROADS = {
@@ -33,19 +42,34 @@ ROADS = {
 }
 
 _NO_DESIGN = {'lqr_q_diag': [0.0] * 4, 'lqr_r': 0.0}
+_ON_STATE = {'state_source': 'state'}
+
+PLANT_IDEAL = {'force_limit': 0.0, 'actuator_time_constant': 0.0, 'tire_lift_off': False,
+               'noise_std': [0.0] * 3, 'noise_bias': [0.0] * 3}
+"""The plant's realistic options, all off: the car every case runs on unless it says."""
+
+SENSOR_NOISE = list(DEFAULT_SENSOR_NOISE)
+"""The lqg case's sensors, std per channel [m/s^2, m/s^2, m]: the filter's default model."""
+
+_LQR_ABSOLUTE = {**_ON_STATE, 'state_convention': 'absolute', 'lqr_q_diag': [1000.0] * 4,
+                 'lqr_r': 1e-4}
+_LQR_DEFLECTION = {**_LQR_ABSOLUTE, 'state_convention': 'deflection'}
 
 CONTROLLERS = {
-    'open_loop': ControllerCase('open_loop', {**_NO_DESIGN, 'gains': [0.0] * 4,
+    'open_loop': ControllerCase('open_loop', {**_NO_DESIGN, **_ON_STATE, 'gains': [0.0] * 4,
                                               'state_convention': 'absolute'}),
     # Q = 1000 I, R = 1e-4 on the paper's absolute state (close to Abdussalam's K:
     # docs/paper_errata.md)
-    'lqr_absolute': ControllerCase('lqr_absolute', {'state_convention': 'absolute',
-                                                    'lqr_q_diag': [1000.0] * 4,
-                                                    'lqr_r': 1e-4}),
+    'lqr_absolute': ControllerCase('lqr_absolute', _LQR_ABSOLUTE),
     # the same weights on suspension travel, body rate, tyre deflection, wheel rate
-    'lqr_deflection': ControllerCase('lqr_deflection', {'state_convention': 'deflection',
-                                                        'lqr_q_diag': [1000.0] * 4,
-                                                        'lqr_r': 1e-4}),
+    'lqr_deflection': ControllerCase('lqr_deflection', _LQR_DEFLECTION),
+    # the paper's LQR on an actuator that gives at most 2.5 kN (a car corner's is 2-4 kN)
+    'lqr_saturated': ControllerCase('lqr_saturated', _LQR_ABSOLUTE, {'force_limit': 2500.0}),
+    # lqr_deflection on a Kalman filter's estimate from noisy sensors (LQG): what the car can
+    # really do without measuring heights
+    'lqg': ControllerCase('lqg', {**_LQR_DEFLECTION, 'state_source': 'estimator',
+                                  'sensor_noise': SENSOR_NOISE},
+                          {'noise_std': SENSOR_NOISE}),
 }
 
 TUNED = 'tuned'
@@ -54,5 +78,5 @@ TUNED = 'tuned'
 
 def tuned_controller(gains, state_convention: str) -> ControllerCase:
     """The ``tuned`` case: ``gains`` (from a tuner result) on ``state_convention``."""
-    return ControllerCase(TUNED, {**_NO_DESIGN, 'gains': [float(k) for k in gains],
+    return ControllerCase(TUNED, {**_NO_DESIGN, **_ON_STATE, 'gains': [float(k) for k in gains],
                                   'state_convention': state_convention})

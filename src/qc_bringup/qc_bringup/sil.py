@@ -122,7 +122,7 @@ def _episode_line(name, result, gains) -> str:
 
 
 def _start_recorder(args, bag, log_dir, command_line):
-    names = topics.in_namespace(args.namespace)
+    names = topics.in_namespace(args.namespace, topics.EPISODE_TOPICS + topics.REALISTIC_TOPICS)
     custom = [f'qc.sil.command_line={command_line}', f'qc.sil.roads={args.roads}',
               f'qc.sil.controllers={args.controllers}', f'qc.sil.dt={args.dt}',
               f'qc.sil.duration={args.duration}', f'qc.sil.namespace={args.namespace}']
@@ -256,7 +256,9 @@ def main(argv=None):
         for road_name in args.roads.split(','):
             client.set_parameters('road', ROADS[road_name].parameters)
             for controller_name in args.controllers.split(','):
-                client.set_parameters('controller', controllers[controller_name].parameters)
+                case = controllers[controller_name]
+                client.set_parameters('plant', case.plant_parameters())
+                client.set_parameters('controller', case.parameters)
                 settings = client.node_settings()
                 name = f'{road_name}_{controller_name}'
                 client.announce_settings(name, settings, command_line=command_line,

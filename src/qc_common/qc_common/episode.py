@@ -8,13 +8,15 @@ episode's name (any text; empty lets the plant choose one), and ended early by o
     {"episode": "run1", "event": "started", "dt": 0.001, "duration": 5.0,
      "episode_id": "3f2a9c0d1b7e"}
     {"episode": "run1", "event": "finished", "outcome": "done", "steps": 5000, "states": 5001,
-     "sim_time": 5.0, "wall_time": 1.42, "reason": ""}
+     "sim_time": 5.0, "wall_time": 1.42, "reason": "", "time_airborne": 0.0}
 
 ``episode_id`` is unique to each start (names may repeat); the road tags its samples for the
 episode with it (``header.frame_id``), so none is taken into another episode.
 
 ``steps`` counts the integration steps done; ``states`` the ``state`` messages published
 (k = 0 .. steps, so ``steps + 1``, less a last state that overflowed and so was not published).
+``time_airborne`` is the sim time the wheel spent off the road [s] (0 unless the plant's
+``tire_lift_off`` is on; a report without it reads as 0).
 """
 
 from dataclasses import asdict, dataclass
@@ -60,6 +62,7 @@ class EpisodeFinished:
     sim_time: float
     wall_time: float
     reason: str = ''
+    time_airborne: float = 0.0
     event: str = 'finished'
 
     def to_json(self) -> str:
@@ -86,7 +89,8 @@ def parse_status(text: str):
             return EpisodeFinished(str(fields['episode']), Outcome(fields['outcome']),
                                    int(fields['steps']), int(fields['states']),
                                    float(fields['sim_time']),
-                                   float(fields['wall_time']), str(fields.get('reason', '')))
+                                   float(fields['wall_time']), str(fields.get('reason', '')),
+                                   float(fields.get('time_airborne', 0.0)))
     except (TypeError, KeyError, AttributeError, ValueError, OverflowError) as exc:
         raise ValueError(f'malformed episode status {text!r}: {exc}') from None
     raise ValueError(f'episode status {text!r} has unknown event {event!r}; '

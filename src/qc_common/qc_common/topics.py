@@ -5,6 +5,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from qc_common.cdr import JointStateLayout
+from qc_model.conventions import SENSOR_NAMES
 
 JOINT_STATE_TYPE = JointState
 JOINT_STATE_TYPE_NAME = 'sensor_msgs/msg/JointState'
@@ -13,6 +14,9 @@ CLOCK_TYPE = Clock
 ROAD_PROFILE = 'road_profile'
 STATE = 'state'
 ACTUATOR_FORCE = 'actuator_force'
+ACTUATOR_APPLIED = 'actuator_applied'
+SENSORS = 'sensors'
+STATE_ESTIMATE = 'state_estimate'
 START_EPISODE = 'start_episode'
 STOP_EPISODE = 'stop_episode'
 EPISODE_STATUS = 'episode_status'
@@ -23,6 +27,9 @@ CLOCK = '/clock'
 
 EPISODE_TOPICS = (ROAD_PROFILE, STATE, ACTUATOR_FORCE, EPISODE_STATUS, EPISODE_SETTINGS)
 """What a recording of a set's episodes holds (the main job's, the tuner's best episode)."""
+REALISTIC_TOPICS = (ACTUATOR_APPLIED, SENSORS, STATE_ESTIMATE)
+"""What a recording adds when the realistic model is of interest (each published only while
+read: the plant's sensors and applied force, an estimating controller's estimate)."""
 
 
 def in_namespace(namespace: str, names=EPISODE_TOPICS) -> list:
@@ -48,3 +55,9 @@ def state_layout() -> JointStateLayout:
 def actuator_layout() -> JointStateLayout:
     """``actuator_force``: effort u [N]."""
     return JointStateLayout(ACTUATOR_NAMES, position=False, velocity=False, effort=True)
+
+
+def sensors_layout() -> JointStateLayout:
+    """``sensors``: positions body_acceleration, wheel_acceleration [m/s^2],
+    suspension_deflection [m]."""
+    return JointStateLayout(SENSOR_NAMES, position=True, velocity=False, effort=False)

@@ -8,14 +8,19 @@ import numpy as np
 from qc_model.choices import not_allowed
 from qc_model.model import StateSpace
 
-__all__ = ['CONVENTIONS', 'DEFLECTION_TRANSFORM', 'StateConvention', 'deflection_coordinates',
-           'design_model', 'parse_convention', 'state_vector']
+__all__ = ['CONVENTIONS', 'DEFLECTION_TRANSFORM', 'SENSOR_NAMES', 'StateConvention',
+           'deflection_coordinates', 'design_model', 'parse_convention', 'state_vector']
 
 DEFLECTION_TRANSFORM = np.array([[1.0, 0.0, -1.0, 0.0],
                                  [0.0, 1.0, 0.0, 0.0],
                                  [0.0, 0.0, 1.0, 0.0],
                                  [0.0, 0.0, 0.0, 1.0]])
 """T in ``x_d = T x - [0, 0, zr, 0]``: suspension travel, body rate, tyre deflection, wheel rate."""
+
+
+SENSOR_NAMES = ('body_acceleration', 'wheel_acceleration', 'suspension_deflection')
+"""What the car's sensors read, in the ``sensors`` message's order: z1'', z2'' [m/s^2] and the
+suspension travel z1 - z2 [m] (contract section 5)."""
 
 
 class StateConvention(enum.Enum):

@@ -5,8 +5,11 @@ import math
 
 from qc_model.choices import not_allowed
 
-__all__ = ['PRESETS', 'PHYSICAL_FIELDS', 'VehicleParameters', 'vehicle_from_parameters',
-           'vehicle_preset']
+__all__ = ['PRESETS', 'PHYSICAL_FIELDS', 'STANDARD_GRAVITY', 'VehicleParameters',
+           'vehicle_from_parameters', 'vehicle_preset']
+
+STANDARD_GRAVITY = 9.80665
+"""g [m/s^2]: what the static tyre load is made of."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,11 @@ class VehicleParameters:
             if (value <= 0) if positive else (value < 0):
                 bound = '> 0' if positive else '>= 0'
                 raise ValueError(f'{name} = {value!r} must be {bound}')
+
+    @property
+    def static_tire_load(self) -> float:
+        """The tyre's load on the road at rest, ``(M1 + M2) g`` [N]."""
+        return (self.sprung_mass + self.unsprung_mass) * STANDARD_GRAVITY
 
     def with_overrides(self, **values):
         """A copy with some physical values replaced; unknown names raise TypeError."""

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from qc_common.episode import Outcome
-from qc_model.discretize import Discretization
+from qc_model.exact_step import ExactStep
 
 __all__ = ['LockstepEpisode']
 
@@ -25,8 +25,9 @@ class LockstepEpisode:
     ----------
     name : str
         Episode name, reported back in the status messages.
-    discretization : Discretization
-        The exact step; its ``dt`` [s] is the sample time.
+    stepper : ExactStep
+        The exact step (with the actuator and tyre options); its ``dt`` [s] is the sample
+        time.
     steps : int or None
         Number of steps to run; None runs until stopped.
     divergence_limit : float
@@ -36,10 +37,10 @@ class LockstepEpisode:
     MAX_ROAD_AHEAD = 1024
     """Road samples held beyond the current step at most (a bound on a runaway publisher)."""
 
-    def __init__(self, name: str, discretization: Discretization, steps, divergence_limit):
+    def __init__(self, name: str, stepper: ExactStep, steps, divergence_limit):
         self.name = name
-        self.discretization = discretization
-        self.dt_ns = round(discretization.dt * 1e9)
+        self.stepper = stepper
+        self.dt_ns = round(stepper.dt * 1e9)
         self.steps = steps
         self.divergence_limit = float(divergence_limit)
         self.k = 0
@@ -47,6 +48,11 @@ class LockstepEpisode:
         self.road = None           # (zr_k, zr'_k) once state k is complete
         self._road_ahead = collections.deque()  # (zr_j, zr'_j) for j = k+1, k+2, ...
         self._force = None         # u_k
+        self.actuator = 0.0        # the actuator lag's state f(t_k) [N]
+        self.applied_force = 0.0   # the force applied just before t_k [N]
+        self.accelerations = None  # (z1'', z2'') just before t_k [m/s^2], None: ideal, not
+        self._last_inputs = (0.0, 0.0)  # yet computed; (force, road rate) of the step ended
+        self.time_airborne = 0.0   # in the episode so far [s]
 
     def stamp_ns(self, k=None) -> int:
         """Sim time of step ``k`` (default: the current one) [ns]."""
@@ -99,7 +105,14 @@ class LockstepEpisode:
     def advance(self):
         """Integrate step k to k+1; return the Outcome if the episode ended, else None."""
         next_road = self._road_ahead.popleft()
-        self.x = self.discretization.step(self.x, self._force, self.road[0], next_road[0])
+        result = self.stepper.step(self.x, self.actuator, self._force, self.road[0],
+                                   next_road[0])
+        self.x, self.actuator, self.applied_force = (result.state, result.actuator,
+                                                     result.applied_force)
+        self.accelerations = result.accelerations
+        self._last_inputs = (result.applied_force,
+                             (next_road[0] - self.road[0]) / self.stepper.dt)
+        self.time_airborne += result.time_airborne
         self.k += 1
         self.road, self._force = next_road, None
         if not all(math.isfinite(v) and abs(v) <= self.divergence_limit for v in self.x):
@@ -111,6 +124,17 @@ class LockstepEpisode:
     def state_is_finite(self) -> bool:
         """False once a state overflowed (it is reported, never published)."""
         return all(math.isfinite(v) for v in self.x)
+
+    def sensor_values(self):
+        """True ``(body_acceleration, wheel_acceleration, suspension_deflection)`` at step k
+        [m/s^2, m/s^2, m]: accelerations just before t_k (the step that ended), deflection
+        z1 - z2 at t_k."""
+        if self.accelerations is None:  # state 0 (at rest, no force) or the ideal car's step
+            force, road_rate = self._last_inputs
+            self.accelerations = self.stepper.ideal_accelerations(self.x, force, self.road[0],
+                                                                  road_rate)
+        body, wheel = self.accelerations
+        return body, wheel, float(self.x[0] - self.x[2])
 
     def state_fields(self):
         """(positions, velocities) of the ``state`` message for step k."""

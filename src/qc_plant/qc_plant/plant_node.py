@@ -67,6 +67,21 @@ def declare_plant_parameters(node):
             choices=ROAD_INPUTS)
     declare(node, 'road_force_gain', 1.0, 'force per unit road signal with road_input '
             'force [N/unit] (a reference prescale)', -1e12, 1e12)
+    declare(node, 'force_limit', 0.0,
+            'largest applied actuator force [N]: the command is clipped to +-limit; 0 = none',
+            0.0, 1e9)
+    declare(node, 'actuator_time_constant', 0.0,
+            'first-order lag of the applied force behind the clipped command [s]; 0 = none',
+            0.0, 100.0)
+    declare(node, 'tire_lift_off', False,
+            'the tyre force never pulls: the wheel may leave the road')
+    declare(node, 'noise_std', [0.0, 0.0, 0.0],
+            'sensor noise std per sensors channel (body_acceleration [m/s^2], '
+            'wheel_acceleration [m/s^2], suspension_deflection [m]); 3 numbers >= 0')
+    declare(node, 'noise_bias', [0.0, 0.0, 0.0],
+            'sensor bias per sensors channel (same units); 3 finite numbers')
+    declare(node, 'noise_seed', 0, 'seed of the sensor noise (each episode starts from it)',
+            0, 2**31 - 1)
 
 
 class PlantNode(Node):
@@ -83,6 +98,12 @@ class PlantNode(Node):
         self._road_layout, self._road_frames = topics.road_layout(), {''}
         self._state_pub = self.create_publisher(
             topics.JOINT_STATE_TYPE, topics.STATE, STREAM_PUBLISHER_QOS)
+        self._sensors_layout, self._applied_layout = (topics.sensors_layout(),
+                                                      topics.actuator_layout())
+        self._sensors_pub = self.create_publisher(
+            topics.JOINT_STATE_TYPE, topics.SENSORS, STREAM_PUBLISHER_QOS)
+        self._applied_pub = self.create_publisher(
+            topics.JOINT_STATE_TYPE, topics.ACTUATOR_APPLIED, STREAM_PUBLISHER_QOS)
         self._clock_pub = self.create_publisher(topics.CLOCK_TYPE, topics.CLOCK, STREAM_QOS)
         self._status_pub = self.create_publisher(String, topics.EPISODE_STATUS,
                                                  STATUS_PUBLISHER_QOS)
@@ -119,9 +140,11 @@ class PlantNode(Node):
 
     def _peers_connected(self) -> bool:
         # Matched in both directions, so no message of the first steps is lost to discovery.
+        # A controller reads state, or (with an estimator) sensors.
         return (self._force_sub.get_publisher_count() >= 1
                 and self._road_sub.get_publisher_count() >= 1
-                and self._state_pub.get_subscription_count() >= 1
+                and (self._state_pub.get_subscription_count() >= 1
+                     or self._sensors_pub.get_subscription_count() >= 1)
                 and self._road_request_pub.get_subscription_count() >= 1)
 
     # messages and time in: the supervisor decides
@@ -158,6 +181,14 @@ class PlantNode(Node):
             self._actions[type(action)](action)
 
     def _publish_state(self, action):
+        # sensors and the applied force go first: an estimating controller answers on them
+        # (each is written only while someone reads it: a DDS write on the critical path)
+        if self._applied_pub.get_subscription_count():
+            self._applied_pub.publish(self._applied_layout.encode(
+                action.stamp_ns, effort=(action.applied_force,)))
+        if self._sensors_pub.get_subscription_count():
+            self._sensors_pub.publish(self._sensors_layout.encode(action.stamp_ns,
+                                                                  action.read_sensors()))
         self._state_pub.publish(self._state_layout.encode(action.stamp_ns, action.positions,
                                                           action.velocities))
         # /clock at every step is a second DDS write on the loop's critical path; skip it while
@@ -193,15 +224,18 @@ class PlantNode(Node):
 
 
 def _started_text(started, settings) -> str:
+    realistic = settings.realistic_text()
     return (f'episode {started.episode!r} started ({settings.steps or "unlimited"} steps)'
             + ('' if settings.road_input == 'displacement' else
                f'; the road is a force input ({settings.road_force_gain:g} N per unit), not a '
-               'displacement under the tyre'))
+               'displacement under the tyre')
+            + (f'; realistic: {realistic}' if realistic else ''))
 
 
 def _finished_text(report) -> str:
     return (f'episode {report.episode!r} finished: {report.outcome.value} after '
             f'{report.steps} steps in {report.wall_time:.2f} s'
+            + (f', {report.time_airborne:.4f} s airborne' if report.time_airborne else '')
             + (f' ({report.reason})' if report.reason else ''))
 
 

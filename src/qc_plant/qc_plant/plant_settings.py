@@ -3,9 +3,11 @@
 from dataclasses import dataclass
 
 from qc_model.choices import not_allowed
+from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.model import ROAD_INPUTS
 from qc_model.ranges import MIN_REAL_TIME_FACTOR, REAL_TIME_FACTOR_RANGE, check_dt
 from qc_model.vehicle import PRESETS, VehicleParameters, vehicle_from_parameters
+from qc_plant.sensors import check_noise
 
 __all__ = ['PlantSettings', 'settings_from']
 
@@ -37,6 +39,12 @@ class PlantSettings:
         ``displacement`` or ``force`` (see ``qc_model.model.quarter_car``).
     road_force_gain : float
         Force per unit road signal with ``road_input`` force [N/unit].
+    options : ActuatorTyreOptions
+        Force limit, actuator lag and wheel lift-off (all off by default).
+    noise_std, noise_bias : tuple
+        Sensor noise std and bias per ``sensors`` channel [m/s^2, m/s^2, m].
+    noise_seed : int
+        Seed of each episode's sensor noise.
     """
 
     vehicle: VehicleParameters
@@ -50,6 +58,18 @@ class PlantSettings:
     road_preview: int
     road_input: str
     road_force_gain: float
+    options: ActuatorTyreOptions = ActuatorTyreOptions()
+    noise_std: tuple = (0.0, 0.0, 0.0)
+    noise_bias: tuple = (0.0, 0.0, 0.0)
+    noise_seed: int = 0
+
+    def realistic_text(self) -> str:
+        """The realistic options that are on, in words ('' if none)."""
+        parts = [self.options.describe()] if self.options.any else []
+        if any(self.noise_std) or any(self.noise_bias):
+            parts.append(f'sensor noise std {list(self.noise_std)}, bias '
+                         f'{list(self.noise_bias)}, seed {self.noise_seed}')
+        return ', '.join(parts)
 
     @property
     def steps(self):
@@ -70,9 +90,18 @@ def settings_from(values: dict) -> PlantSettings:
         raise ValueError(f"real_time_factor = {values['real_time_factor']!r} must be 0 (as fast "
                          f'as possible) or within [{MIN_REAL_TIME_FACTOR}, '
                          f'{REAL_TIME_FACTOR_RANGE[1]}]')
+    reason = (check_noise('noise_std', values['noise_std'], non_negative=True)
+              or check_noise('noise_bias', values['noise_bias'], non_negative=False))
+    if reason:
+        raise ValueError(reason)
+    options = ActuatorTyreOptions(values['force_limit'], values['actuator_time_constant'],
+                                  values['tire_lift_off'])
     return PlantSettings(vehicle_from_parameters(values), values['vehicle'],
                          round(values['dt'] * 1e9) * 1e-9, values['duration'],
                          values['real_time_factor'], values['input_timeout'],
                          values['divergence_limit'], values['autostart'],
                          values['road_preview'], values['road_input'],
-                         values['road_force_gain'])
+                         values['road_force_gain'], options,
+                         tuple(float(v) for v in values['noise_std']),
+                         tuple(float(v) for v in values['noise_bias']),
+                         int(values['noise_seed']))

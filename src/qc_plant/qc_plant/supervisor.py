@@ -29,10 +29,11 @@ import itertools
 import uuid
 
 from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, RoadRequest
-from qc_model.discretize import discretize
+from qc_model.exact_step import ExactStep
 from qc_model.model import quarter_car
 from qc_plant.lockstep import LockstepEpisode
 from qc_plant.plant_settings import PlantSettings
+from qc_plant.sensors import SensorNoise, measured
 
 __all__ = ['Dropped', 'EpisodeBegan', 'EpisodeEnded', 'EpisodeSupervisor', 'NUDGE_AFTER',
            'PublishState', 'RequestRoad', 'Resending']
@@ -43,13 +44,17 @@ NUDGE_AFTER = 0.5
 
 @dataclass(frozen=True)
 class PublishState:
-    """Publish ``state`` (and ``/clock``) for the step stamped ``stamp_ns``. ``new`` is False for
-    a state sent again."""
+    """Publish ``state`` (and ``/clock``, ``sensors``, ``actuator_applied``) for the step
+    stamped ``stamp_ns``. ``new`` is False for a state sent again. ``read_sensors()``: what
+    the sensors read at t_k (computed when asked: only a reader of ``sensors`` needs it);
+    ``applied_force``: the force applied just before t_k [N]."""
 
     stamp_ns: int
     positions: tuple
     velocities: tuple
     new: bool = True
+    read_sensors: object = None
+    applied_force: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -113,6 +118,8 @@ class EpisodeSupervisor:
         self._road_requested = -1  # the last road step asked for
         self._wall_start = self._pace_start = self._last_progress = self._next_nudge = 0.0
         self._paced_due = None     # wall time at which a held (ready) step may advance
+        self._noise = None         # the running episode's SensorNoise
+        self._sensor_error = None  # the noise of the last new state's sensors
 
     # requests
     def on_start(self, name: str, now: float, peers_connected: bool) -> list:
@@ -218,8 +225,11 @@ class EpisodeSupervisor:
             return []
         self._pending = None
         model = quarter_car(settings.vehicle, settings.road_input, settings.road_force_gain)
-        self.run = LockstepEpisode(name, discretize(model, settings.dt), settings.steps,
-                                   settings.divergence_limit)
+        stepper = ExactStep(model, settings.vehicle, settings.dt, settings.options,
+                            road_under_tire=settings.road_input == 'displacement')
+        self.run = LockstepEpisode(name, stepper, settings.steps, settings.divergence_limit)
+        self._noise = SensorNoise(settings.noise_std, settings.noise_bias, settings.noise_seed)
+        self._sensor_error = None
         self.run_settings = settings
         self.episode_id = self._new_id()
         self._states_published = 0
@@ -269,14 +279,18 @@ class EpisodeSupervisor:
     def _state(self, run, new=True):
         positions, velocities = run.state_fields()
         self._states_published += new
-        return PublishState(run.stamp_ns(), positions, velocities, new)
+        if new:  # a resent state reads the same, not new noise
+            self._sensor_error = self._noise.error()
+        error = self._sensor_error
+        return PublishState(run.stamp_ns(), positions, velocities, new,
+                            lambda: measured(run.sensor_values(), error), run.applied_force)
 
     def _finish(self, outcome, reason, now):
         run, self.run = self.run, None
         self._paced_due = None
         return EpisodeEnded(EpisodeFinished(run.name, outcome, run.k, self._states_published,
                                             run.stamp_ns() * 1e-9, now - self._wall_start,
-                                            reason))
+                                            reason, run.time_airborne))
 
 
 def _not_started(name, outcome, reason):

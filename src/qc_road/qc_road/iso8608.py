@@ -20,7 +20,7 @@ import numpy as np
 
 from qc_model.choices import not_allowed
 
-__all__ = ['CLASSES', 'N0', 'class_psd', 'road_components', 'road_height']
+__all__ = ['CLASSES', 'N0', 'class_psd', 'road_components', 'road_height', 'road_rate_intensity']
 
 N0 = 0.1  # reference spatial frequency [cycles/m]
 WAVINESS = 2.0
@@ -69,3 +69,20 @@ def road_height(components, distance):
     height = np.cos(angle) @ amplitude
     slope = -np.sin(angle) @ (2.0 * math.pi * n * amplitude)
     return height, slope
+
+
+def road_rate_intensity(iso_class: str, speed: float) -> float:
+    """The white road-rate intensity W [m^2/s] of class ``iso_class`` driven at ``speed`` [m/s].
+
+    With ``Gd(n) = Gd(n0) (n / n0)^-2`` the road height seen in time has the one-sided PSD
+    ``Gd(n0) n0^2 v / f^2`` [m^2/Hz], so its rate has the flat one-sided PSD
+    ``4 pi^2 Gd(n0) n0^2 v``; as white noise of two-sided intensity (``E[w(t) w(t+s)] =
+    W delta(s)``) that is ``W = 2 pi^2 Gd(n0) n0^2 v``. This is the process noise a state
+    estimator models the road with (``qc_controller.estimator``).
+    """
+    reason = check_class(iso_class)
+    if reason:
+        raise ValueError(reason)
+    if not (math.isfinite(speed) and speed > 0.0):
+        raise ValueError(f'speed = {speed!r} must be a finite number of m/s > 0')
+    return 2.0 * math.pi ** 2 * CLASSES[iso_class] * N0 ** 2 * speed  # white for waviness 2

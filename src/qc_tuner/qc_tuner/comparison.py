@@ -51,7 +51,7 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict) -> dict:
     tuned : dict
         ``{road: metrics}`` of the tuned gains (``objectives.episode_metrics``).
     baselines : dict
-        ``{baseline: {road: metrics}}`` of BASELINES.
+        ``{baseline: {road: metrics}}`` of BASELINES (passive and at least one LQR).
     passive : dict
         ``{road: metrics}`` the ride objective normalises by.
 
@@ -68,7 +68,8 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict) -> dict:
     cost = {name: float(np.mean([objective.raw_cost(metrics, passive.get(road))
                                  for road, metrics in by_road.items()]))
             for name, by_road in controllers.items()}
-    best_lqr = min(LQR_BASELINES, key=lambda name: cost[name])
+    # (on an estimate only the deflection LQR is measured: there are no absolute heights)
+    best_lqr = min((name for name in LQR_BASELINES if name in cost), key=lambda name: cost[name])
     return {'objective': objective.name, 'cost': cost,
             'within_limits': {name: bool(all(objective.violation(m) == 0
                                              for m in by_road.values()))

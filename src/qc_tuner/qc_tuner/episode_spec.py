@@ -7,13 +7,77 @@ and drives the offline backend, so both run the same episode.
 from dataclasses import asdict, dataclass, field
 
 from qc_analysis.itse import check_signal
+from qc_controller.estimator import DEFAULT_ROAD_CORNER
+from qc_controller.lqg import DEFAULT_PROCESS_NOISE, DEFAULT_SENSOR_NOISE, STATE_SOURCES
 from qc_model.choices import not_allowed
 from qc_model.conventions import CONVENTIONS
+from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, TUNING_DURATION_RANGE, check_dt, check_range
 from qc_model.vehicle import PRESETS, VehicleParameters, vehicle_preset
+from qc_plant.sensors import check_noise
 from qc_road.profiles import RoadProfile
 
-__all__ = ['EpisodeSpec']
+__all__ = ['EpisodeSpec', 'RealisticSettings']
+
+
+
+@dataclass(frozen=True)
+class RealisticSettings:
+    """The realistic car of an episode: the plant's actuator, tyre and sensor options and the
+    controller's state source with its filter's noise model (the plant's and controller's
+    parameters of the same names; all off by default).
+
+    Attributes
+    ----------
+    actuator : ActuatorTyreOptions
+        ``force_limit`` [N], ``actuator_time_constant`` [s], ``tire_lift_off``.
+    noise_std, noise_bias : tuple
+        Sensor noise std and bias per ``sensors`` channel [m/s^2, m/s^2, m].
+    noise_seed : int
+        Seed of each episode's sensor noise (one seed: every candidate sees the same noise).
+    state_source : str
+        ``state`` (the exact state) or ``estimator`` (a Kalman filter on the sensors).
+    process_noise : float
+        The filter's white road-rate intensity [m^2/s].
+    sensor_noise : tuple
+        The filter's sensor noise std per channel.
+    road_corner_frequency : float
+        The filter's road model corner [rad/s].
+    """
+
+    actuator: ActuatorTyreOptions = ActuatorTyreOptions()
+    noise_std: tuple = (0.0, 0.0, 0.0)
+    noise_bias: tuple = (0.0, 0.0, 0.0)
+    noise_seed: int = 0
+    state_source: str = 'state'
+    process_noise: float = DEFAULT_PROCESS_NOISE
+    sensor_noise: tuple = DEFAULT_SENSOR_NOISE
+    road_corner_frequency: float = DEFAULT_ROAD_CORNER
+
+    def __post_init__(self):
+        if self.state_source not in STATE_SOURCES:
+            raise ValueError(not_allowed('state_source', self.state_source, STATE_SOURCES))
+        reason = (check_noise('noise_std', self.noise_std, non_negative=True)
+                  or check_noise('noise_bias', self.noise_bias, non_negative=False))
+        if reason:
+            raise ValueError(reason)
+
+    @property
+    def ideal(self) -> bool:
+        """True for the ideal car on its exact state (what the offline backend runs)."""
+        return (not self.actuator.any and not any(self.noise_std) and not any(self.noise_bias)
+                and self.state_source == 'state')
+
+    def node_parameters(self) -> dict:
+        """``{'plant': {...}, 'controller': {...}}`` parameters that set this car up."""
+        return {
+            'plant': {**asdict(self.actuator), 'noise_std': list(self.noise_std),
+                      'noise_bias': list(self.noise_bias), 'noise_seed': self.noise_seed},
+            'controller': {'state_source': self.state_source,
+                           'process_noise': self.process_noise,
+                           'sensor_noise': list(self.sensor_noise),
+                           'road_corner_frequency': self.road_corner_frequency},
+        }
 
 
 @dataclass(frozen=True)
@@ -36,6 +100,8 @@ class EpisodeSpec:
         The error ``e`` in ITSE (``qc_analysis.itse.ITSE_SIGNALS``).
     divergence_limit : float
         Largest ``|x_i|`` before the plant ends the episode as diverged [m, m/s].
+    realistic : RealisticSettings
+        Actuator, tyre, sensors and state estimator (ideal by default).
     """
 
     vehicle_preset: str = 'table1'
@@ -46,6 +112,7 @@ class EpisodeSpec:
     state_convention: str = 'absolute'
     itse_signal: str = 'z1-zr'
     divergence_limit: float = 10.0
+    realistic: RealisticSettings = RealisticSettings()
 
     def __post_init__(self):
         if self.vehicle_preset not in PRESETS:
@@ -58,6 +125,10 @@ class EpisodeSpec:
         reason = check_signal(self.itse_signal)
         if reason:
             raise ValueError(reason)
+        if self.realistic.state_source == 'estimator' and self.state_convention != 'deflection':
+            raise ValueError(f"state_source = 'estimator' needs state_convention = 'deflection', "
+                             f'not {self.state_convention!r}: absolute heights cannot be '
+                             'observed from accelerations and the suspension deflection')
         reason = (check_dt(self.dt)
                   or check_range('duration', self.duration, TUNING_DURATION_RANGE)
                   or check_range('divergence_limit', self.divergence_limit,
@@ -78,12 +149,15 @@ class EpisodeSpec:
         """``{node: {parameter: value}}`` that make a node set run this episode."""
         vehicle = {name: float(value) for name, value in asdict(self.vehicle).items()
                    if name != 'actuator_on_unsprung'}
+        realistic = self.realistic.node_parameters()
         return {
             'road': asdict(self.road),
             'plant': {'vehicle': self.vehicle_preset, **vehicle, 'dt': self.dt,
-                      'duration': self.duration, 'divergence_limit': self.divergence_limit},
+                      'duration': self.duration, 'divergence_limit': self.divergence_limit,
+                      **realistic['plant']},
             # lqr_r = 0: the tuner's gains are used as given, never redesigned
-            'controller': {'state_convention': self.state_convention, 'lqr_r': 0.0},
+            'controller': {'state_convention': self.state_convention, 'lqr_r': 0.0,
+                           **realistic['controller']},
         }
 
     def to_dict(self) -> dict:
@@ -91,4 +165,5 @@ class EpisodeSpec:
         return {'road': asdict(self.road), 'dt': self.dt, 'duration': self.duration,
                 'steps': self.steps, 'state_convention': self.state_convention,
                 'itse_signal': self.itse_signal, 'divergence_limit': self.divergence_limit,
-                'vehicle': self.vehicle_preset, 'vehicle_parameters': asdict(self.vehicle)}
+                'vehicle': self.vehicle_preset, 'vehicle_parameters': asdict(self.vehicle),
+                **self.realistic.node_parameters()}

@@ -40,7 +40,11 @@ class OfflineEpisodes:
 
 
 def simulate(spec: EpisodeSpec, gains) -> OfflineEpisodes:
-    """Run the episode ``spec`` for each row of ``gains`` ``(p, 4)``."""
+    """Run the episode ``spec`` for each row of ``gains`` ``(p, 4)`` (the ideal car on its
+    exact state only: the realistic options are the plant's and controller's)."""
+    if not spec.realistic.ideal:
+        raise ValueError('the offline backend runs the ideal car on its exact state, not '
+                         f'{spec.realistic}')
     gains = np.asarray(gains, dtype=float).reshape(-1, 4)
     step = discretize(quarter_car(spec.vehicle), spec.dt_ns * 1e-9)
     time = np.arange(spec.steps + 1) * spec.dt_ns * 1e-9  # the stamps, as the nodes take them

@@ -30,13 +30,15 @@ from qc_common.node_main import check_environment, ignore_further_interrupts
 from qc_common.params import declare, parameter_values
 from qc_common.spin import make_hot_group, spinner_for
 from qc_common.startup import BadInput, check_output, entry_point, init_rclpy
+from qc_controller.lqg import STATE_SOURCES
 from qc_model.conventions import CONVENTIONS
+from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, DT_RANGE, TUNING_DURATION_RANGE
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
 from qc_road.profiles import PROFILES
 from qc_road.road_parameters import declare_road_parameters, road_from_parameters
 from qc_tuner.comparison import baseline_designs, compare, format_change
-from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import OBJECTIVES, PENALTY_BASE, Objective
 from qc_tuner.offline import offline_costs, offline_metrics
 from qc_tuner.pareto import non_dominated, normalised_pair, plot_front, weightings
@@ -47,6 +49,7 @@ from qc_tuner.tuning import Tuning, TuningSettings
 from qc_tuner.workers import TunerError, WorkerPool
 
 BACKENDS = ('middleware', 'offline')
+IDEAL = RealisticSettings()
 
 
 class TunerNode(Node):
@@ -102,6 +105,26 @@ class TunerNode(Node):
           choices=tuple(ITSE_SIGNALS))
         d('divergence_limit', spec.divergence_limit,
           'largest |state| before an episode diverges [m, m/s]', *DIVERGENCE_LIMIT_RANGE)
+        # the realistic car: the plant's and controller's parameters of the same names
+        real = spec.realistic
+        d('plant.force_limit', 0.0, 'the actuator gives at most this force [N]; 0: no limit '
+          '(force_limit above is the objective\'s limit on the command)', 0.0, 1e9)
+        d('plant.actuator_time_constant', 0.0, 'lag of the applied force [s]; 0: none',
+          0.0, 100.0)
+        d('plant.tire_lift_off', False, 'the tyre force never pulls: the wheel may leave the road')
+        d('plant.noise_std', list(real.noise_std), 'sensor noise std per channel [m/s^2, '
+          'm/s^2, m]')
+        d('plant.noise_bias', list(real.noise_bias), 'sensor bias per channel')
+        d('plant.noise_seed', real.noise_seed, 'seed of every episode\'s sensor noise', 0,
+          2 ** 31 - 1)
+        d('controller.state_source', real.state_source, 'state: the exact state; estimator: '
+          'a Kalman filter on the sensors (needs state_convention deflection)',
+          choices=STATE_SOURCES)
+        d('controller.process_noise', real.process_noise, "the filter's road-rate intensity "
+          '[m^2/s]', 1e-12, 1e3)
+        d('controller.sensor_noise', list(real.sensor_noise), "the filter's sensor noise std")
+        d('controller.road_corner_frequency', real.road_corner_frequency,
+          "the filter's road model corner [rad/s]", 1e-6, 1e6)
         # where and how
         d('backend', 'middleware', 'middleware: node sets over DDS; offline: in-process',
           choices=BACKENDS)
@@ -122,10 +145,20 @@ class TunerNode(Node):
         """(TuningSettings, dict of run options); ValueError naming a bad value."""
         v = parameter_values(self)
         vehicle = vehicle_from_parameters(v)
+        realistic = RealisticSettings(
+            ActuatorTyreOptions(v['plant.force_limit'], v['plant.actuator_time_constant'],
+                                v['plant.tire_lift_off']),
+            tuple(v['plant.noise_std']), tuple(v['plant.noise_bias']), v['plant.noise_seed'],
+            v['controller.state_source'], v['controller.process_noise'],
+            tuple(v['controller.sensor_noise']), v['controller.road_corner_frequency'])
         spec = EpisodeSpec(v['vehicle'], vehicle,
                            road_from_parameters(v, 'road.'),
                            v['dt'], v['duration'], v['state_convention'], v['itse_signal'],
-                           v['divergence_limit'])
+                           v['divergence_limit'], realistic)
+        if v['backend'] == 'offline' and not realistic.ideal:
+            raise ValueError("backend = 'offline' runs the ideal car on its exact state; the "
+                             'plant.* and controller.* settings given need the middleware '
+                             "backend (backend:=middleware)")
         lower, upper = default_bounds(v['search_space'])
         lower = v['lower_bounds'] if v['lower_bounds'] is not None else lower
         upper = v['upper_bounds'] if v['upper_bounds'] is not None else upper
@@ -242,7 +275,9 @@ def _tune(node, spinner, settings, options) -> int:
     specs = settings.road_specs()
     objective = settings.objective
     # the ride objective's normaliser, the same number for both backends (offline is exact)
-    passive = {spec.road.profile: _first(offline_metrics(spec, [[0.0] * 4])) for spec in specs}
+    # (no force, so no actuator or estimator matters: the ideal car's, exact but for lift-off)
+    passive = {spec.road.profile: _first(offline_metrics(replace(spec, realistic=IDEAL),
+                                                         [[0.0] * 4])) for spec in specs}
     pool = None
     if options['backend'] != 'offline':
         pool = WorkerPool(node, spinner, options['workers'], specs[0], log,
@@ -393,6 +428,10 @@ def _measure(node, spinner, pool, settings, options, result, passive) -> dict:
     ``best_metrics``, ``baselines``, ``comparison`` and ``best_episode``."""
     specs, objective = settings.road_specs(), settings.objective
     designs = baseline_designs(settings.episode.vehicle)
+    if settings.episode.realistic.state_source == 'estimator':
+        # an estimate has no absolute heights: the baselines that need none
+        designs = {name: (gains, 'deflection') for name, (gains, convention) in designs.items()
+                   if name == 'passive' or convention == 'deflection'}
     best = (result['best_gains'], settings.episode.state_convention)
     measured = {name: {} for name in ('tuned', *designs)}
     for spec in specs:
@@ -442,7 +481,8 @@ def _record_best(spinner, pool, specs, passive, options, result, tuned) -> dict:
     bag = options['best_episode_bag']
     namespace = pool.workers[0].namespace
     os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
-    names = topics.in_namespace(namespace)
+    names = topics.in_namespace(namespace, topics.EPISODE_TOPICS + (
+        () if specs[0].realistic.ideal else topics.REALISTIC_TOPICS))
     # volatile: the bag holds the re-runs only, not the streams' history of the tuning episodes
     overrides = f'{bag}.qos_overrides.yaml'
     with open(overrides, 'w', encoding='utf-8') as f:

@@ -1,0 +1,253 @@
+"""The plant's exact step with the realistic options (contract section 3): an actuator that
+saturates and lags, and a wheel that can leave the road.
+
+Over one sample the held command ``u`` is clipped to ``±force_limit`` (``c``), and the applied
+force ``f`` follows it, ``tau f' = c - f`` (a fifth state; with ``tau = 0``, ``f = c``). The road
+is linear between its samples, as in ``qc_model.discretize``. With ``tire_lift_off`` the tyre
+force cannot pull: the total tyre load ``F = F_static + k2 (zr - z2) + b2 (zr' - z2')``
+(``F_static = (M1 + M2) g``, ``VehicleParameters.static_tire_load``) is replaced by
+``max(F, 0)``. Within each phase (contact or airborne) the motion is linear, so each is
+integrated exactly by a matrix exponential of the model augmented with the inputs' dynamics;
+the instant F crosses zero is found inside the step with Brent's method on the exact solution,
+to well below 1e-9 s.
+
+With every option off the step is ``qc_model.discretize``'s, unchanged, so default trajectories
+stay what they were to the last bit.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.optimize import brentq
+
+from qc_model.discretize import discretize
+from qc_model.model import StateSpace
+from qc_model.vehicle import VehicleParameters
+
+__all__ = ['ActuatorTyreOptions', 'ExactStep', 'StepResult']
+
+_SCAN = 8
+"""Points per step at which the tyre load is looked at for a sign change: a contact or flight
+shorter than dt / 8 that starts and ends inside one step can be missed (a grazing touch)."""
+_ROOT_TOLERANCE = 1e-13
+"""Absolute tolerance on a switching instant [s]."""
+
+
+@dataclass(frozen=True)
+class ActuatorTyreOptions:
+    """The realistic options of the plant, all off by default.
+
+    Attributes
+    ----------
+    force_limit : float
+        Largest applied force magnitude [N]; 0 = no limit.
+    actuator_time_constant : float
+        tau of the first-order lag of the applied force behind the clipped command [s]; 0 = none.
+    tire_lift_off : bool
+        The tyre force never pulls: the wheel may leave the road.
+    """
+
+    force_limit: float = 0.0
+    actuator_time_constant: float = 0.0
+    tire_lift_off: bool = False
+
+    def __post_init__(self):
+        for name in ('force_limit', 'actuator_time_constant'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value < 0.0:
+                raise ValueError(f'{name} = {value!r} must be a finite number >= 0 (0 = off)')
+
+    @property
+    def any(self) -> bool:
+        return bool(self.force_limit or self.actuator_time_constant or self.tire_lift_off)
+
+    def describe(self) -> str:
+        """The options that are on, in words ('' if none)."""
+        parts = []
+        if self.force_limit:
+            parts.append(f'force limit {self.force_limit:g} N')
+        if self.actuator_time_constant:
+            parts.append(f'actuator lag {self.actuator_time_constant:g} s')
+        if self.tire_lift_off:
+            parts.append('wheel lift-off')
+        return ', '.join(parts)
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """One step from t_k to t_{k+1}.
+
+    Attributes
+    ----------
+    state : ndarray, shape (4,)
+        ``[z1, z1', z2, z2']`` at t_{k+1}.
+    actuator : float
+        The lag's state f(t_{k+1}) [N] (the clipped command without a lag).
+    applied_force : float
+        The force applied just before t_{k+1} [N]: f(t_{k+1}) with a lag, else the clipped
+        command held over the step.
+    time_airborne : float
+        Time within the step the wheel was off the road [s].
+    accelerations : tuple or None
+        ``(z1'', z2'')`` just before t_{k+1} [m/s^2] (the motion of the step that ended); None
+        for the ideal car, whose ``ExactStep.ideal_accelerations`` computes them when asked
+        (most steps nobody reads them).
+    """
+
+    state: np.ndarray
+    actuator: float
+    applied_force: float
+    time_airborne: float
+    accelerations: tuple
+
+
+class ExactStep:
+    """Exact step of length ``dt`` [s] of ``model`` (absolute coordinates) with ``options``.
+
+    Parameters
+    ----------
+    model : StateSpace
+        The car, ``x' = A x + B f + E [zr, zr']``.
+    vehicle : VehicleParameters
+        Its parameters (masses and tyre, for the tyre load).
+    dt : float
+        Sample time [s].
+    options : ActuatorTyreOptions
+    road_under_tire : bool
+        False when the road enters as a force (``road_input`` force): the tyre then sees a flat
+        road.
+    """
+
+    def __init__(self, model: StateSpace, vehicle: VehicleParameters, dt: float,
+                 options: ActuatorTyreOptions = ActuatorTyreOptions(),
+                 road_under_tire: bool = True):
+        self.plain = discretize(model, dt)
+        self.dt = self.plain.dt
+        self.options = options
+        self._model = model
+        self._lag = options.actuator_time_constant > 0.0
+        n = 5 if self._lag else 4
+        # augmented X = [x (4), f (with a lag), c, zr, s, 1]: c' = 0, zr' = s, s' = 0, 1' = 0
+        self._c, self._zr, self._s, self._one = n, n + 1, n + 2, n + 3
+        size = n + 4
+        contact = np.zeros((size, size))
+        contact[:4, :4] = model.A
+        if self._lag:
+            tau = options.actuator_time_constant
+            contact[:4, 4] = model.B[:, 0]
+            contact[4, 4], contact[4, self._c] = -1.0 / tau, 1.0 / tau
+        else:
+            contact[:4, self._c] = model.B[:, 0]
+        contact[:4, self._zr] = model.E[:, 0]
+        contact[:4, self._s] = model.E[:, 1]
+        contact[self._zr, self._s] = 1.0
+        m2, k2, b2 = vehicle.unsprung_mass, vehicle.tire_stiffness, vehicle.tire_damping
+        static_load = vehicle.static_tire_load
+        # total tyre load on the wheel, upward: h . X
+        self._load = np.zeros(size)
+        self._load[self._one], self._load[2], self._load[3] = static_load, -k2, -b2
+        if road_under_tire:
+            self._load[self._zr], self._load[self._s] = k2, b2
+        # airborne: the tyre's dynamic load is gone and gravity is no longer carried, i.e. the
+        # wheel's row loses (load - F_static) / M2 and gains -F_static / M2
+        airborne = contact.copy()
+        airborne[3, :] -= self._load / m2
+        self._phases = {False: contact, True: airborne}
+        self._full = {phase: expm(matrix * self.dt) for phase, matrix in self._phases.items()}
+        self._scan = {phase: expm(matrix * self.dt / _SCAN)
+                      for phase, matrix in self._phases.items()}
+
+    def clip(self, command: float) -> float:
+        """The command after the force limit [N]."""
+        limit = self.options.force_limit
+        return min(max(command, -limit), limit) if limit > 0.0 else command
+
+    def ideal_accelerations(self, x, force: float, road_height: float,
+                            road_rate: float) -> tuple:
+        """``(z1'', z2'')`` [m/s^2] of the ideal car in state ``x`` under ``force`` [N] on the
+        road ``road_height`` [m], ``road_rate`` [m/s]."""
+        with np.errstate(over='ignore', invalid='ignore'):  # a diverged state is reported
+            derivative = self._model.A @ x + self._model.B[:, 0] * force \
+                + self._model.E @ np.array([road_height, road_rate])
+        return float(derivative[1]), float(derivative[3])
+
+    def step(self, x, actuator: float, command: float, road_now: float,
+             road_next: float) -> StepResult:
+        """Step from ``x`` ``(4,)`` and the lag's state ``actuator`` [N] under ``command`` [N],
+        the road going from ``road_now`` to ``road_next`` [m]."""
+        c = self.clip(command)
+        s = (road_next - road_now) / self.dt
+        if not self.options.any:
+            return StepResult(self.plain.step(x, c, road_now, road_next), c, c, 0.0, None)
+        X = np.empty(len(self._load))
+        X[:4] = x
+        if self._lag:
+            X[4] = actuator
+        X[self._c], X[self._zr], X[self._s], X[self._one] = c, road_now, s, 1.0
+        X, phase, airborne = self._integrate(X)
+        derivative = self._phases[phase] @ X
+        f = float(X[4]) if self._lag else c
+        return StepResult(X[:4].copy(), f, f, airborne,
+                          (float(derivative[1]), float(derivative[3])))
+
+    # lift-off: contact and flight phases inside one step
+    def _starts_airborne(self, X) -> bool:
+        if not self.options.tire_lift_off:
+            return False
+        load = self._load @ X
+        if load != 0.0:
+            return load < 0.0
+        return self._load @ (self._phases[False] @ X) < 0.0  # on the edge: where it goes
+
+    def _integrate(self, X):
+        """X at the step's end, the phase it ends in, and the time spent airborne [s]."""
+        phase = self._starts_airborne(X)
+        if not self.options.tire_lift_off:
+            return self._full[phase] @ X, phase, 0.0
+        elapsed, airborne = 0.0, 0.0
+        while True:
+            remaining = self.dt - elapsed
+            switch = self._first_switch(X, phase, remaining, elapsed == 0.0)
+            span = remaining if switch is None else switch
+            X = (self._full[phase] if elapsed == 0.0 and switch is None
+                 else expm(self._phases[phase] * span)) @ X
+            airborne += span if phase else 0.0
+            if switch is None:
+                return X, phase, airborne
+            elapsed += switch
+            phase = not phase
+
+    def _first_switch(self, X, phase, remaining, whole_step):
+        """Time from now [s] at which the tyre load leaves ``phase``'s sign within
+        ``remaining``, or None."""
+        scan = self._scan[phase] if whole_step else expm(self._phases[phase] * remaining / _SCAN)
+        matrix, sign = self._phases[phase], (-1.0 if phase else 1.0)  # inside: sign * load > 0
+
+        def inside_load(t):  # > 0 while the phase holds
+            return sign * float(self._load @ (expm(matrix * t) @ X))
+
+        t_low, here = 0.0, X
+        for j in range(1, _SCAN + 1):
+            here = scan @ here
+            if sign * float(self._load @ here) >= 0.0:
+                t_low = remaining * j / _SCAN
+                continue
+            t_high = remaining * j / _SCAN
+            if inside_load(t_low) <= 0.0:  # at a switch the load is zero to rounding
+                t_low = _inside_after(inside_load, t_low, t_high)
+            if t_low is None or inside_load(t_high) >= 0.0:
+                return None  # a grazing touch, shorter than the scan resolves
+            return brentq(inside_load, t_low, t_high, xtol=_ROOT_TOLERANCE, rtol=1e-15)
+        return None
+
+
+def _inside_after(inside_load, t_low, t_high):
+    """A time in (t_low, t_high) at which the phase still holds, or None."""
+    for fraction in (1e-9, 1e-6, 1e-3):
+        t = t_low + (t_high - t_low) * fraction
+        if inside_load(t) > 0.0:
+            return t
+    return None
