@@ -21,6 +21,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
 from bench import bench_environment  # noqa: E402
+from qc_bringup.scenarios import PLANT_IDEAL  # noqa: E402
+from qc_controller.lqg import DEFAULT_SENSOR_NOISE  # noqa: E402
 
 ROADS = {
     'a 0.1 m ledge up': ({'profile': 'pothole', 'amplitude': 0.1, 'start_time': 0.5}, 3.0),
@@ -28,12 +30,9 @@ ROADS = {
     'ISO 8608 C, 20 m/s': ({'profile': 'iso8608', 'iso_class': 'C', 'speed': 20.0, 'seed': 1,
                             'start_time': 0.0}, 10.0),
 }
-IDEAL = {'force_limit': 0.0, 'actuator_time_constant': 0.0, 'tire_lift_off': False,
-         'noise_std': [0.0] * 3}
 PAPER_LQR = {'state_source': 'state', 'state_convention': 'absolute',
              'lqr_q_diag': [1000.0] * 4, 'lqr_r': 1e-4}
 DEFLECTION_LQR = {**PAPER_LQR, 'state_convention': 'deflection'}
-SENSOR_NOISE = [0.05, 0.05, 5e-4]
 PASSIVE = {'state_source': 'state', 'state_convention': 'absolute', 'lqr_q_diag': [0.0] * 4,
            'lqr_r': 0.0, 'gains': [0.0] * 4}
 CASES = [  # (name, plant, controller)
@@ -46,19 +45,17 @@ CASES = [  # (name, plant, controller)
     ('+ all three', {'force_limit': 2500.0, 'actuator_time_constant': 0.02,
                      'tire_lift_off': True}, PAPER_LQR),
     ('deflection LQR, exact state', {}, DEFLECTION_LQR),
-    ('deflection LQG, noisy sensors', {'noise_std': SENSOR_NOISE},
-     {**DEFLECTION_LQR, 'state_source': 'estimator', 'sensor_noise': SENSOR_NOISE}),
+    ('deflection LQG, noisy sensors', {'noise_std': list(DEFAULT_SENSOR_NOISE)},
+     {**DEFLECTION_LQR, 'state_source': 'estimator'}),
 ]
 
 
 def main():
-    from sensor_msgs.msg import JointState
-
+    from qc_analysis.ride_metrics import acting_force
     from qc_client.processes import SetProcesses
     from qc_client.sil_client import SilClient
-    from qc_common.cdr import decode_joint_state
-    from qc_common.qos import STREAM_QOS
     from qc_common.spin import make_hot_group, spinner_for
+    from qc_model.exact_step import ActuatorTyreOptions
     from qc_model.vehicle import vehicle_preset
     from qc_tuner.objectives import episode_metrics
 
@@ -70,13 +67,6 @@ def main():
         rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
         node = rclpy.create_node('bench_realistic', context=context)
         spinner = spinner_for(node, make_hot_group())
-        applied = {}
-
-        def take(data):
-            message = decode_joint_state(data)
-            applied[message.stamp_ns] = message.effort[0]
-        node.create_subscription(JointState, 'actuator_applied', take, STREAM_QOS,
-                                 callback_group=spinner.hot_group, raw=True)
         client = SilClient(node, spinner)
         try:
             client.wait_until_connected(30.0)
@@ -87,22 +77,17 @@ def main():
                       '| RMS tyre load / static | peak applied [N] | airborne [s] |')
                 print('|---|---:|---:|---:|---:|---:|---:|')
                 for name, plant, controller in CASES:
-                    client.set_parameters('plant', {**IDEAL, **plant, 'duration': duration})
+                    plant = {**PLANT_IDEAL, **plant}
+                    client.set_parameters('plant', {**plant, 'duration': duration})
                     client.set_parameters('controller', controller)
-                    applied.clear()
                     result = client.run_episode(name)
-                    n = result.status.steps + 1
-                    spinner.spin_until(lambda n=n: len(applied) >= n, 20.0)
-                    force = np.array([applied[round(t * 1e9)] for t in result.time])
-                    # the force on the car from each state on: the applied force one step on
-                    # (ideal or clipped), or the lag's (continuous) force
-                    acting = force if plant.get('actuator_time_constant') else \
-                        np.append(force[1:], force[-1])
+                    options = ActuatorTyreOptions.from_parameters(plant)
                     m = episode_metrics(car, 'z1-zr', result.time, result.positions,
-                                        result.velocities, acting)
+                                        result.velocities, result.force, options)
+                    applied = acting_force(result.force, dt, options)
                     print(f'| {name} | {m["itse"]:.4g} | {m["wk_rms"]:.3g} | '
                           f'{1e3 * m["travel_peak"]:.1f} | {m["tyre_load_rms_ratio"]:.3f} | '
-                          f'{np.abs(force).max():.0f} | {result.status.time_airborne:.3f} |',
+                          f'{np.abs(applied).max():.0f} | {result.status.time_airborne:.3f} |',
                           flush=True)
         finally:
             client.close()

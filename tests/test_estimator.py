@@ -11,7 +11,6 @@ from scipy.integrate import quad
 from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
 from support.reference_model import TABLE1, ExactStep, closed_loop_trajectory, state_space
 
-import qc_controller.estimator as estimator
 from qc_controller.estimator import (
     DEFAULT_ROAD_CORNER,
     SteadyStateKalman,
@@ -252,23 +251,23 @@ def class_c_design():
 
 def test_class_c_road_errors_match_the_predicted_covariance():
     """Closed loop (u = -K xi_{k|k}, LQG) on an ISO 8608 class C road with sensor noise, the
-    filter's road model set from the class and speed: the RMS error of each state is within 25 %
-    of the filter's predicted standard deviation (0.98, 0.84, 1.00, 0.85 here).
+    filter's road model set from the class and speed: the RMS error of travel, tyre deflection
+    and the rates relative to each other is within 25 % of the filter's prediction.
 
-    Travel, tyre deflection and the rates relative to each other are tight from run to run. The
-    body and wheel rate errors are mostly one slow common drift (correlation 0.96, correlation
-    time ~5 s, driven mostly by accelerometer noise), so one 38 s window holds only a few
-    independent samples of it: over 40 road and noise seeds their ratio spreads from 0.55 to
-    1.16 (5 to 95 %) around an ensemble value of 0.87 to 0.88, the steady state the next test
-    computes. This seed pair is the one this test has always used, not one picked to pass.
+    Those are tight from run to run. The body and wheel rate errors themselves are mostly one
+    slow common drift (correlation 0.96, correlation time ~5 s, driven mostly by accelerometer
+    noise), so one 38 s window holds only a few independent samples of it: over 40 road and
+    noise seeds their ratio spreads from 0.55 to 1.16 (5 to 95 %) around 0.87 to 0.88, the
+    steady state the next test computes. They are held to 25 % over 600 s, over DDS, in
+    test_estimator_dds.py.
     """
     design = class_c_design()
     road = class_c_road(40.0, seed=7)
     truth, estimates, forces = simulate(road, lqg, SteadyStateKalman(design), NOISE, seed=11)
     assert np.abs(forces).max() > 100.0
     error = (estimates - truth)[int(2.0 / DT):, :5]  # after a 2 s burn-in
-    ratio = np.sqrt(np.mean(error[:, :4] ** 2, axis=0)) / design.estimate_std()
-    assert ((0.75 < ratio) & (ratio < 1.25)).all(), ratio
+    ratio = (np.sqrt(np.mean(error[:, :4] ** 2, axis=0)) / design.estimate_std())[[0, 2]]
+    assert ((0.75 < ratio) & (ratio < 1.25)).all(), ratio  # travel, tyre deflection
     P_f = design.filtered_covariance[:5, :5]
     for combination in ([0.0, 1.0, 0.0, -1.0, 0.0],   # z1' - z2', the travel rate
                         [0.0, 0.0, 0.0, 1.0, -1.0]):  # z2' - s_{k-1}, the wheel on the road
@@ -335,7 +334,6 @@ def test_estimate_fields_in_the_state_layout():
     assert positions == pytest.approx((0.008, -0.002, 0.0))
     assert velocities == (0.2, 0.1, 0.5)
     assert all(type(v) is float for v in positions + velocities)
-    assert 'SENSOR_NAMES' not in estimator.__all__  # it lives in qc_model.conventions
 
 
 @pytest.mark.parametrize('kwargs, match', [

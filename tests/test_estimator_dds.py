@@ -6,15 +6,13 @@ import math
 
 import numpy as np
 import pytest
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
 from support.bags import read_bag
 from support.episodes import POTHOLE, connect
+from support.streams import JointStateStream
 
 from qc_client.processes import ros_args
 from qc_client.sil_client import SilError
 from qc_common.episode import Outcome
-from qc_common.qos import STREAM_QOS
 from qc_controller.estimator import design_estimator
 from qc_controller.lqr import lqr_gains
 from qc_model.conventions import StateConvention
@@ -28,31 +26,6 @@ LQR_DEFLECTION = [float(k) for k in lqr_gains(CAR, [1000.0] * 4, 1e-4,
 SENSOR_NOISE = [0.05, 0.05, 5e-4]
 
 
-class Estimates:
-    """Every ``state_estimate`` message, by stamp, taken on the test's fast path."""
-
-    def __init__(self, ros_node):
-        node, spinner = ros_node
-        self.by_stamp = {}
-        self.sub = node.create_subscription(JointState, 'state_estimate', self._take,
-                                            STREAM_QOS, callback_group=spinner.hot_group,
-                                            raw=True)
-
-    def _take(self, data):
-        msg = deserialize_message(data, JointState)
-        self.by_stamp[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = msg
-
-    def deflection_states(self, time):
-        """The estimate as [z1 - z2, z1', z2 - zr, z2'] (positions are heights above the road
-        under the wheel)."""
-        rows = []
-        for t in time:
-            m = self.by_stamp[round(t * 1e9)]
-            rows.append([m.position[0] - m.position[1], m.velocity[0], m.position[1],
-                         m.velocity[1]])
-        return np.array(rows)
-
-
 def true_deflection_states(result):
     p, v = result.positions, result.velocities
     return np.column_stack([p[:, 0] - p[:, 1], v[:, 0], p[:, 1] - p[:, 2], v[:, 1]])
@@ -62,14 +35,12 @@ def run_lqg(start_set, ros_node, road, plant, controller, dt):
     start_set(road=road, plant={'autostart': False, 'dt': dt, **plant},
               controller={'gains': LQR_DEFLECTION, 'state_convention': 'deflection',
                           'state_source': 'estimator', **controller})
-    estimates = Estimates(ros_node)
+    estimates = JointStateStream(ros_node, 'state_estimate')
     client = connect(ros_node)
-    _, spinner = ros_node
-    assert spinner.spin_until(lambda: estimates.sub.get_publisher_count() > 0, 10.0)
+    estimates.wait_matched()
     result = client.run_episode('lqg', timeout_sec=300.0)
     assert result.outcome is Outcome.DONE
-    n = result.status.steps + 1
-    assert spinner.spin_until(lambda: len(estimates.by_stamp) >= n, 20.0)
+    estimates.wait_for(result.status.steps + 1)
     return result, estimates
 
 
@@ -138,21 +109,49 @@ def test_a_tuning_on_the_realistic_car(start_set, start_node, tmp_path):
     assert math.isfinite(tuned)
 
 
-BAD_SETTINGS = [
-    {'state_source': 'estimator'},  # on the absolute convention: refused
-    {'state_source': 'estimator', 'state_convention': 'deflection', 'sensor_noise': [0.1, 0.1]},
-    {'sensor_noise': [0.1, 0.0, 0.1]}, {'process_noise': -1.0},
-    {'road_corner_frequency': math.nan}, {'state_source': 'kalman'}]
+BAD_SETTINGS = [  # (changes, the value the reason must name)
+    ({'state_source': 'estimator'}, "'absolute'"),  # heights are not observed
+    ({'state_source': 'estimator', 'state_convention': 'deflection', 'sensor_noise': [0.1, 0.1]},
+     '[0.1, 0.1]'),
+    ({'sensor_noise': [0.1, 0.0, 0.1]}, '[0.1, 0.0, 0.1]'), ({'process_noise': -1.0}, '-1.0'),
+    ({'road_corner_frequency': math.nan}, 'nan'), ({'state_source': 'kalman'}, "'kalman'")]
 
 
 def test_bad_estimator_settings_are_refused_and_the_controller_runs_on(start_set, ros_node):
     start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.05},
               controller={'gains': [0.0] * 4})
     client = connect(ros_node)
-    for changes in BAD_SETTINGS:
+    for changes, value in BAD_SETTINGS:
         with pytest.raises(SilError) as refused:
             client.set_parameters('controller', changes)
-        reason = str(refused.value).split('}: ', 1)[1]
-        assert any(name in reason for name in changes), reason
-        assert client.get_parameters('controller', ['state_source'])['state_source'] == 'state'
+        reason = str(refused.value).split('}: ', 1)[1]  # the controller's own words
+        assert value in reason and list(changes)[-1] in reason, reason
+        kept = client.get_parameters('controller', list(changes))
+        assert kept.get('state_source', 'state') == 'state'
+        assert list(kept.get('sensor_noise', SENSOR_NOISE)) == SENSOR_NOISE
     assert client.run_episode('after').outcome is Outcome.DONE
+
+
+def test_lqg_keeps_estimating_when_a_parameter_changes_mid_episode(start_set, ros_node):
+    start_set(road=POTHOLE, plant={'autostart': False, 'duration': 3.0},
+              controller={'gains': LQR_DEFLECTION, 'state_convention': 'deflection',
+                          'state_source': 'estimator'})
+    estimates = JointStateStream(ros_node, 'state_estimate')
+    client = connect(ros_node)
+    estimates.wait_matched()
+    name = client.start_episode('changed')
+    _, spinner = ros_node
+    assert spinner.spin_until(lambda: client.states_received() > 300, 30.0)
+    changed_gains = [0.9 * k for k in LQR_DEFLECTION]
+    client.set_parameters('controller', {'gains': changed_gains, 'sensor_noise': [0.1] * 3})
+    result = client.wait_for_episode(name)
+    assert result.outcome is Outcome.DONE
+    estimates.wait_for(result.status.steps + 1)
+    estimate = estimates.deflection_states(result.time)
+    late = result.time > 2.5
+    # the new gains act on an estimate that still follows the car
+    np.testing.assert_allclose(result.force[late], -(estimate[late] @ np.array(changed_gains)),
+                               rtol=1e-9, atol=1e-6)
+    truth = true_deflection_states(result)
+    state_range = truth.max(axis=0) - truth.min(axis=0)
+    assert (np.abs(estimate[late] - truth[late]).max(axis=0) < 0.01 * state_range).all()

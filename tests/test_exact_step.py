@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
-from support.reference_model import TABLE1, state_space
+from support.reference_model import GRAVITY, TABLE1, state_space
 
 from qc_model.discretize import discretize
 from qc_model.exact_step import ActuatorTyreOptions, ExactStep
@@ -16,7 +16,6 @@ from qc_model.vehicle import vehicle_preset
 CAR = vehicle_preset('table1')
 MODEL = quarter_car(CAR)
 DT = 0.001
-GRAVITY = 9.80665
 
 
 def test_with_every_option_off_the_step_is_the_plain_one_bit_for_bit():
@@ -46,9 +45,9 @@ def test_limit_and_lag_against_a_five_state_exponential():
         result = step.step(x, f, u, zr0, zr1)
         c = min(max(u, -limit), limit)
         reference = F[:5] @ np.concatenate([reference, [c, zr0, (zr1 - zr0) / DT]])
-        x, f = result.state, result.actuator
+        x, f = result.state, result.applied_force
         np.testing.assert_allclose(np.append(x, f), reference, rtol=1e-9, atol=1e-12)
-        assert result.applied_force == f and abs(f) <= limit
+        assert abs(f) <= limit
 
 
 def tyre_load(t, y, zr0, s):

@@ -10,47 +10,21 @@ import math
 
 import numpy as np
 import pytest
-from rclpy.serialization import deserialize_message
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
-from sensor_msgs.msg import JointState
 from support.episodes import LQR_K, POTHOLE, connect
-from support.reference_model import TABLE1, state_space
+from support.reference_model import GRAVITY, TABLE1, state_space
+from support.streams import JointStateStream
 
 from qc_client.sil_client import SilError
 from qc_common.episode import Outcome
-from qc_common.qos import STREAM_QOS
 
 DT = 0.001
-GRAVITY = 9.80665
 
 
-class Stream:
-    """Every message of one JointState topic, by stamp, taken on the test's fast path."""
-
-    def __init__(self, ros_node, topic):
-        node, spinner = ros_node
-        self.by_stamp = {}
-        self.sub = node.create_subscription(JointState, topic, self._take, STREAM_QOS,
-                                            callback_group=spinner.hot_group, raw=True)
-
-    def _take(self, data):
-        msg = deserialize_message(data, JointState)
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.by_stamp[stamp] = msg
-
-    def wait_for(self, spinner, count, timeout=20.0):
-        assert spinner.spin_until(lambda: len(self.by_stamp) >= count, timeout), \
-            f'{len(self.by_stamp)} of {count} messages'
-
-    def values(self, field, time):
-        return np.array([list(getattr(self.by_stamp[round(t * 1e9)], field)) for t in time])
-
-
-def wait_matched(ros_node, streams, timeout=10.0):
-    _, spinner = ros_node
-    assert spinner.spin_until(lambda: all(s.sub.get_publisher_count() for s in streams),
-                              timeout)
+def wait_matched(streams):
+    for stream in streams:
+        stream.wait_matched()
 
 
 def five_state_step(dt, tau):
@@ -74,13 +48,13 @@ def test_force_limit_and_lag_match_the_five_state_model(start_set, ros_node):
     start_set(road=POTHOLE, plant={'autostart': False, 'duration': 1.0, 'force_limit': limit,
                                    'actuator_time_constant': tau},
               controller={'gains': LQR_K})
-    applied = Stream(ros_node, 'actuator_applied')
+    applied = JointStateStream(ros_node, 'actuator_applied')
     client = connect(ros_node)
-    wait_matched(ros_node, [applied])
+    wait_matched([applied])
     result = client.run_episode('actuator')
     assert result.outcome is Outcome.DONE
     n = result.status.steps + 1
-    applied.wait_for(ros_node[1], n)
+    applied.wait_for(n)
 
     road = result.positions[:, 2]
     step = five_state_step(DT, tau)
@@ -109,13 +83,14 @@ def test_an_ideal_actuator_applies_the_command_just_before_each_state(start_set,
     the sensors read the exact accelerations and travel of the same step."""
     start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.5},
               controller={'gains': LQR_K})
-    applied, sensors = Stream(ros_node, 'actuator_applied'), Stream(ros_node, 'sensors')
+    applied = JointStateStream(ros_node, 'actuator_applied')
+    sensors = JointStateStream(ros_node, 'sensors')
     client = connect(ros_node)
-    wait_matched(ros_node, [applied, sensors])
+    wait_matched([applied, sensors])
     result = client.run_episode('ideal')
     n = result.status.steps + 1
-    applied.wait_for(ros_node[1], n)
-    sensors.wait_for(ros_node[1], n)
+    applied.wait_for(n)
+    sensors.wait_for(n)
     f = applied.values('effort', result.time)[:, 0]
     np.testing.assert_array_equal(f[1:], result.force[:-1])
     assert f[0] == 0.0
@@ -172,13 +147,14 @@ def test_lift_off_matches_solve_ivp_and_the_tyre_never_pulls(start_set, ros_node
     """A 0.1 m ledge met at 0.2 s throws the passive wheel off the road."""
     start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.8, 'tire_lift_off': True},
               controller={'gains': [0.0] * 4})
-    sensors, applied = Stream(ros_node, 'sensors'), Stream(ros_node, 'actuator_applied')
+    sensors = JointStateStream(ros_node, 'sensors')
+    applied = JointStateStream(ros_node, 'actuator_applied')
     client = connect(ros_node)
-    wait_matched(ros_node, [sensors, applied])
+    wait_matched([sensors, applied])
     result = client.run_episode('lift_off')
     assert result.outcome is Outcome.DONE
     n = result.status.steps + 1
-    sensors.wait_for(ros_node[1], n)
+    sensors.wait_for(n)
     road = result.positions[:, 2]
     states, airborne = reference_lift_off(road, result.force, DT)
     assert airborne > 0.01
@@ -203,14 +179,14 @@ def test_noise_is_seeded_biased_and_repeatable(start_set, ros_node):
     start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.3, 'noise_std': std,
                                    'noise_bias': bias, 'noise_seed': 11},
               controller={'gains': LQR_K})
-    sensors = Stream(ros_node, 'sensors')
+    sensors = JointStateStream(ros_node, 'sensors')
     client = connect(ros_node)
-    wait_matched(ros_node, [sensors])
+    wait_matched([sensors])
     reads = []
     for name in ('first', 'second'):
         sensors.by_stamp.clear()
         result = client.run_episode(name)
-        sensors.wait_for(ros_node[1], result.status.steps + 1)
+        sensors.wait_for(result.status.steps + 1)
         reads.append(sensors.values('position', result.time))
     np.testing.assert_array_equal(reads[0], reads[1])
     # against the true travel (the state's z1 - z2): the bias and spread asked for
@@ -220,7 +196,7 @@ def test_noise_is_seeded_biased_and_repeatable(start_set, ros_node):
     client.set_parameters('plant', {'noise_seed': 12})
     sensors.by_stamp.clear()
     result = client.run_episode('third')
-    sensors.wait_for(ros_node[1], result.status.steps + 1)
+    sensors.wait_for(result.status.steps + 1)
     assert not np.array_equal(sensors.values('position', result.time), reads[0])
 
 

@@ -79,3 +79,23 @@ def test_ride_metrics_summaries():
 def test_the_tests_own_wk_filter_matches_the_iso_table(frequency):
     _, response = iso_wk().freqresp([2 * np.pi * frequency])
     assert abs(response[0]) == pytest.approx(ISO_WK_TABLE[frequency] / 1000.0, rel=0.02)
+
+
+def test_the_acting_force_is_the_clipped_command_through_the_exact_lag():
+    from scipy import signal as scipy_signal
+
+    from qc_analysis.ride_metrics import acting_force
+    from qc_model.exact_step import ActuatorTyreOptions
+
+    dt, tau, limit = 0.002, 0.03, 400.0
+    command = np.random.default_rng(3).normal(0.0, 500.0, 300)
+    clipped = np.clip(command, -limit, limit)
+    np.testing.assert_array_equal(acting_force(command, dt, None), command)
+    np.testing.assert_array_equal(
+        acting_force(command, dt, ActuatorTyreOptions(force_limit=limit)), clipped)
+    # tau f' = c - f under a zero-order hold of c: scipy's own discretisation of the lag
+    lag = scipy_signal.cont2discrete((np.array([[-1.0 / tau]]), np.array([[1.0 / tau]]),
+                                      np.array([[1.0]]), np.array([[0.0]])), dt, method='zoh')
+    expected = scipy_signal.dlsim(lag, clipped)[1].ravel()
+    np.testing.assert_allclose(acting_force(command, dt, ActuatorTyreOptions(limit, tau)),
+                               expected, rtol=1e-12, atol=1e-9)

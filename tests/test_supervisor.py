@@ -199,3 +199,31 @@ def test_new_settings_apply_from_the_next_episode():
     assert sup.run.dt_ns == DT_NS
     [_, began, _] = sup.on_start('f', 0.1, True)
     assert began.started.dt == pytest.approx(0.002) and sup.run.steps == 2
+
+
+def sensor_reads(sup, steps, resends):
+    """What the sensors read over an episode in which state 0 is sent again ``resends``
+    times before it is answered."""
+    sup.on_start('noisy', 0.0, peers_connected=True)
+    reads = [a.read_sensors() for a in sup.on_road(0, 0.0, 0.0, 0.0)]
+    for i in range(resends):
+        reads += [a.read_sensors() for a in sup.tick(1.0 + i, peers_connected=True)
+                  if isinstance(a, PublishState)]
+    for k in range(steps):
+        reads += [a.read_sensors() for a in answer(sup, k, 50.0, 10.0 + k, height=0.02)
+                  if isinstance(a, PublishState)]
+    return reads
+
+
+def test_sensor_noise_is_seeded_and_a_resent_state_reads_the_same():
+    noisy = {'noise_std': [0.5, 0.5, 1e-3], 'noise_bias': [0.1, 0.0, 0.0], 'noise_seed': 4}
+    once = sensor_reads(supervisor(**noisy), 8, resends=0)
+    thrice = sensor_reads(supervisor(**noisy), 8, resends=2)
+    assert thrice[0] == thrice[1] == thrice[2]  # state 0 and its two copies
+    assert thrice[2:] == once  # the noise of each step does not depend on the resends
+    other_seed = sensor_reads(supervisor(**{**noisy, 'noise_seed': 5}), 8, resends=0)
+    assert other_seed != once
+    quiet = sensor_reads(supervisor(), 8, resends=0)
+    # the error is bias + noise around the same true readings
+    errors = np.array(once) - np.array(quiet)
+    assert np.all(np.abs(errors[:, 2]) < 5e-3) and np.abs(errors[:, 0]).max() > 0.1

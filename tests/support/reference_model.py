@@ -8,6 +8,7 @@ import numpy as np
 from scipy.linalg import expm
 
 TABLE1 = dict(m1=300.0, m2=59.0, k1=17_000.0, k2=180_000.0, b1=500.0, b2=1_050.0)
+GRAVITY = 9.80665  # [m/s^2], standard gravity: the static tyre load is (m1 + m2) GRAVITY
 
 
 def second_order(m1, m2, k1, k2, b1, b2):

@@ -23,7 +23,6 @@ were received.
 """
 
 from dataclasses import dataclass
-import json
 import math
 from typing import NamedTuple
 
@@ -34,6 +33,7 @@ from qc_common.cdr import decode_joint_state
 from qc_common.episode import EpisodeFinished, EpisodeStarted, parse_settings, parse_status
 from qc_common.topics import ACTUATOR_NAMES, JOINT_STATE_TYPE_NAME, STATE_NAMES
 from qc_model.conventions import SENSOR_NAMES, StateConvention, parse_convention
+from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.vehicle import vehicle_from_parameters
 from qc_road.profiles import RoadProfile
 
@@ -43,7 +43,6 @@ _STATE, _FORCE, _STATUS, _SETTINGS = ('state', 'actuator_force', 'episode_status
                                       'episode_settings')
 _APPLIED, _SENSORS, _ESTIMATE = 'actuator_applied', 'sensors', 'state_estimate'
 _STRING_TYPE = 'std_msgs/msg/String'
-# The plant's ``sensors`` readings, in ``position``: z1'' [m/s^2], z2'' [m/s^2], z1 - z2 [m]
 
 
 class _Sample(NamedTuple):
@@ -115,6 +114,12 @@ class RecordedEpisode:
     def node_parameters(self, node: str) -> dict:
         """The recorded parameters of ``node`` (road, plant or controller); {} if none."""
         return dict(self.settings.nodes.get(node, {})) if self.settings else {}
+
+    @property
+    def actuator_options(self):
+        """The plant's force limit, lag and lift-off (ActuatorTyreOptions; off where not
+        recorded)."""
+        return ActuatorTyreOptions.from_parameters(self.node_parameters('plant'))
 
     @property
     def vehicle(self):
@@ -230,19 +235,6 @@ def _aligned(stamps, segment, field, width):
                     dtype=float).reshape(-1, width)
 
 
-def _reported_time_airborne(text):
-    """The ``time_airborne`` [s] of a ``finished`` report's JSON, None if it has none (a plant
-    from before it was reported: unknown, not 0)."""
-    value = json.loads(text).get('time_airborne')
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return None
-    try:
-        value = float(value)
-    except OverflowError:  # an integer beyond any float
-        return None
-    return value if math.isfinite(value) else None
-
-
 def _set_topics(bag, namespace):
     """The names of a set's topics that the bag holds with the expected types."""
     wanted = {_STATE: JOINT_STATE_TYPE_NAME, _FORCE: JOINT_STATE_TYPE_NAME,
@@ -296,15 +288,12 @@ def _set_episodes(bag, namespace, by_topic):
                                              'position')), state_segments)
     estimates = _paired(_segments(_joint_states(messages(_ESTIMATE),
                                                 _topic(namespace, _ESTIMATE))), state_segments)
-    statuses, airborne = [], {}
+    statuses = []
     for text in _strings(messages(_STATUS)):
         try:
-            status = parse_status(text)
+            statuses.append(parse_status(text))
         except ValueError:
             continue
-        statuses.append(status)
-        if isinstance(status, EpisodeFinished):
-            airborne[status.episode] = _reported_time_airborne(text)
     settings = {}
     for text in _strings(messages(_SETTINGS)):
         try:
@@ -339,7 +328,8 @@ def _set_episodes(bag, namespace, by_topic):
             sensors=_aligned(stamps, sensors.get(index), 'position', 3),
             estimate_positions=_aligned(stamps, estimate, 'position', 3),
             estimate_velocities=_aligned(stamps, estimate, 'velocity', 3),
-            time_airborne=airborne.get(name) if started else None))
+            time_airborne=getattr(finishes.get(name) if started else None, 'time_airborne',
+                                  None)))
     return episodes
 
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from scipy import signal
 
-__all__ = ['RideMetrics', 'body_acceleration', 'dynamic_tire_load',
+__all__ = ['RideMetrics', 'acting_force', 'body_acceleration', 'dynamic_tire_load',
            'peak_force', 'ride_metrics', 'static_tire_load', 'vibration_dose_value',
            'wk_transfer_function', 'wk_weighted']
 
@@ -69,12 +69,33 @@ def body_acceleration(vehicle, positions, velocities, force) -> np.ndarray:
             + np.asarray(force, dtype=float)) / vehicle.sprung_mass
 
 
-def dynamic_tire_load(vehicle, positions, velocities) -> np.ndarray:
+def dynamic_tire_load(vehicle, positions, velocities, lift_off: bool = False) -> np.ndarray:
     """The tyre's force on the road beyond the static load [N] (positive: pressing harder),
-    ``-(k2 (z2 - zr) + b2 (z2' - zr'))`` at each sample (shapes as ``body_acceleration``)."""
+    ``-(k2 (z2 - zr) + b2 (z2' - zr'))`` at each sample (shapes as ``body_acceleration``). With
+    ``lift_off`` (the plant's ``tire_lift_off``) the tyre cannot pull: never below minus the
+    static load."""
     p, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
-    return -(vehicle.tire_stiffness * (p[:, 1] - p[:, 2])
+    load = -(vehicle.tire_stiffness * (p[:, 1] - p[:, 2])
              + vehicle.tire_damping * (v[:, 1] - v[:, 2]))
+    return np.maximum(load, -static_tire_load(vehicle)) if lift_off else load
+
+
+def acting_force(command, dt: float, options=None) -> np.ndarray:
+    """The force on the car from each state on [N], from the controller's ``command`` ``(n,)``
+    or ``(n, p)`` and the plant's ``ActuatorTyreOptions`` (None: the ideal actuator): the
+    command clipped to the force limit, and with a lag of time constant tau its exact response
+    at the samples, ``f_{k+1} = e^{-dt/tau} f_k + (1 - e^{-dt/tau}) c_k``, ``f_0 = 0`` (the
+    lag's force is continuous, so its value at t_k acts from t_k on)."""
+    command = np.asarray(command, dtype=float)
+    if options is None or not (options.force_limit or options.actuator_time_constant):
+        return command
+    clipped = (np.clip(command, -options.force_limit, options.force_limit)
+               if options.force_limit else command)
+    if not options.actuator_time_constant:
+        return clipped
+    decay = math.exp(-dt / options.actuator_time_constant)
+    # f_k = decay f_{k-1} + (1 - decay) c_{k-1}: a one-pole filter of the command, delayed
+    return signal.lfilter([0.0, 1.0 - decay], [1.0, -decay], np.nan_to_num(clipped), axis=0)
 
 
 def peak_force(force) -> float:
@@ -124,17 +145,22 @@ class RideMetrics:
     peak_force: float
 
 
-def ride_metrics(vehicle, dt: float, positions, velocities, force) -> RideMetrics:
+def ride_metrics(vehicle, dt: float, positions, velocities, force, options=None) -> RideMetrics:
     """Ride figures of a run sampled every ``dt`` [s] on ``vehicle`` (VehicleParameters).
 
     ``positions``, ``velocities``: ``(n, 3)`` arrays of z1, z2, zr and their rates; ``force``:
-    ``(n,)`` actuator force [N], NaN where not known (taken as 0 for the acceleration).
+    ``(n,)`` the controller's command [N], NaN where not known (taken as 0); ``options``: the
+    plant's ``ActuatorTyreOptions`` (None: ideal): the body moves under the force the actuator
+    applied (``acting_force``), the tyre cannot pull with lift-off, and ``peak_force`` is the
+    command's.
     """
     force = np.asarray(force, dtype=float)
     known = np.isfinite(force)
-    acceleration = body_acceleration(vehicle, positions, velocities, np.where(known, force, 0.0))
+    acting = acting_force(np.where(known, force, 0.0), dt, options)
+    acceleration = body_acceleration(vehicle, positions, velocities, acting)
     weighted = wk_weighted(acceleration, dt)
-    tire_load = dynamic_tire_load(vehicle, positions, velocities)
+    tire_load = dynamic_tire_load(vehicle, positions, velocities,
+                                  bool(options and options.tire_lift_off))
     static_load = static_tire_load(vehicle)
     p = np.asarray(positions, dtype=float)
     return RideMetrics(

@@ -11,7 +11,7 @@ from qc_analysis.ride_metrics import ride_metrics
 from qc_model.conventions import design_model
 from qc_model.model import quarter_car
 
-__all__ = ['RunAnalysis', 'SIGNALS', 'acting_force', 'analyse', 'signal_values']
+__all__ = ['RunAnalysis', 'SIGNALS', 'analyse', 'signal_values']
 
 # (name, unit, scale to the unit from SI): the signals of the paper's Tables 3-8, plus travel
 SIGNALS = (('z1', 'mm', 1e3), ("z1'", 'mm/s', 1e3), ('z2', 'mm', 1e3), ("z2'", 'mm/s', 1e3),
@@ -54,17 +54,6 @@ class RunAnalysis:
     realistic: object = None
 
 
-def acting_force(episode) -> np.ndarray:
-    """The force on the car from each state on [N]: the command, clipped to the plant's
-    ``force_limit``; with an actuator lag, the recorded applied force (the lag's state is
-    continuous, so its value just before t_k is its value at t_k)."""
-    plant = episode.node_parameters('plant')
-    if plant.get('actuator_time_constant', 0.0) > 0.0 and episode.applied_force is not None:
-        return episode.applied_force
-    limit = plant.get('force_limit', 0.0)
-    return np.clip(episode.force, -limit, limit) if limit > 0.0 else episode.force
-
-
 def analyse(episode) -> RunAnalysis:
     """Figures of a RecordedEpisode with at least two states."""
     if episode.time.size < 2:
@@ -82,7 +71,7 @@ def analyse(episode) -> RunAnalysis:
     ride = poles = None
     if vehicle is not None:
         ride = ride_metrics(vehicle, episode.dt, episode.positions, episode.velocities,
-                            acting_force(episode))
+                            episode.force, episode.actuator_options)
         gains = episode.gains
         if gains is not None and gains.shape == (4,):
             model = design_model(quarter_car(vehicle), episode.state_convention)

@@ -9,6 +9,6 @@
     # state: the plant's exact state; estimator: a Kalman filter on sensors and the applied
     # force (LQG; needs state_convention deflection), with its road and sensor noise model
     state_source: state
-    process_noise: 0.001
+    process_noise: 0.0010106474906715504  # ISO 8608 class C at 20 m/s
     road_corner_frequency: 1.3823007675795087
     sensor_noise: [0.05, 0.05, 0.0005]

@@ -45,7 +45,7 @@
     plant.noise_bias: [0.0, 0.0, 0.0]
     plant.noise_seed: 0
     controller.state_source: state
-    controller.process_noise: 0.001
+    controller.process_noise: 0.0010106474906715504
     controller.sensor_noise: [0.05, 0.05, 0.0005]
     controller.road_corner_frequency: 1.3823007675795087
     backend: middleware

@@ -16,12 +16,13 @@ episode with it (``header.frame_id``), so none is taken into another episode.
 ``steps`` counts the integration steps done; ``states`` the ``state`` messages published
 (k = 0 .. steps, so ``steps + 1``, less a last state that overflowed and so was not published).
 ``time_airborne`` is the sim time the wheel spent off the road [s] (0 unless the plant's
-``tire_lift_off`` is on; a report without it reads as 0).
+``tire_lift_off`` is on; a report without it, from an older plant, reads as None: unknown).
 """
 
 from dataclasses import asdict, dataclass
 import enum
 import json
+import math
 
 __all__ = ['EpisodeFinished', 'EpisodeSettings', 'EpisodeStarted', 'Outcome', 'RoadRequest',
            'parse_road_request', 'parse_settings', 'parse_status']
@@ -62,7 +63,7 @@ class EpisodeFinished:
     sim_time: float
     wall_time: float
     reason: str = ''
-    time_airborne: float = 0.0
+    time_airborne: object = None  # float [s]; None: not reported (a plant from before)
     event: str = 'finished'
 
     def to_json(self) -> str:
@@ -90,11 +91,19 @@ def parse_status(text: str):
                                    int(fields['steps']), int(fields['states']),
                                    float(fields['sim_time']),
                                    float(fields['wall_time']), str(fields.get('reason', '')),
-                                   float(fields.get('time_airborne', 0.0)))
+                                   _seconds_or_none(fields.get('time_airborne')))
     except (TypeError, KeyError, AttributeError, ValueError, OverflowError) as exc:
         raise ValueError(f'malformed episode status {text!r}: {exc}') from None
     raise ValueError(f'episode status {text!r} has unknown event {event!r}; '
                      "allowed: 'started', 'finished'")
+
+
+def _seconds_or_none(value):
+    """A reported time [s] as a finite float, or None if absent or not one."""
+    if value is None or isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
 
 
 @dataclass(frozen=True)

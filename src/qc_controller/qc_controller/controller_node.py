@@ -8,7 +8,9 @@ request, so ``ros2 param get controller gains`` shows what is applied.
 answered), or ``estimator``: a steady-state Kalman filter's estimate from ``sensors`` and
 ``actuator_applied`` (``qc_controller.lqg``; each step is answered once both are in), published
 on ``state_estimate``. The node reads only the topics its source needs, so the plant writes
-sensors only for a controller (or recorder) that reads them.
+sensors only for a controller (or recorder) that reads them. The filter's settings
+(``vehicle``, ``process_noise``, ``sensor_noise``, ``road_corner_frequency``) apply from the
+next episode; gains at once.
 """
 
 from rclpy.node import Node
@@ -32,9 +34,11 @@ from qc_controller.lqg import (
     DEFAULT_SENSOR_NOISE,
     STATE_SOURCES,
     EstimatedFeedback,
+    check_state_source,
 )
 from qc_controller.lqr import lqr_gains
-from qc_model.conventions import CONVENTIONS, StateConvention, parse_convention, state_vector
+from qc_model.conventions import CONVENTIONS, parse_convention, state_vector
+from qc_model.ranges import PROCESS_NOISE_RANGE, ROAD_CORNER_RANGE, check_channels
 from qc_model.vehicle import PRESETS, vehicle_preset
 
 _DESIGN_INPUTS = ('lqr_q_diag', 'lqr_r', 'vehicle', 'state_convention')
@@ -61,11 +65,11 @@ class ControllerNode(Node):
         declare(self, 'process_noise', DEFAULT_PROCESS_NOISE,
                 "the estimator's road model: intensity of the white noise that drives the road "
                 'height (the road rate\'s) [m^2/s] (ISO 8608 class C at 20 m/s: 1.01e-3)',
-                1e-12, 1e3)
+                *PROCESS_NOISE_RANGE)
         declare(self, 'road_corner_frequency', DEFAULT_ROAD_CORNER,
                 "the estimator's road model: corner of the road height's first-order shaping "
                 '[rad/s] (2 pi n_min v; ISO 8608 n_min 0.011 cycles/m at 20 m/s: 1.38)',
-                1e-6, 1e6)
+                *ROAD_CORNER_RANGE)
         declare(self, 'sensor_noise', list(DEFAULT_SENSOR_NOISE),
                 "the estimator's sensor noise std "
                 '(body_acceleration [m/s^2], wheel_acceleration [m/s^2], '
@@ -88,6 +92,7 @@ class ControllerNode(Node):
             topics.JOINT_STATE_TYPE, topics.STATE_ESTIMATE, STREAM_PUBLISHER_QOS)
         self._source_subs, self._source = [], None
         self._sensed = self._applied = None  # the latest (stamp, values) of each
+        self._feedback = EstimatedFeedback()
         self._commit(self._values())
         self.add_pre_set_parameters_callback(self._redesign)
         self.add_on_set_parameters_callback(self._validate)
@@ -133,17 +138,8 @@ class ControllerNode(Node):
 
     @staticmethod
     def _check_estimator(values) -> str:
-        reason = (check_choice('state_source', values['state_source'], STATE_SOURCES)
-                  or check_finite_array('sensor_noise', values['sensor_noise'], 3))
-        if not reason and min(values['sensor_noise']) <= 0.0:
-            reason = (f"sensor_noise = {list(values['sensor_noise'])} must all be > 0 (the "
-                      "filter's sensor covariance is positive definite)")
-        if not reason and values['state_source'] == 'estimator' \
-                and values['state_convention'] != StateConvention.DEFLECTION.value:
-            reason = (f"state_source = 'estimator' needs state_convention = 'deflection', not "
-                      f"{values['state_convention']!r}: absolute heights cannot be observed "
-                      'from accelerations and the suspension deflection')
-        return reason
+        return (check_state_source(values['state_source'], values['state_convention'])
+                or check_channels('sensor_noise', values['sensor_noise'], 0.0, strict=True))
 
     def _validate(self, params):
         try:
@@ -152,22 +148,21 @@ class ControllerNode(Node):
             if not reason and self._needs_design(params, values):
                 self._designed_gains(values)  # the pre-set design failed: this says why
             if not reason and values['state_source'] == 'estimator':
-                self._feedback_for(values).check()
+                self._feedback.check(*self._filter_settings(values))
         except (TypeError, ValueError) as exc:  # e.g. a string where numbers belong
             reason = str(exc)
         return refuse(reason) if reason else accept()
 
     @staticmethod
-    def _feedback_for(values) -> EstimatedFeedback:
-        return EstimatedFeedback(vehicle_preset(values['vehicle']), values['process_noise'],
-                                 values['sensor_noise'], values['road_corner_frequency'])
+    def _filter_settings(values) -> tuple:
+        return (vehicle_preset(values['vehicle']), values['process_noise'],
+                values['sensor_noise'], values['road_corner_frequency'])
 
     def _commit(self, values):
         self._gains = tuple(float(k) for k in values['gains'])
         self._convention = parse_convention(values['state_convention'])
         source = values['state_source']
-        if source == 'estimator':
-            self._feedback = self._feedback_for(values)
+        self._feedback.configure(*self._filter_settings(values))  # from the next episode
         if source != self._source:
             self._read_source(source)
         estimated = (f' estimated by a Kalman filter (process noise {values["process_noise"]:g} '

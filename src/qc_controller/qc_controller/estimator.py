@@ -67,12 +67,14 @@ from scipy.linalg import expm
 
 from qc_model.conventions import SENSOR_NAMES, deflection_coordinates
 from qc_model.model import StateSpace, quarter_car
+from qc_model.ranges import check_channels
 from qc_model.vehicle import VehicleParameters
+from qc_road.iso8608 import road_corner_frequency
 
 __all__ = ['DEFAULT_ROAD_CORNER', 'EstimatorDesign', 'SteadyStateKalman', 'design_estimator',
            'estimate_fields']
 
-DEFAULT_ROAD_CORNER = 2 * math.pi * 0.011 * 20.0
+DEFAULT_ROAD_CORNER = road_corner_frequency(20.0)
 """a [rad/s] of the road model: ISO 8608's ``n_min = 0.011`` cycles/m driven at 20 m/s
 (``2 pi n_min v``, about 1.38 rad/s)."""
 
@@ -136,16 +138,10 @@ def _check_design_inputs(dt, process_noise, sensor_noise, road_corner_frequency)
         raise ValueError(f'road_corner_frequency = {road_corner_frequency!r} must be a finite '
                          'number of rad/s > 0 (with 0 the road height is a random walk no '
                          'sensor sees: no steady-state filter)')
-    try:
-        noise = np.asarray(sensor_noise, dtype=float)
-    except (TypeError, ValueError):
-        noise = None
-    if (noise is None or noise.shape != (len(SENSOR_NAMES),)
-            or not np.all(np.isfinite(noise)) or not np.all(noise > 0)):
-        raise ValueError(f'sensor_noise = {sensor_noise!r} must be exactly 3 finite numbers > 0 '
-                         f'(standard deviations of {", ".join(SENSOR_NAMES)}; '
-                         'R positive definite)')
-    return noise
+    reason = check_channels('sensor_noise', sensor_noise, 0.0, strict=True)
+    if reason:
+        raise ValueError(reason + ' (standard deviations: R positive definite)')
+    return np.asarray(sensor_noise, dtype=float)
 
 
 def _is_number(value) -> bool:

@@ -16,7 +16,6 @@ stay what they were to the last bit.
 """
 
 from dataclasses import dataclass
-import math
 
 import numpy as np
 from scipy.linalg import expm
@@ -24,6 +23,7 @@ from scipy.optimize import brentq
 
 from qc_model.discretize import discretize
 from qc_model.model import StateSpace
+from qc_model.ranges import ACTUATOR_TIME_CONSTANT_RANGE, FORCE_LIMIT_RANGE, check_range
 from qc_model.vehicle import VehicleParameters
 
 __all__ = ['ActuatorTyreOptions', 'ExactStep', 'StepResult']
@@ -33,6 +33,8 @@ _SCAN = 8
 shorter than dt / 8 that starts and ends inside one step can be missed (a grazing touch)."""
 _ROOT_TOLERANCE = 1e-13
 """Absolute tolerance on a switching instant [s]."""
+_MAX_SWITCHES = 64
+"""Contact changes handled within one step at most (a bound on chattering at the edge)."""
 
 
 @dataclass(frozen=True)
@@ -54,14 +56,21 @@ class ActuatorTyreOptions:
     tire_lift_off: bool = False
 
     def __post_init__(self):
-        for name in ('force_limit', 'actuator_time_constant'):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or value < 0.0:
-                raise ValueError(f'{name} = {value!r} must be a finite number >= 0 (0 = off)')
+        for name, bounds in (('force_limit', FORCE_LIMIT_RANGE),
+                             ('actuator_time_constant', ACTUATOR_TIME_CONSTANT_RANGE)):
+            reason = check_range(name, getattr(self, name), bounds)
+            if reason:
+                raise ValueError(reason + ' (0 = off)')
+
+    @classmethod
+    def from_parameters(cls, values: dict):
+        """The options a plant's parameters (or a recording of them) say; absent ones are off."""
+        return cls(float(values.get('force_limit', 0.0)),
+                   float(values.get('actuator_time_constant', 0.0)),
+                   bool(values.get('tire_lift_off', False)))
 
     @property
-    def any(self) -> bool:
+    def enabled(self) -> bool:
         return bool(self.force_limit or self.actuator_time_constant or self.tire_lift_off)
 
     def describe(self) -> str:
@@ -84,11 +93,9 @@ class StepResult:
     ----------
     state : ndarray, shape (4,)
         ``[z1, z1', z2, z2']`` at t_{k+1}.
-    actuator : float
-        The lag's state f(t_{k+1}) [N] (the clipped command without a lag).
     applied_force : float
-        The force applied just before t_{k+1} [N]: f(t_{k+1}) with a lag, else the clipped
-        command held over the step.
+        The force applied just before t_{k+1} [N]: f(t_{k+1}) with a lag (the lag's state, what
+        the next step starts from), else the clipped command held over the step.
     time_airborne : float
         Time within the step the wheel was off the road [s].
     accelerations : tuple or None
@@ -98,7 +105,6 @@ class StepResult:
     """
 
     state: np.ndarray
-    actuator: float
     applied_force: float
     time_airborne: float
     accelerations: tuple
@@ -156,9 +162,9 @@ class ExactStep:
         airborne = contact.copy()
         airborne[3, :] -= self._load / m2
         self._phases = {False: contact, True: airborne}
-        self._full = {phase: expm(matrix * self.dt) for phase, matrix in self._phases.items()}
-        self._scan = {phase: expm(matrix * self.dt / _SCAN)
-                      for phase, matrix in self._phases.items()}
+        phases = self._phases.items() if options.enabled else ()  # the ideal car: plain's step
+        self._full = {phase: expm(matrix * self.dt) for phase, matrix in phases}
+        self._scan = {phase: expm(matrix * self.dt / _SCAN) for phase, matrix in phases}
 
     def clip(self, command: float) -> float:
         """The command after the force limit [N]."""
@@ -174,23 +180,24 @@ class ExactStep:
                 + self._model.E @ np.array([road_height, road_rate])
         return float(derivative[1]), float(derivative[3])
 
-    def step(self, x, actuator: float, command: float, road_now: float,
+    def step(self, x, applied_force: float, command: float, road_now: float,
              road_next: float) -> StepResult:
-        """Step from ``x`` ``(4,)`` and the lag's state ``actuator`` [N] under ``command`` [N],
-        the road going from ``road_now`` to ``road_next`` [m]."""
+        """Step from ``x`` ``(4,)`` and the force applied just before (the lag's state; unused
+        without a lag) [N] under ``command`` [N], the road going from ``road_now`` to
+        ``road_next`` [m]."""
         c = self.clip(command)
         s = (road_next - road_now) / self.dt
-        if not self.options.any:
-            return StepResult(self.plain.step(x, c, road_now, road_next), c, c, 0.0, None)
+        if not self.options.enabled:
+            return StepResult(self.plain.step(x, c, road_now, road_next), c, 0.0, None)
         X = np.empty(len(self._load))
         X[:4] = x
         if self._lag:
-            X[4] = actuator
+            X[4] = applied_force
         X[self._c], X[self._zr], X[self._s], X[self._one] = c, road_now, s, 1.0
         X, phase, airborne = self._integrate(X)
         derivative = self._phases[phase] @ X
         f = float(X[4]) if self._lag else c
-        return StepResult(X[:4].copy(), f, f, airborne,
+        return StepResult(X[:4].copy(), f, airborne,
                           (float(derivative[1]), float(derivative[3])))
 
     # lift-off: contact and flight phases inside one step
@@ -208,7 +215,7 @@ class ExactStep:
         if not self.options.tire_lift_off:
             return self._full[phase] @ X, phase, 0.0
         elapsed, airborne = 0.0, 0.0
-        while True:
+        for _ in range(_MAX_SWITCHES):
             remaining = self.dt - elapsed
             switch = self._first_switch(X, phase, remaining, elapsed == 0.0)
             span = remaining if switch is None else switch
@@ -219,6 +226,9 @@ class ExactStep:
                 return X, phase, airborne
             elapsed += switch
             phase = not phase
+        # chattering at the edge of contact: end the step in the phase it is in
+        X = expm(self._phases[phase] * (self.dt - elapsed)) @ X
+        return X, phase, airborne + (self.dt - elapsed if phase else 0.0)
 
     def _first_switch(self, X, phase, remaining, whole_step):
         """Time from now [s] at which the tyre load leaves ``phase``'s sign within

@@ -5,8 +5,12 @@ the tuner and the main job check the episodes they ask for against the same numb
 one of them accepts is never refused by another.
 """
 
-__all__ = ['DIVERGENCE_LIMIT_RANGE', 'DT_RANGE', 'MIN_REAL_TIME_FACTOR', 'REAL_TIME_FACTOR_RANGE',
-           'TUNING_DURATION_RANGE', 'check_dt', 'check_range']
+import math
+
+__all__ = ['ACTUATOR_TIME_CONSTANT_RANGE', 'DIVERGENCE_LIMIT_RANGE', 'DT_RANGE',
+           'FORCE_LIMIT_RANGE', 'MIN_REAL_TIME_FACTOR', 'NOISE_SEED_RANGE', 'PROCESS_NOISE_RANGE',
+           'REAL_TIME_FACTOR_RANGE', 'ROAD_CORNER_RANGE', 'TUNING_DURATION_RANGE',
+           'check_channels', 'check_dt', 'check_range']
 
 DT_RANGE = (1e-5, 0.1)
 """Sample times [s]."""
@@ -18,6 +22,16 @@ REAL_TIME_FACTOR_RANGE = (0.0, 1000.0)
 """Sim seconds per wall second; 0 runs as fast as possible."""
 MIN_REAL_TIME_FACTOR = 0.01
 """Slowest pacing other than 0: a paced step waits at most dt / this long."""
+FORCE_LIMIT_RANGE = (0.0, 1e9)
+"""The actuator's largest applied force [N]; 0 is no limit."""
+ACTUATOR_TIME_CONSTANT_RANGE = (0.0, 100.0)
+"""The actuator lag's time constant [s]; 0 is none."""
+NOISE_SEED_RANGE = (0, 2 ** 31 - 1)
+"""Seeds of the sensor noise."""
+PROCESS_NOISE_RANGE = (1e-12, 1e3)
+"""The state estimator's road-noise intensity [m^2/s]."""
+ROAD_CORNER_RANGE = (1e-6, 1e6)
+"""The state estimator's road-model corner frequency [rad/s]."""
 
 
 def check_range(name: str, value, bounds) -> str:
@@ -32,6 +46,23 @@ def check_range(name: str, value, bounds) -> str:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
         return f'{name} = {value!r} must be within [{low}, {high}]'
     return ''
+
+
+def check_channels(name: str, values, low: float, strict: bool = False) -> str:
+    """'' if ``values`` holds one finite number per sensor channel, each ``>= low`` (``> low``
+    if ``strict``), else the reason, naming the value and what is allowed."""
+    from qc_model.conventions import SENSOR_NAMES  # (conventions needs nothing from here)
+    try:
+        numbers = [float(v) for v in values]
+    except (TypeError, ValueError):
+        numbers = None
+    if (numbers is not None and len(numbers) == len(SENSOR_NAMES)
+            and all(math.isfinite(v) and (v > low if strict else v >= low) for v in numbers)):
+        return ''
+    shown = numbers if numbers is not None else repr(values)
+    return (f'{name} = {shown} must be {len(SENSOR_NAMES)} finite numbers '
+            f'{">" if strict else ">="} {low:g}, one per sensor channel '
+            f'({", ".join(SENSOR_NAMES)})')
 
 
 def check_dt(dt) -> str:

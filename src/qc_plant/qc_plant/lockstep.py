@@ -48,8 +48,7 @@ class LockstepEpisode:
         self.road = None           # (zr_k, zr'_k) once state k is complete
         self._road_ahead = collections.deque()  # (zr_j, zr'_j) for j = k+1, k+2, ...
         self._force = None         # u_k
-        self.actuator = 0.0        # the actuator lag's state f(t_k) [N]
-        self.applied_force = 0.0   # the force applied just before t_k [N]
+        self.applied_force = 0.0   # the force applied just before t_k (the lag's state) [N]
         self.accelerations = None  # (z1'', z2'') just before t_k [m/s^2], None: ideal, not
         self._last_inputs = (0.0, 0.0)  # yet computed; (force, road rate) of the step ended
         self.time_airborne = 0.0   # in the episode so far [s]
@@ -105,10 +104,9 @@ class LockstepEpisode:
     def advance(self):
         """Integrate step k to k+1; return the Outcome if the episode ended, else None."""
         next_road = self._road_ahead.popleft()
-        result = self.stepper.step(self.x, self.actuator, self._force, self.road[0],
+        result = self.stepper.step(self.x, self.applied_force, self._force, self.road[0],
                                    next_road[0])
-        self.x, self.actuator, self.applied_force = (result.state, result.actuator,
-                                                     result.applied_force)
+        self.x, self.applied_force = result.state, result.applied_force
         self.accelerations = result.accelerations
         self._last_inputs = (result.applied_force,
                              (next_road[0] - self.road[0]) / self.stepper.dt)
@@ -125,16 +123,21 @@ class LockstepEpisode:
         """False once a state overflowed (it is reported, never published)."""
         return all(math.isfinite(v) for v in self.x)
 
-    def sensor_values(self):
-        """True ``(body_acceleration, wheel_acceleration, suspension_deflection)`` at step k
-        [m/s^2, m/s^2, m]: accelerations just before t_k (the step that ended), deflection
-        z1 - z2 at t_k."""
-        if self.accelerations is None:  # state 0 (at rest, no force) or the ideal car's step
-            force, road_rate = self._last_inputs
-            self.accelerations = self.stepper.ideal_accelerations(self.x, force, self.road[0],
-                                                                  road_rate)
-        body, wheel = self.accelerations
-        return body, wheel, float(self.x[0] - self.x[2])
+    def sensor_reader(self):
+        """A function giving the true ``(body_acceleration, wheel_acceleration,
+        suspension_deflection)`` of step k [m/s^2, m/s^2, m] whenever it is called:
+        accelerations just before t_k (the step that ended), deflection z1 - z2 at t_k. The
+        ideal car's accelerations are only computed if asked for (most steps nobody reads
+        them)."""
+        x, accelerations, road_height = self.x, self.accelerations, self.road[0]
+        force, road_rate = self._last_inputs
+        stepper = self.stepper
+
+        def read():
+            body, wheel = accelerations or stepper.ideal_accelerations(x, force, road_height,
+                                                                       road_rate)
+            return body, wheel, float(x[0] - x[2])
+        return read
 
     def state_fields(self):
         """(positions, velocities) of the ``state`` message for step k."""

@@ -16,7 +16,14 @@ from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
 from qc_common.params import accept, declare, parameter_values, refuse
 from qc_common.qos import EPISODE_QOS, STATUS_PUBLISHER_QOS, STREAM_PUBLISHER_QOS, STREAM_QOS
 from qc_model.model import ROAD_INPUTS
-from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, DT_RANGE, REAL_TIME_FACTOR_RANGE
+from qc_model.ranges import (
+    ACTUATOR_TIME_CONSTANT_RANGE,
+    DIVERGENCE_LIMIT_RANGE,
+    DT_RANGE,
+    FORCE_LIMIT_RANGE,
+    NOISE_SEED_RANGE,
+    REAL_TIME_FACTOR_RANGE,
+)
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS
 from qc_plant.lockstep import LockstepEpisode
 from qc_plant.plant_settings import settings_from
@@ -69,10 +76,10 @@ def declare_plant_parameters(node):
             'force [N/unit] (a reference prescale)', -1e12, 1e12)
     declare(node, 'force_limit', 0.0,
             'largest applied actuator force [N]: the command is clipped to +-limit; 0 = none',
-            0.0, 1e9)
+            *FORCE_LIMIT_RANGE)
     declare(node, 'actuator_time_constant', 0.0,
             'first-order lag of the applied force behind the clipped command [s]; 0 = none',
-            0.0, 100.0)
+            *ACTUATOR_TIME_CONSTANT_RANGE)
     declare(node, 'tire_lift_off', False,
             'the tyre force never pulls: the wheel may leave the road')
     declare(node, 'noise_std', [0.0, 0.0, 0.0],
@@ -81,7 +88,7 @@ def declare_plant_parameters(node):
     declare(node, 'noise_bias', [0.0, 0.0, 0.0],
             'sensor bias per sensors channel (same units); 3 finite numbers')
     declare(node, 'noise_seed', 0, 'seed of the sensor noise (each episode starts from it)',
-            0, 2**31 - 1)
+            *NOISE_SEED_RANGE)
 
 
 class PlantNode(Node):

@@ -65,7 +65,7 @@ class PlantSettings:
 
     def realistic_text(self) -> str:
         """The realistic options that are on, in words ('' if none)."""
-        parts = [self.options.describe()] if self.options.any else []
+        parts = [self.options.describe()] if self.options.enabled else []
         if any(self.noise_std) or any(self.noise_bias):
             parts.append(f'sensor noise std {list(self.noise_std)}, bias '
                          f'{list(self.noise_bias)}, seed {self.noise_seed}')
@@ -94,8 +94,7 @@ def settings_from(values: dict) -> PlantSettings:
               or check_noise('noise_bias', values['noise_bias'], non_negative=False))
     if reason:
         raise ValueError(reason)
-    options = ActuatorTyreOptions(values['force_limit'], values['actuator_time_constant'],
-                                  values['tire_lift_off'])
+    options = ActuatorTyreOptions.from_parameters(values)
     return PlantSettings(vehicle_from_parameters(values), values['vehicle'],
                          round(values['dt'] * 1e9) * 1e-9, values['duration'],
                          values['real_time_factor'], values['input_timeout'],

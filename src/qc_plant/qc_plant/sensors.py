@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from qc_model.conventions import SENSOR_NAMES
+from qc_model.ranges import check_channels
 
 __all__ = ['SensorNoise', 'check_noise', 'measured']
 
@@ -20,15 +21,7 @@ __all__ = ['SensorNoise', 'check_noise', 'measured']
 def check_noise(name: str, values, non_negative: bool) -> str:
     """'' if ``values`` is one finite number per channel (>= 0 if ``non_negative``), else why
     not, naming ``name`` and the value."""
-    values = list(values)
-    if len(values) != len(SENSOR_NAMES):
-        return (f'{name} = {values} has {len(values)} values; it needs {len(SENSOR_NAMES)}, '
-                f'one per channel ({", ".join(SENSOR_NAMES)})')
-    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
-        return f'{name} = {values} must be finite numbers'
-    if non_negative and min(values) < 0.0:
-        return f'{name} = {values} must all be >= 0'
-    return ''
+    return check_channels(name, values, 0.0 if non_negative else -math.inf)
 
 
 class SensorNoise:

@@ -26,6 +26,7 @@ The rules (contract sections 5-6):
 
 from dataclasses import dataclass
 import itertools
+from typing import Callable
 import uuid
 
 from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, RoadRequest
@@ -53,7 +54,7 @@ class PublishState:
     positions: tuple
     velocities: tuple
     new: bool = True
-    read_sensors: object = None
+    read_sensors: Callable[[], tuple] = None
     applied_force: float = 0.0
 
 
@@ -281,9 +282,9 @@ class EpisodeSupervisor:
         self._states_published += new
         if new:  # a resent state reads the same, not new noise
             self._sensor_error = self._noise.error()
-        error = self._sensor_error
+        error, read_true = self._sensor_error, run.sensor_reader()
         return PublishState(run.stamp_ns(), positions, velocities, new,
-                            lambda: measured(run.sensor_values(), error), run.applied_force)
+                            lambda: measured(read_true(), error), run.applied_force)
 
     def _finish(self, outcome, reason, now):
         run, self.run = self.run, None

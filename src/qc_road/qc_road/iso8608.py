@@ -20,7 +20,8 @@ import numpy as np
 
 from qc_model.choices import not_allowed
 
-__all__ = ['CLASSES', 'N0', 'class_psd', 'road_components', 'road_height', 'road_rate_intensity']
+__all__ = ['CLASSES', 'N0', 'class_psd', 'road_components', 'road_corner_frequency', 'road_height',
+           'road_rate_intensity']
 
 N0 = 0.1  # reference spatial frequency [cycles/m]
 WAVINESS = 2.0
@@ -86,3 +87,11 @@ def road_rate_intensity(iso_class: str, speed: float) -> float:
     if not (math.isfinite(speed) and speed > 0.0):
         raise ValueError(f'speed = {speed!r} must be a finite number of m/s > 0')
     return 2.0 * math.pi ** 2 * CLASSES[iso_class] * N0 ** 2 * speed  # white for waviness 2
+
+
+def road_corner_frequency(speed: float, n_min: float = BAND[0]) -> float:
+    """The corner [rad/s] below which a road of ISO 8608's band, driven at ``speed`` [m/s],
+    has no more content: ``2 pi n_min v`` (the time-domain road model's ``a``)."""
+    if not (math.isfinite(speed) and speed > 0.0):
+        raise ValueError(f'speed = {speed!r} must be a finite number of m/s > 0')
+    return 2.0 * math.pi * n_min * speed

@@ -8,11 +8,25 @@ from dataclasses import asdict, dataclass, field
 
 from qc_analysis.itse import check_signal
 from qc_controller.estimator import DEFAULT_ROAD_CORNER
-from qc_controller.lqg import DEFAULT_PROCESS_NOISE, DEFAULT_SENSOR_NOISE, STATE_SOURCES
+from qc_controller.lqg import (
+    DEFAULT_PROCESS_NOISE,
+    DEFAULT_SENSOR_NOISE,
+    STATE_SOURCES,
+    check_state_source,
+)
 from qc_model.choices import not_allowed
 from qc_model.conventions import CONVENTIONS
 from qc_model.exact_step import ActuatorTyreOptions
-from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, TUNING_DURATION_RANGE, check_dt, check_range
+from qc_model.ranges import (
+    DIVERGENCE_LIMIT_RANGE,
+    NOISE_SEED_RANGE,
+    PROCESS_NOISE_RANGE,
+    ROAD_CORNER_RANGE,
+    TUNING_DURATION_RANGE,
+    check_channels,
+    check_dt,
+    check_range,
+)
 from qc_model.vehicle import PRESETS, VehicleParameters, vehicle_preset
 from qc_plant.sensors import check_noise
 from qc_road.profiles import RoadProfile
@@ -55,17 +69,25 @@ class RealisticSettings:
     road_corner_frequency: float = DEFAULT_ROAD_CORNER
 
     def __post_init__(self):
-        if self.state_source not in STATE_SOURCES:
-            raise ValueError(not_allowed('state_source', self.state_source, STATE_SOURCES))
-        reason = (check_noise('noise_std', self.noise_std, non_negative=True)
-                  or check_noise('noise_bias', self.noise_bias, non_negative=False))
+        # named as the tuner's parameters are, so a refusal says what to change
+        reason = (check_noise('plant.noise_std', self.noise_std, non_negative=True)
+                  or check_noise('plant.noise_bias', self.noise_bias, non_negative=False)
+                  or check_range('plant.noise_seed', self.noise_seed, NOISE_SEED_RANGE)
+                  or (not_allowed('controller.state_source', self.state_source, STATE_SOURCES)
+                      if self.state_source not in STATE_SOURCES else '')
+                  or check_range('controller.process_noise', self.process_noise,
+                                 PROCESS_NOISE_RANGE)
+                  or check_channels('controller.sensor_noise', self.sensor_noise, 0.0,
+                                    strict=True)
+                  or check_range('controller.road_corner_frequency',
+                                 self.road_corner_frequency, ROAD_CORNER_RANGE))
         if reason:
             raise ValueError(reason)
 
     @property
     def ideal(self) -> bool:
         """True for the ideal car on its exact state (what the offline backend runs)."""
-        return (not self.actuator.any and not any(self.noise_std) and not any(self.noise_bias)
+        return (not self.actuator.enabled and not any(self.noise_std) and not any(self.noise_bias)
                 and self.state_source == 'state')
 
     def node_parameters(self) -> dict:
@@ -125,10 +147,15 @@ class EpisodeSpec:
         reason = check_signal(self.itse_signal)
         if reason:
             raise ValueError(reason)
-        if self.realistic.state_source == 'estimator' and self.state_convention != 'deflection':
-            raise ValueError(f"state_source = 'estimator' needs state_convention = 'deflection', "
-                             f'not {self.state_convention!r}: absolute heights cannot be '
-                             'observed from accelerations and the suspension deflection')
+        reason = check_state_source(self.realistic.state_source, self.state_convention,
+                                    'controller.')
+        if not reason and self.realistic.state_source == 'estimator' \
+                and self.vehicle != vehicle_preset(self.vehicle_preset):
+            reason = ("controller.state_source = 'estimator' designs its filter for the "
+                      f'controller\'s vehicle preset {self.vehicle_preset!r}; the physical '
+                      'overrides the plant runs with are not known to it (set them back to -1)')
+        if reason:
+            raise ValueError(reason)
         reason = (check_dt(self.dt)
                   or check_range('duration', self.duration, TUNING_DURATION_RANGE)
                   or check_range('divergence_limit', self.divergence_limit,
@@ -157,7 +184,7 @@ class EpisodeSpec:
                       **realistic['plant']},
             # lqr_r = 0: the tuner's gains are used as given, never redesigned
             'controller': {'state_convention': self.state_convention, 'lqr_r': 0.0,
-                           **realistic['controller']},
+                           'vehicle': self.vehicle_preset, **realistic['controller']},
         }
 
     def to_dict(self) -> dict:

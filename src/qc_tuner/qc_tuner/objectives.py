@@ -25,6 +25,7 @@ import numpy as np
 
 from qc_analysis.itse import error_signal, itse
 from qc_analysis.ride_metrics import (
+    acting_force,
     body_acceleration,
     dynamic_tire_load,
     static_tire_load,
@@ -45,7 +46,8 @@ dynamic tyre load over the static load, peak |u| [N], and the largest share of t
 the dynamic load takes away (above 1: the wheel left the road)."""
 
 
-def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, force) -> dict:
+def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, force,
+                    options=None) -> dict:
     """Every metric of METRICS for one episode, or for p at once.
 
     Parameters
@@ -59,7 +61,11 @@ def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, forc
     positions, velocities : ndarray, shape (n, 3) or (n, 3, p)
         z1, z2, zr [m] and their rates [m/s].
     force : ndarray, shape (n,) or (n, p)
-        The actuator force answered to each state [N].
+        The actuator force answered to each state [N] (the command).
+    options : ActuatorTyreOptions, optional
+        The plant's force limit, lag and lift-off (None: the ideal car): the body moves under
+        the applied force (``qc_analysis.ride_metrics.acting_force``), the tyre cannot pull;
+        ``force_peak`` stays the command's (the ``force_limit`` objective's).
 
     Returns
     -------
@@ -70,11 +76,16 @@ def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, forc
     p, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
     force = np.asarray(force, dtype=float)
     dt = float(time[1] - time[0])
+    lift_off = bool(options and options.tire_lift_off)
     with np.errstate(over='ignore', invalid='ignore'):
         error = error_signal(itse_signal, p[:, 0], p[:, 1], p[:, 2], v[:, 0])
-        weighted = wk_weighted(body_acceleration(vehicle, p, v, force), dt, axis=0)
+        weighted = wk_weighted(body_acceleration(vehicle, p, v,
+                                                 acting_force(force, dt, options)), dt, axis=0)
         static = static_tire_load(vehicle)
-        tyre = dynamic_tire_load(vehicle, p, v) / static
+        # the linear tyre's load says how near the wheel came to leaving the road (above 1: it
+        # did); with lift-off on, the tyre's real load is never below minus the static one
+        linear_tyre = dynamic_tire_load(vehicle, p, v) / static
+        tyre = np.maximum(linear_tyre, -1.0) if lift_off else linear_tyre
         travel = np.abs(p[:, 0] - p[:, 1])
         metrics = {
             'itse': itse(time, error, axis=0),
@@ -85,7 +96,7 @@ def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, forc
             'tyre_load_rms_ratio': np.sqrt(np.mean(tyre ** 2, axis=0)),
             'tyre_load_peak_ratio': np.max(np.abs(tyre), axis=0),
             'force_peak': np.max(np.abs(force), axis=0),
-            'lift_off_ratio': np.max(-tyre, axis=0),
+            'lift_off_ratio': np.max(-linear_tyre, axis=0),
         }
     if force.ndim == 1:
         return {name: float(value) for name, value in metrics.items()}

@@ -33,7 +33,16 @@ from qc_common.startup import BadInput, check_output, entry_point, init_rclpy
 from qc_controller.lqg import STATE_SOURCES
 from qc_model.conventions import CONVENTIONS
 from qc_model.exact_step import ActuatorTyreOptions
-from qc_model.ranges import DIVERGENCE_LIMIT_RANGE, DT_RANGE, TUNING_DURATION_RANGE
+from qc_model.ranges import (
+    ACTUATOR_TIME_CONSTANT_RANGE,
+    DIVERGENCE_LIMIT_RANGE,
+    DT_RANGE,
+    FORCE_LIMIT_RANGE,
+    NOISE_SEED_RANGE,
+    PROCESS_NOISE_RANGE,
+    ROAD_CORNER_RANGE,
+    TUNING_DURATION_RANGE,
+)
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
 from qc_road.profiles import PROFILES
 from qc_road.road_parameters import declare_road_parameters, road_from_parameters
@@ -108,23 +117,23 @@ class TunerNode(Node):
         # the realistic car: the plant's and controller's parameters of the same names
         real = spec.realistic
         d('plant.force_limit', 0.0, 'the actuator gives at most this force [N]; 0: no limit '
-          '(force_limit above is the objective\'s limit on the command)', 0.0, 1e9)
+          '(force_limit above is the objective\'s limit on the command)', *FORCE_LIMIT_RANGE)
         d('plant.actuator_time_constant', 0.0, 'lag of the applied force [s]; 0: none',
-          0.0, 100.0)
+          *ACTUATOR_TIME_CONSTANT_RANGE)
         d('plant.tire_lift_off', False, 'the tyre force never pulls: the wheel may leave the road')
         d('plant.noise_std', list(real.noise_std), 'sensor noise std per channel [m/s^2, '
           'm/s^2, m]')
         d('plant.noise_bias', list(real.noise_bias), 'sensor bias per channel')
-        d('plant.noise_seed', real.noise_seed, 'seed of every episode\'s sensor noise', 0,
-          2 ** 31 - 1)
+        d('plant.noise_seed', real.noise_seed, 'seed of every episode\'s sensor noise',
+          *NOISE_SEED_RANGE)
         d('controller.state_source', real.state_source, 'state: the exact state; estimator: '
           'a Kalman filter on the sensors (needs state_convention deflection)',
           choices=STATE_SOURCES)
-        d('controller.process_noise', real.process_noise, "the filter's road-rate intensity "
-          '[m^2/s]', 1e-12, 1e3)
+        d('controller.process_noise', real.process_noise, "the filter's road-noise intensity "
+          '[m^2/s]', *PROCESS_NOISE_RANGE)
         d('controller.sensor_noise', list(real.sensor_noise), "the filter's sensor noise std")
         d('controller.road_corner_frequency', real.road_corner_frequency,
-          "the filter's road model corner [rad/s]", 1e-6, 1e6)
+          "the filter's road model corner [rad/s]", *ROAD_CORNER_RANGE)
         # where and how
         d('backend', 'middleware', 'middleware: node sets over DDS; offline: in-process',
           choices=BACKENDS)

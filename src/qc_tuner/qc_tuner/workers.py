@@ -33,7 +33,7 @@ MAX_FAILURES = 3
 def received_metrics(spec: EpisodeSpec, result) -> dict:
     """``objectives.episode_metrics`` of an episode as received (``SilClient`` EpisodeResult)."""
     return episode_metrics(spec.vehicle, spec.itse_signal, result.time, result.positions,
-                           result.velocities, result.force)
+                           result.velocities, result.force, spec.realistic.actuator)
 
 
 class TunerError(RuntimeError):
