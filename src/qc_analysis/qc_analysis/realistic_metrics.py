@@ -13,12 +13,13 @@ import math
 import numpy as np
 
 from qc_analysis.ride_metrics import peak_force
+from qc_model.conventions import StateConvention, state_vector
 
-__all__ = ['ESTIMATED_STATES', 'RealisticMetrics', 'estimate_deflection_states',
-           'estimation_errors', 'realistic_metrics', 'rms_force', 'true_deflection_states']
+__all__ = ['ESTIMATED_STATES', 'RealisticMetrics', 'deflection_states', 'estimation_errors',
+           'realistic_metrics', 'rms_force']
 
 # (key, name, unit, scale to the unit from SI): the states the estimate is judged on, in the
-# column order of true_deflection_states and estimate_deflection_states
+# column order of deflection_states
 ESTIMATED_STATES = (('travel', 'z1 - z2', 'mm', 1e3), ('body_rate', "z1'", 'mm/s', 1e3),
                     ('tire_deflection', 'z2 - zr', 'mm', 1e3), ('wheel_rate', "z2'", 'mm/s', 1e3))
 
@@ -30,23 +31,18 @@ def rms_force(force) -> float:
     return float(np.sqrt(np.mean(np.square(known)))) if known.size else math.nan
 
 
-def true_deflection_states(positions, velocities) -> np.ndarray:
-    """``(n, 4)``: z1 - z2 [m], z1' [m/s], z2 - zr [m], z2' [m/s] from a ``state`` record's
-    positions z1, z2, zr and velocities z1', z2', zr' (each ``(n, 3)``)."""
+def deflection_states(positions, velocities) -> np.ndarray:
+    """``(n, 4)``: z1 - z2 [m], z1' [m/s], z2 - zr [m], z2' [m/s] of a ``state`` record's
+    positions and velocities (each ``(n, 3)``), by the controller's own transform
+    (``qc_model.conventions.state_vector``). A ``state_estimate`` record gives its estimate the
+    same way: its positions are heights above the road and its road field 0."""
     p, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
-    return np.column_stack([p[:, 0] - p[:, 1], v[:, 0], p[:, 1] - p[:, 2], v[:, 1]])
-
-
-def estimate_deflection_states(positions, velocities) -> np.ndarray:
-    """``(n, 4)``, as ``true_deflection_states``, from a ``state_estimate`` record: positions
-    z1 - zr, z2 - zr, 0 [m] (heights above the road) and velocities z1', z2', zr' [m/s]."""
-    p, v = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
-    return np.column_stack([p[:, 0] - p[:, 1], v[:, 0], p[:, 1], v[:, 1]])
+    return np.column_stack(state_vector(StateConvention.DEFLECTION, p.T, v.T))
 
 
 def estimation_errors(truth, estimate):
     """``(rms, share)``, each ``(4,)``: the RMS of ``estimate - truth`` (both ``(n, 4)``, as
-    ``true_deflection_states``) over the samples where both are finite, in SI units, and that
+    ``deflection_states``) over the samples where both are finite, in SI units, and that
     RMS over the true state's range (max - min of its finite samples), NaN where the range is 0
     or nothing is known."""
     truth, estimate = np.asarray(truth, dtype=float), np.asarray(estimate, dtype=float)
@@ -109,8 +105,8 @@ def realistic_metrics(force, applied_force=None, time_airborne=None, positions=N
     error_rms = error_share = None
     if estimate_positions is not None and estimate_velocities is not None:
         error_rms, error_share = estimation_errors(
-            true_deflection_states(positions, velocities),
-            estimate_deflection_states(estimate_positions, estimate_velocities))
+            deflection_states(positions, velocities),
+            deflection_states(estimate_positions, estimate_velocities))
     return RealisticMetrics(
         peak_force=peak_force(force), rms_force=rms_force(force),
         peak_applied_force=peak_force(applied), rms_applied_force=rms_force(applied),

@@ -35,8 +35,7 @@ import yaml
 
 from qc_analysis.realistic_metrics import (
     ESTIMATED_STATES,
-    estimate_deflection_states,
-    true_deflection_states,
+    deflection_states,
 )
 from qc_analysis.recorded_episodes import describe_road, read_episodes, recording_warnings
 from qc_analysis.ride_metrics import peak_force
@@ -229,9 +228,8 @@ def _estimate_plot(path, label, episode):
     """Estimate against truth over time, one panel per state of ESTIMATED_STATES."""
     from matplotlib.figure import Figure
 
-    truth = true_deflection_states(episode.positions, episode.velocities)
-    estimate = estimate_deflection_states(episode.estimate_positions,
-                                          episode.estimate_velocities)
+    truth = deflection_states(episode.positions, episode.velocities)
+    estimate = deflection_states(episode.estimate_positions, episode.estimate_velocities)
     figure = Figure(figsize=(10, 10), layout='constrained')
     axes = figure.subplots(len(ESTIMATED_STATES), 1, sharex=True)
     for i, (axis, (_, name, unit, scale)) in enumerate(zip(axes, ESTIMATED_STATES)):
