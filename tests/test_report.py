@@ -207,12 +207,12 @@ def test_report_command_line(main_job, tmp_path, ros_env):
     assert missing.stderr.count('\n') == 1 and 'nope' in missing.stderr
 
 
-def _tuning_episode_itse_and_peak_force(gains, convention):
+def _tuning_episode_itse_and_peak_force(gains, convention, amplitude=0.1):
     """ITSE of z1 - zr and peak |u| on the main job's tuning episode (pot-hole 0.1 m at 0.5 s,
-    dt 4 ms, 3 s), from the tests' own model and exact step."""
+    dt 4 ms, 3 s; or ``amplitude`` [m]), from the tests' own model and exact step."""
     dt = 0.004
     time = np.arange(round(3.0 / dt) + 1) * dt
-    road = np.where(time >= 0.5 - 1e-12, 0.1, 0.0)
+    road = np.where(time >= 0.5 - 1e-12, amplitude, 0.0)
     states, forces = closed_loop_trajectory(road, gains, convention, dt)
     weighted = time * (states[:, 0] - road) ** 2
     return float(np.sum(np.diff(time) * (weighted[1:] + weighted[:-1])) / 2), \
@@ -243,8 +243,8 @@ def test_the_default_tuning_beats_passive_and_both_plain_lqrs_with_no_more_force
            for c in ('absolute', 'deflection')}
     assert tuned < passive and all(tuned < itse for itse, _ in lqr.values()), (tuned, lqr)
     assert tuned_peak <= max(peak for _, peak in lqr.values()) * (1 + 1e-9)
-    # the tuner's own figures, measured over DDS, agree with these
-    comparison = tuning['comparison']
+    # the tuner's own figures, measured over DDS, agree with these: on the training road
+    comparison = tuning['comparison']['training']
     assert comparison['cost']['tuned'] == pytest.approx(tuned, rel=1e-6)
     assert comparison['cost']['passive'] == pytest.approx(passive, rel=1e-6)
     assert comparison['cost']['lqr_deflection'] == pytest.approx(lqr['deflection'][0], rel=1e-6)
@@ -253,6 +253,17 @@ def test_the_default_tuning_beats_passive_and_both_plain_lqrs_with_no_more_force
                                                               abs=1e-4)
     assert comparison['vs_passive_percent'] < -50 and comparison['vs_best_lqr_percent'] < 0
     assert tuning['best_metrics']['pothole']['force_peak'] == pytest.approx(tuned_peak, rel=1e-6)
+    # and on the validation pot-holes (0.8 and 1.2 times as deep), the headline
+    headline = tuning['comparison']
+    assert headline['on'] == 'validation'
+    assert set(tuning['validation']['roads']) == {'pothole_x0.8', 'pothole_x1.2'}
+    validated = np.mean([_tuning_episode_itse_and_peak_force(
+        tuning['best_gains'], tuning['settings']['state_convention'], a)[0]
+        for a in (0.08, 0.12)])
+    assert headline['cost']['tuned'] == pytest.approx(validated, rel=1e-6)
+    assert headline['best_baseline'] == 'lqr_deflection'
     report = (bag / 'report' / 'report.md').read_text()
-    assert '| controller | objective | vs passive | vs best LQR |' in report
-    assert 'against the best plain LQR' in stdout
+    assert report.splitlines()[0].startswith('**The tuned gains beat the best baseline, '
+                                             '`lqr_deflection`')
+    assert '| controller | design | validation | vs passive | vs lqr_deflection |' in report
+    assert 'against the best baseline (lqr_deflection)' in stdout

@@ -40,6 +40,7 @@ from qc_analysis.realistic_metrics import (
 from qc_analysis.recorded_episodes import describe_road, read_episodes, recording_warnings
 from qc_analysis.ride_metrics import peak_force
 from qc_analysis.run_analysis import SIGNALS, analyse
+from qc_analysis.tuning_report import tuning_section, verdict_line
 from qc_common.startup import ArgumentParser, check_output, entry_point
 
 __all__ = ['REALISTIC_COLUMNS', 'RIDE_COLUMNS', 'Report', 'build_report', 'main',
@@ -355,38 +356,6 @@ def _pole_plot(path, analyses, labels):
     return True
 
 
-def tuning_section(result: dict) -> str:
-    """Markdown: a tuner result's gains against its baselines (``comparison``), each measured
-    on the tuning's own episodes."""
-    comparison = result['comparison']
-    cost, peaks = comparison['cost'], comparison['force_peak']
-    within = comparison.get('within_limits', {})
-    best_lqr = cost[comparison['best_lqr']]
-    settings = result.get('settings', {})
-    roads = ', '.join(settings.get('roads') or [settings.get('road', {}).get('profile', '?')])
-    lines = ['## Tuning', '',
-             f"Objective `{comparison['objective']}` on {roads} (mean over the roads), each "
-             f"controller measured by the tuner ({result.get('measured_by', 'middleware')}) on "
-             f"the tuning's episodes; best plain LQR: `{comparison['best_lqr']}`. Negative "
-             'percentages: lower (better) than that baseline.', '',
-             '| controller | objective | vs passive | vs best LQR | peak force [N] '
-             '| within limits |', '|---|---:|---:|---:|---:|---|']
-    for name in cost:
-        lines.append(f"| {name} | {cost[name]:.4g} | {_percent(cost[name], cost['passive'])} "
-                     f"| {_percent(cost[name], best_lqr)} | {peaks[name]:.0f} "
-                     f"| {'yes' if within.get(name, True) else 'no'} |")
-    gains = ', '.join(f'{k:.5g}' for k in result['best_gains'])
-    lines += ['', f"Tuned K = [{gains}] on the `{settings.get('state_convention', '?')}` state.",
-              '']
-    return '\n'.join(lines)
-
-
-def _percent(value, base) -> str:
-    if not (math.isfinite(value) and math.isfinite(base)) or base == 0:
-        return '—'
-    return f'{100.0 * (value / base - 1.0):+.1f} %'
-
-
 def _tuning_result(bags):
     """The tuner result a bag directory holds (``tuning.yaml``, as the main job leaves it), or
     None."""
@@ -438,7 +407,8 @@ def build_report(bags, out_dir, plots=True) -> Report:
     tuning = _tuning_result(bags)
     if tuning is not None:
         title, _, rest = markdown.partition('\n')
-        markdown = f'{title}\n\n{tuning_section(tuning)}{rest}'
+        # the verdict first: a user who reads one line reads whether the tuning is worth having
+        markdown = f'{verdict_line(tuning)}\n\n{title}\n\n{tuning_section(tuning)}{rest}'
     if warnings:
         title, _, rest = markdown.partition('\n')
         markdown = f'{title}\n\n' + ''.join(f'> **Warning:** {w}.\n>\n' for w in warnings) \

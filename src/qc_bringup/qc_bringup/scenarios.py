@@ -76,7 +76,10 @@ TUNED = 'tuned'
 """The controller the main job's tuning step finds (``--tune``): PSO-tuned gains as given."""
 
 
-def tuned_controller(gains, state_convention: str) -> ControllerCase:
-    """The ``tuned`` case: ``gains`` (from a tuner result) on ``state_convention``."""
+def tuned_controller(gains, state_convention: str, plant: dict = None) -> ControllerCase:
+    """The ``tuned`` case: ``gains`` (from a tuner result) on ``state_convention``, on the car
+    it was tuned for (``plant``: the result's plant settings; their actuator and tyre)."""
+    actuator = {name: (plant or {})[name] for name in ('force_limit', 'actuator_time_constant',
+                                                       'tire_lift_off') if name in (plant or {})}
     return ControllerCase(TUNED, {**_NO_DESIGN, **_ON_STATE, 'gains': [float(k) for k in gains],
-                                  'state_convention': state_convention})
+                                  'state_convention': state_convention}, actuator)

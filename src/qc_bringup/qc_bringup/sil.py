@@ -35,6 +35,9 @@ from qc_model.ranges import DT_RANGE
 
 __all__ = ['main']
 
+RIDE_CAR = {'force_limit': 2000.0, 'actuator_time_constant': 0.01, 'tire_lift_off': True}
+"""The car ``--tune ride`` tunes and measures on: an actuator of a car's corner (2 kN, 10 ms
+lag), and a tyre that cannot pull."""
 TUNING = {
     # beats passive and both plain LQRs on ITSE with no more force than they use (the limit
     # is set from them), in about a minute over DDS here: docs/tuning.md
@@ -43,11 +46,16 @@ TUNING = {
     # the paper's Table 2 box and protocol, exactly
     'paper': {'population': 20, 'iterations': 50},
     # comfort (Wk RMS over passive) on three roads within 0.15 m of travel (the passive car's
-    # peak on the 0.1 m pot-hole is 0.13 m), and the trade-off
-    # with road holding: three more weightings, the non-dominated ones kept and drawn
-    'ride': {'population': 8, 'iterations': 6, 'objective': 'ride', 'travel_limit': 0.15,
-             'roads': ['pothole', 'bump', 'iso8608'], 'search_space': 'lqr_weights',
-             'state_convention': 'deflection', 'seed_designs': ['lqr'], 'pareto_points': 3},
+    # peak on the 0.1 m pot-hole is 0.13 m) on a real actuator (2 kN, 10 ms lag) and a wheel
+    # that can leave the road; gains in a box that scales with the car, seeded with the fitted
+    # skyhook and comfort LQR; searched offline (the plant's own numerics), the best confirmed
+    # over DDS, judged on roads it never saw; and the trade-off with road holding: three more
+    # weightings, the non-dominated ones kept and drawn
+    'ride': {'population': 16, 'iterations': 10, 'refine_iterations': 15, 'objective': 'ride',
+             'travel_limit': 0.15, 'roads': ['pothole', 'bump', 'iso8608'],
+             'search_space': 'gains', 'state_convention': 'deflection',
+             'seed_designs': ['skyhook', 'comfort_lqr', 'lqr'], 'offline_first': True,
+             'pareto_points': 3, **{f'plant.{name}': value for name, value in RIDE_CAR.items()}},
 }
 FORCE_LIMITED = ('short',)
 """Tunings whose force limit is the largest peak force of the plain LQR designs."""
@@ -210,7 +218,7 @@ def _tune(args, spinner, log_dir):
     episodes); print its progress; return (result path, tuned case)."""
     from qc_client.processes import ros_args
     from qc_client.sil_client import SilError
-    from qc_tuner.comparison import format_change
+    from qc_tuner.comparison import verdict_lines
     from qc_tuner.results import read_result
 
     size = dict(TUNING[args.tune])
@@ -223,7 +231,9 @@ def _tune(args, spinner, log_dir):
         size['force_limit'] = _lqr_peak_force()
         limit = (f', peak force at most {size["force_limit"]:.0f} N (the larger plain LQR '
                  'design\'s)')
-    objective = ('ISO 2631-1 Wk RMS over passive within 0.15 m of travel, with a Pareto front'
+    objective = ('ISO 2631-1 Wk RMS over passive within 0.15 m of travel on an actuator of '
+                 '2 kN with a 10 ms lag and a wheel that can lift off, validated on roads it '
+                 'never saw, with a Pareto front'
                  if size.get('objective') == 'ride' else 'ITSE of z1 - zr')
     print(f'tuning over DDS on {namespace}: {size["population"]} particles x '
           f'{size["iterations"]} iterations, {size.get("search_space", "gains")} on the '
@@ -241,7 +251,8 @@ def _tune(args, spinner, log_dir):
             spinner.spin_some(0.2)
             lines = tuner.log().splitlines()
             for line in lines[printed:]:
-                if 'iteration ' in line or 'pareto: ' in line:
+                if any(word in line for word in ('iteration ', 'pareto: ', 'fitted ',
+                                                 'validation: ', 'confirmed ', 'LOSE')):
                     print('  ' + line.split('[tuner]: ', 1)[-1], flush=True)
             printed = len(lines)
     finally:
@@ -251,15 +262,16 @@ def _tune(args, spinner, log_dir):
         raise SilError(f'the tuner failed ({tuner.process.returncode}); its output is in '
                        f'{tuner.log_path}')
     result = read_result(output)
-    comparison = result['comparison']
     what = 'ITSE' if result['objective'] == 'itse' else f'{result["objective"]} cost'
     print(f'tuned: {what} {result["best_cost"]:.6g}, K = '
-          f'[{", ".join(f"{k:.6g}" for k in result["best_gains"])}]; '
-          f'{format_change(comparison["vs_passive_percent"])} against passive, '
-          f'{format_change(comparison["vs_best_lqr_percent"])} against the best plain LQR '
-          f'({comparison["best_lqr"]}), measured over DDS\n', flush=True)
+          f'[{", ".join(f"{k:.6g}" for k in result["best_gains"])}]; measured over DDS:',
+          flush=True)
+    for line in verdict_lines(result):
+        print(f'  {line}', flush=True)
+    print('', flush=True)
     return result, tuned_controller(result['best_gains'],
-                                    result['settings']['state_convention'])
+                                    result['settings']['state_convention'],
+                                    result['settings'].get('plant'))
 
 
 def _lqr_peak_force() -> float:

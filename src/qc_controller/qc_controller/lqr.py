@@ -9,7 +9,7 @@ from qc_model.conventions import StateConvention, design_model
 from qc_model.model import quarter_car
 from qc_model.vehicle import VehicleParameters
 
-__all__ = ['check_weights', 'lqr_gains']
+__all__ = ['check_weights', 'comfort_lqr_gains', 'lqr_gains', 'skyhook_gains']
 
 
 def check_weights(q_diag, r) -> str:
@@ -61,4 +61,45 @@ def lqr_gains(vehicle: VehicleParameters, q_diag, r: float,
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
         raise ValueError(f'no stabilising LQR for lqr_q_diag = {list(q_diag)}, lqr_r = {r}: '
                          f'{exc}') from None
+    return np.asarray(K, dtype=float).reshape(4)
+
+
+def skyhook_gains(damping: float) -> np.ndarray:
+    """Gains of the skyhook damper ``u = -c z1'`` (``damping`` c [N s/m]): the body's absolute
+    rate is the second state in both conventions, so the gains are the same in each."""
+    return np.array([0.0, float(damping), 0.0, 0.0])
+
+
+def comfort_lqr_gains(vehicle: VehicleParameters, travel_weight: float, tyre_weight: float,
+                      force_weight: float) -> np.ndarray:
+    """Hrovat's comfort LQR: gains minimising
+    ``J = int z1''^2 + rho1 (z1 - z2)^2 + rho2 (z2 - zr)^2 + r u^2 dt``.
+
+    The body acceleration ``z1'' = a x + b u`` (``a`` row 2 of the deflection model's A, ``b``
+    its B) is weighted through ``Q = a' a + diag(rho1, 0, rho2, 0)``, ``R = b^2 + r`` and the
+    cross term ``N = a' b``. The gains multiply the deflection state (travel, body rate, tyre
+    deflection, wheel rate): on the absolute state the tyre deflection, and so this design,
+    cannot be fed back.
+
+    Parameters
+    ----------
+    travel_weight, tyre_weight : float
+        rho1, rho2 [1/s^4]: (m/s^2)^2 per m^2 of suspension travel and tyre deflection.
+    force_weight : float
+        r [(m/s^2)^2 / N^2] on the force beyond what the body acceleration already costs.
+    """
+    weights = {'travel_weight': travel_weight, 'tyre_weight': tyre_weight,
+               'force_weight': force_weight}
+    for name, value in weights.items():
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+            raise ValueError(f'{name} = {value!r} must be a finite number >= 0')
+    model = design_model(quarter_car(vehicle), StateConvention.DEFLECTION)
+    a, b = model.A[1:2, :], model.B[1:2, :]
+    Q = a.T @ a + np.diag([travel_weight, 0.0, tyre_weight, 0.0])
+    R = b.T @ b + force_weight
+    try:
+        K, _, _ = control.lqr(model.A, model.B, Q, R, a.T @ b)
+    except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
+        raise ValueError(f'no stabilising comfort LQR for rho1 = {travel_weight}, rho2 = '
+                         f'{tyre_weight}, r = {force_weight}: {exc}') from None
     return np.asarray(K, dtype=float).reshape(4)

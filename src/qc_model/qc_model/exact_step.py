@@ -165,6 +165,11 @@ class ExactStep:
         phases = self._phases.items() if options.enabled else ()  # the ideal car: plain's step
         self._full = {phase: expm(matrix * self.dt) for phase, matrix in phases}
         self._scan = {phase: expm(matrix * self.dt / _SCAN) for phase, matrix in phases}
+        if options.tire_lift_off:  # the load at each scan point of a contact step, at once
+            self._scan_loads = np.array([self._load @ np.linalg.matrix_power(
+                self._scan[False], j) for j in range(1, _SCAN + 1)])
+            # far above the rounding between this and step's own scan [N]
+            self._contact_margin = 1e-6 * max(static_load, 1.0)
 
     def clip(self, command: float) -> float:
         """The command after the force limit [N]."""
@@ -199,6 +204,47 @@ class ExactStep:
         f = float(X[4]) if self._lag else c
         return StepResult(X[:4].copy(), f, airborne,
                           (float(derivative[1]), float(derivative[3])))
+
+    def step_many(self, states, applied_forces, commands, road_now: float,
+                  road_next: float):
+        """``step`` for p cars at once on one road (the offline tuner's episodes): ``states``
+        ``(4, p)``, ``applied_forces`` and ``commands`` ``(p,)`` [N]; returns the next states
+        ``(4, p)`` and applied forces ``(p,)``.
+
+        A car in contact for the whole step (every scan point's tyre load clearly pressing)
+        takes the same matrix product ``step`` takes; any other (starting airborne, or leaving
+        or touching the road within the step) is stepped by ``step`` itself, so the result is
+        the plant's to rounding whichever way it went.
+        """
+        states = np.asarray(states, dtype=float)
+        commands = np.asarray(commands, dtype=float)
+        c = commands
+        limit = self.options.force_limit
+        if limit > 0.0:
+            c = np.clip(c, -limit, limit)
+        if not self.options.enabled:
+            return (self.plain.phi @ states + np.outer(self.plain.gamma[:, 0], c)
+                    + (self.plain.gamma[:, 1] * road_now + self.plain.gamma[:, 2] * road_next)
+                    [:, None], c)
+        X = np.empty((len(self._load), states.shape[1]))
+        X[:4] = states
+        if self._lag:
+            X[4] = applied_forces
+        X[self._c], X[self._zr] = c, road_now
+        X[self._s], X[self._one] = (road_next - road_now) / self.dt, 1.0
+        following = self._full[False] @ X
+        if self.options.tire_lift_off:
+            with np.errstate(over='ignore', invalid='ignore'):
+                loads = np.vstack([self._load @ X, self._scan_loads @ X])
+            unclear = np.isfinite(loads).all(axis=0) & ~(loads.min(axis=0) > self._contact_margin)
+            for column in np.flatnonzero(unclear):
+                one = self.step(states[:, column], float(X[4, column]) if self._lag else 0.0,
+                                float(commands[column]), road_now, road_next)
+                following[:4, column] = one.state
+                if self._lag:
+                    following[4, column] = one.applied_force
+        applied = following[4] if self._lag else c
+        return following[:4], applied
 
     # lift-off: contact and flight phases inside one step
     def _starts_airborne(self, X) -> bool:

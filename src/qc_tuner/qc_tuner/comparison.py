@@ -1,9 +1,11 @@
-"""The obvious controllers a tuned one must beat, and by how much it does (ROS-free).
+"""The controllers a tuned one must beat, and by how much it does (ROS-free).
 
 The baselines are the passive car (K = 0) and the plain LQR, Q = 1000 I, R = 1e-4, designed by
-python-control on the paper's absolute state and on the deflection state. The tuner measures
-each on every road of the tuning, the same way it measures the tuned gains, and scores them
-with the tuning's objective; ``compare`` says by how much the tuned gains win.
+python-control on the paper's absolute state and on the deflection state; for the ride
+objective also the designs an engineer fits first, fitted to the tuning's objective
+(``qc_tuner.baselines``: skyhook and Hrovat's comfort LQR). The tuner measures each on every
+road of the tuning (and of its validation), the same way it measures the tuned gains, and
+scores them with the tuning's objective; ``compare`` says by how much the tuned gains win.
 """
 
 import math
@@ -14,18 +16,25 @@ from qc_controller.lqr import lqr_gains
 from qc_model.conventions import StateConvention
 from qc_tuner.tuning import DESIGN_Q, DESIGN_R
 
-__all__ = ['BASELINES', 'LQR_BASELINES', 'baseline_designs', 'compare', 'format_change']
+__all__ = ['BASELINES', 'DESIGN_PARAMETERS', 'LQR_BASELINES', 'baseline_designs', 'compare',
+           'format_change', 'verdict_lines']
 
-BASELINES = ('passive', 'lqr_absolute', 'lqr_deflection')
+BASELINES = ('passive', 'lqr_absolute', 'lqr_deflection', 'skyhook', 'comfort_lqr')
 LQR_BASELINES = ('lqr_absolute', 'lqr_deflection')
+DESIGN_PARAMETERS = {'passive': {}, **{name: {'q_diag': DESIGN_Q, 'r': DESIGN_R}
+                                        for name in LQR_BASELINES}}
+"""What the fixed baselines are designed with (the fitted ones' parameters are fitted)."""
 
 
-def baseline_designs(vehicle) -> dict:
-    """``{name: (gains (4,), state_convention)}`` of BASELINES for ``vehicle``."""
+def baseline_designs(vehicle, fitted: dict = None) -> dict:
+    """``{name: (gains (4,), state_convention)}`` of the fixed BASELINES for ``vehicle``, and
+    of the ``fitted`` ones (``{name: fit}``, ``qc_tuner.baselines``), if any."""
     designs = {'passive': ([0.0] * 4, 'absolute')}
     for convention in StateConvention:
         gains = lqr_gains(vehicle, [DESIGN_Q] * 4, DESIGN_R, convention)
         designs[f'lqr_{convention.value}'] = ([float(k) for k in gains], convention.value)
+    for name, fit in (fitted or {}).items():
+        designs[name] = (list(fit['gains']), fit['state_convention'])
     return designs
 
 
@@ -41,7 +50,8 @@ def format_change(percent) -> str:
     return 'n/a' if percent is None else f'{percent:+.1f} %'
 
 
-def compare(objective, tuned: dict, baselines: dict, passive: dict) -> dict:
+def compare(objective, tuned: dict, baselines: dict, passive: dict,
+            feasible_only: bool = True) -> dict:
     """The tuned gains against the baselines on the tuning's objective.
 
     Parameters
@@ -54,15 +64,22 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict) -> dict:
         ``{baseline: {road: metrics}}`` of BASELINES (passive and at least one LQR).
     passive : dict
         ``{road: metrics}`` the ride objective normalises by.
+    feasible_only : bool
+        The best baseline is the best within the limits (on the training roads, where the
+        fitted ones are fitted within them); False: the best of all, each broken limit listed
+        (on roads the designs never saw).
 
     Returns
     -------
     dict
         ``cost``: ``{controller: mean objective over the roads}`` (``Objective.raw_cost``: the
         value itself, limits aside); ``within_limits``: ``{controller: bool}`` on every road;
-        ``best_lqr``: the LQR baseline with the lower cost; ``vs_passive_percent`` and
-        ``vs_best_lqr_percent``: the tuned cost's change against them (negative: better);
-        ``force_peak``: ``{controller: largest peak |u| over the roads}`` [N].
+        ``best_lqr``: the LQR baseline with the lower cost; ``best_baseline``: the baseline of
+        the lowest cost (with ``feasible_only``, among those within the limits, if any is);
+        ``vs_passive_percent``, ``vs_best_lqr_percent`` and ``vs_best_baseline_percent``: the
+        tuned cost's change against them (negative: better); ``force_peak``:
+        ``{controller: largest peak |u| over the roads}`` [N]; ``broken_limits``:
+        ``{controller: [the limits it breaks on some road]}``.
     """
     controllers = {'tuned': tuned, **baselines}
     cost = {name: float(np.mean([objective.raw_cost(metrics, passive.get(road))
@@ -70,12 +87,38 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict) -> dict:
             for name, by_road in controllers.items()}
     # (on an estimate only the deflection LQR is measured: there are no absolute heights)
     best_lqr = min((name for name in LQR_BASELINES if name in cost), key=lambda name: cost[name])
+    broken = {name: sorted({limit for m in by_road.values()
+                            for limit in objective.broken_limits(m)})
+              for name, by_road in controllers.items()}
+    feasible = [name for name in baselines if not broken[name] or not feasible_only] \
+        or list(baselines)
+    best_baseline = min(feasible, key=lambda name: cost[name])
     return {'objective': objective.name, 'cost': cost,
-            'within_limits': {name: bool(all(objective.violation(m) == 0
-                                             for m in by_road.values()))
-                              for name, by_road in controllers.items()},
-            'best_lqr': best_lqr,
+            'within_limits': {name: not broken[name] for name in controllers},
+            'broken_limits': broken,
+            'best_lqr': best_lqr, 'best_baseline': best_baseline,
             'vs_passive_percent': _change(cost['tuned'], cost['passive']),
             'vs_best_lqr_percent': _change(cost['tuned'], cost[best_lqr]),
+            'vs_best_baseline_percent': _change(cost['tuned'], cost[best_baseline]),
             'force_peak': {name: max(m['force_peak'] for m in by_road.values())
                            for name, by_road in controllers.items()}}
+
+
+def verdict_lines(result) -> list:
+    """What the tuned gains are worth, in words: first, if they lose to a baseline on the
+    roads they are judged on, that they do."""
+    comparison = result['comparison']
+    on = comparison.get('on', 'training')
+    best, change = comparison['best_baseline'], comparison['vs_best_baseline_percent']
+    lines = []
+    if change is not None and change > 0:
+        lines.append(f'the tuned gains LOSE to {best} on the {on} roads by '
+                     f'{format_change(change)}')
+    lines.append(f'tuned K = {result["best_gains"]} (cost {result["best_cost"]:.6g}); on the '
+                 f'{on} roads {format_change(change)} against the best baseline ({best}), '
+                 f'{format_change(comparison["vs_passive_percent"])} against passive')
+    training = comparison.get('training')
+    if training is not None:
+        lines.append(f'on the training roads {format_change(training["vs_best_baseline_percent"])}'
+                     f' against the best baseline ({training["best_baseline"]})')
+    return lines

@@ -148,6 +148,15 @@ class Objective:
             total = total + np.maximum(0.0, np.asarray(metrics['lift_off_ratio']) - 1.0)
         return total
 
+    def broken_limits(self, metrics: dict) -> list:
+        """The names of the limits one episode's ``metrics`` break."""
+        broken = [name for name, limit, value in (
+            ('travel_limit', self.travel_limit, metrics['travel_peak']),
+            ('force_limit', self.force_limit, metrics['force_peak'])) if 0 < limit < value]
+        if self.no_lift_off and metrics['lift_off_ratio'] > 1.0:
+            broken.append('no_lift_off')
+        return broken
+
     def raw_cost(self, metrics: dict, passive: dict = None):
         """The objective's value for ``metrics`` (``episode_metrics``), limits aside;
         ``passive``: the passive car's metrics on the same road (needed by ``ride``)."""

@@ -1,10 +1,13 @@
 """The offline backend: tuning episodes evaluated in-process, vectorised over many gains.
 
 It runs what the plant and controller do over the middleware, step for step: the plant's exact
-step (``qc_model.discretize``, force held, road linear between samples), the road sampled at
-the same stamps, ``u = -K x`` in the chosen state convention, and the episode ended as diverged
-when a state leaves the divergence limit. The ITSE then comes from the same ``qc_analysis.itse``
-the middleware backend uses, so the two agree to rounding (the tests hold them to 1e-9).
+step (``qc_model.discretize``, force held, road linear between samples; with the plant's
+actuator limit, lag or wheel lift-off, ``qc_model.exact_step.ExactStep.step_many``, the plant's
+own numerics), the road sampled at the same stamps, ``u = -K x`` in the chosen state
+convention, and the episode ended as diverged when a state leaves the divergence limit. Sensor
+noise and the Kalman filter are the nodes' alone: such a car needs the middleware. The ITSE
+then comes from the same ``qc_analysis.itse`` the middleware backend uses, so the two agree to
+rounding (the tests hold them to 1e-9).
 """
 
 from dataclasses import dataclass
@@ -14,11 +17,20 @@ import numpy as np
 from qc_analysis.itse import error_signal, itse
 from qc_model.conventions import DEFLECTION_TRANSFORM
 from qc_model.discretize import discretize
+from qc_model.exact_step import ExactStep
 from qc_model.model import quarter_car
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import episode_metrics
 
-__all__ = ['OfflineEpisodes', 'offline_costs', 'offline_itse', 'offline_metrics', 'simulate']
+__all__ = ['OfflineEpisodes', 'modelled_offline', 'offline_costs', 'offline_itse',
+           'offline_metrics', 'simulate']
+
+
+def modelled_offline(spec: EpisodeSpec) -> bool:
+    """True if the offline backend runs ``spec``'s car as the plant does: any actuator and
+    tyre options, but no sensor noise and the exact state (no estimator)."""
+    real = spec.realistic
+    return not any(real.noise_std) and not any(real.noise_bias) and real.state_source == 'state'
 
 
 @dataclass(frozen=True)
@@ -40,13 +52,12 @@ class OfflineEpisodes:
 
 
 def simulate(spec: EpisodeSpec, gains) -> OfflineEpisodes:
-    """Run the episode ``spec`` for each row of ``gains`` ``(p, 4)`` (the ideal car on its
-    exact state only: the realistic options are the plant's and controller's)."""
-    if not spec.realistic.ideal:
-        raise ValueError('the offline backend runs the ideal car on its exact state, not '
-                         f'{spec.realistic}')
+    """Run the episode ``spec`` for each row of ``gains`` ``(p, 4)`` (ValueError for a car
+    ``modelled_offline`` says it cannot run)."""
+    if not modelled_offline(spec):
+        raise ValueError('the offline backend runs the car on its exact state without sensor '
+                         f'noise, not {spec.realistic}')
     gains = np.asarray(gains, dtype=float).reshape(-1, 4)
-    step = discretize(quarter_car(spec.vehicle), spec.dt_ns * 1e-9)
     time = np.arange(spec.steps + 1) * spec.dt_ns * 1e-9  # the stamps, as the nodes take them
     road_height, road_rate = spec.road.sample(time)
     # u = -K x_c with x_c = T x - zr e3 (deflection) or x: fold T into K once for all steps
@@ -54,14 +65,25 @@ def simulate(spec: EpisodeSpec, gains) -> OfflineEpisodes:
         state_gains, road_gain = (gains @ DEFLECTION_TRANSFORM).T, gains[:, 2]
     else:
         state_gains, road_gain = gains.T, np.zeros(len(gains))
+    run = _ideal_episodes if not spec.realistic.actuator.enabled else _actuator_episodes
+    states, forces = run(spec, state_gains, road_gain, road_height)
+    with np.errstate(over='ignore', invalid='ignore'):
+        peak = np.abs(states).max(axis=(0, 1))
+    return OfflineEpisodes(time, road_height, road_rate, states, forces,
+                           ~(peak <= spec.divergence_limit))  # NaN counts as diverged
+
+
+def _ideal_episodes(spec, state_gains, road_gain, road_height):
+    """States ``(n, 4, p)`` and forces ``(n, p)`` of the ideal car (the plant's plain step)."""
+    step = discretize(quarter_car(spec.vehicle), spec.dt_ns * 1e-9)
     phi, force_column = step.phi, step.gamma[:, :1]
     road_terms = (np.multiply.outer(road_height[:-1], step.gamma[:, 1])
                   + np.multiply.outer(road_height[1:], step.gamma[:, 2]))[:, :, None]
     # Column-per-episode layout: one small matrix product and a few row operations per step
     # whatever the number of episodes (a Python loop over steps is unavoidable: each needs the
     # last).
-    states = np.zeros((spec.steps + 1, 4, len(gains)))
-    p = len(gains)
+    p = len(road_gain)
+    states = np.zeros((spec.steps + 1, 4, p))
     forces = np.empty((spec.steps + 1, p))
     products, push = np.empty((4, p)), np.empty((4, p))
     with np.errstate(over='ignore', invalid='ignore'):
@@ -77,9 +99,28 @@ def simulate(spec: EpisodeSpec, gains) -> OfflineEpisodes:
             np.multiply(force_column, force, out=push)
             following += push
             following += road_terms[k]
-        peak = np.abs(states).max(axis=(0, 1))
-    return OfflineEpisodes(time, road_height, road_rate, states, forces,
-                           ~(peak <= spec.divergence_limit))  # NaN counts as diverged
+    return states, forces
+
+
+def _actuator_episodes(spec, state_gains, road_gain, road_height):
+    """The same with the plant's force limit, lag and lift-off (``ExactStep.step_many``)."""
+    stepper = ExactStep(quarter_car(spec.vehicle), spec.vehicle, spec.dt_ns * 1e-9,
+                        spec.realistic.actuator)
+    p = len(road_gain)
+    states = np.zeros((spec.steps + 1, 4, p))
+    forces = np.empty((spec.steps + 1, p))
+    applied = np.zeros(p)
+    with np.errstate(over='ignore', invalid='ignore'):
+        for k in range(spec.steps + 1):
+            forces[k] = road_gain * road_height[k] - np.sum(state_gains * states[k], axis=0)
+            if k == spec.steps:
+                break
+            following, applied = stepper.step_many(states[k], applied, forces[k],
+                                                   road_height[k], road_height[k + 1])
+            # a diverged episode is over (the plant ends it): no more lift-off steps for it
+            following[:, ~(np.abs(following).max(axis=0) <= spec.divergence_limit)] = np.nan
+            states[k + 1] = following
+    return states, forces
 
 
 CHUNK = 400
@@ -98,7 +139,8 @@ def offline_metrics(spec: EpisodeSpec, gains) -> dict:
         rate = np.broadcast_to(episodes.road_rate[:, None], s[:, 0].shape)
         metrics = episode_metrics(spec.vehicle, spec.itse_signal, episodes.time,
                                   np.stack([s[:, 0], s[:, 2], zr], axis=1),
-                                  np.stack([s[:, 1], s[:, 3], rate], axis=1), episodes.force)
+                                  np.stack([s[:, 1], s[:, 3], rate], axis=1), episodes.force,
+                                  spec.realistic.actuator)
         metrics = {name: np.where(episodes.diverged, np.inf, value)
                    for name, value in metrics.items()}
         metrics['diverged'] = episodes.diverged

@@ -246,6 +246,11 @@ class ParticleSwarm:
         return self._s.gbest_cost
 
     @property
+    def personal_bests(self) -> tuple:
+        """``(positions (population, d), costs (population,))``: each particle's best."""
+        return self._s.pbest_positions.copy(), self._s.pbest_costs.copy()
+
+    @property
     def history(self) -> list:
         """The best cost after each iteration."""
         return list(self._s.history)

@@ -11,21 +11,17 @@ result (YAML) to ``output``, and re-runs the best gains on a worker while ``reco
     ros2 run qc_tuner tuner --ros-args -p output:=tune.yaml -p resume:=true   # after a kill
 """
 
-from dataclasses import replace
 import math
 import os
 import signal
 import sys
-import time
 
-import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from qc_analysis.itse import ITSE_SIGNALS
-from qc_common import topics
 from qc_common.node_main import check_environment, ignore_further_interrupts
 from qc_common.params import declare, parameter_values
 from qc_common.spin import make_hot_group, spinner_for
@@ -46,19 +42,22 @@ from qc_model.ranges import (
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
 from qc_road.profiles import PROFILES
 from qc_road.road_parameters import declare_road_parameters, road_from_parameters
-from qc_tuner.comparison import baseline_designs, compare, format_change
+from qc_tuner.baselines import skyhook_upper
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
-from qc_tuner.objectives import OBJECTIVES, PENALTY_BASE, Objective
-from qc_tuner.offline import offline_costs, offline_metrics
-from qc_tuner.pareto import non_dominated, normalised_pair, plot_front, weightings
+from qc_tuner.objectives import OBJECTIVES, Objective
+from qc_tuner.offline import modelled_offline
+from qc_tuner.pareto import weightings
 from qc_tuner.pso import BOUNDARIES, VARIANTS, PsoSettings
-from qc_tuner.results import software_versions, write_result
 from qc_tuner.search_space import SEARCH_SPACES, default_bounds
-from qc_tuner.tuning import Tuning, TuningSettings
-from qc_tuner.workers import TunerError, WorkerPool
+from qc_tuner.tuner_run import tune
+from qc_tuner.tuning import TuningSettings
+from qc_tuner.validation import (
+    DEFAULT_VALIDATION_SEEDS,
+    check_validation_seeds,
+)
+from qc_tuner.workers import TunerError
 
 BACKENDS = ('middleware', 'offline')
-IDEAL = RealisticSettings()
 
 
 class TunerNode(Node):
@@ -88,6 +87,7 @@ class TunerNode(Node):
         for side in ('lower', 'upper'):
             self.declare_parameter(f'{side}_bounds', Parameter.Type.DOUBLE_ARRAY)
         self.declare_parameter('seed_designs', Parameter.Type.STRING_ARRAY)
+        self.declare_parameter('skyhook_bounds', Parameter.Type.DOUBLE_ARRAY)
         # the objective
         d('objective', 'itse', 'itse: the paper; ride: ISO 2631-1 Wk RMS body acceleration '
           "over the passive car's (+ road_holding_weight x RMS dynamic tyre load over its)",
@@ -100,6 +100,7 @@ class TunerNode(Node):
         d('pareto_points', 0, 'ride: also tune this many road-holding weights (log-spaced '
           '0.01 .. 100) and keep the non-dominated set; 0: none', 0, 100)
         self.declare_parameter('roads', Parameter.Type.STRING_ARRAY)
+        self.declare_parameter('validation_seeds', list(DEFAULT_VALIDATION_SEEDS))
         # the episode
         declare_road_parameters(self, 'road.')
         d('vehicle', 'table1', 'the plant\'s vehicle preset', choices=sorted(PRESETS))
@@ -137,6 +138,12 @@ class TunerNode(Node):
         # where and how
         d('backend', 'middleware', 'middleware: node sets over DDS; offline: in-process',
           choices=BACKENDS)
+        d('refine_iterations', 0, 'then a second swarm in a box around the best (+- max(|x|, '
+          '1 % of the range) in each dimension), seeded with it, for this many iterations; '
+          '0: none', 0, 100000)
+        d('offline_first', False, 'middleware: the swarm searches on the offline model of the '
+          'car, then its best candidates are confirmed over DDS (every figure reported is '
+          "measured over DDS); needs a car the offline backend models")
         self.declare_parameter('workers', ['/'])
         d('connect_timeout', 30.0, 'wall time for the workers to connect [s]', 0.1, 3600.0)
         d('answer_timeout', 5.0, 'wall time a worker has to answer a request [s]', 0.1, 600.0)
@@ -149,6 +156,8 @@ class TunerNode(Node):
         d('overwrite', False, 'replace an existing output and its checkpoint (else refused)')
         d('record_best', True, 're-run the best gains on a worker and record it')
         d('best_episode_bag', '', 'bag of the best episode; empty: <output without .yaml>_best')
+        d('validation_bag', '', "the plant's bag of the validation episodes (with "
+          'record_best); empty: <output without .yaml>_validation')
 
     def settings(self):
         """(TuningSettings, dict of run options); ValueError naming a bad value."""
@@ -164,11 +173,14 @@ class TunerNode(Node):
                            road_from_parameters(v, 'road.'),
                            v['dt'], v['duration'], v['state_convention'], v['itse_signal'],
                            v['divergence_limit'], realistic)
-        if v['backend'] == 'offline' and not realistic.ideal:
-            raise ValueError("backend = 'offline' runs the ideal car on its exact state; the "
-                             'plant.* and controller.* settings given need the middleware '
-                             "backend (backend:=middleware)")
-        lower, upper = default_bounds(v['search_space'])
+        if v['backend'] == 'offline' and not modelled_offline(spec):
+            raise ValueError("backend = 'offline' runs the car on its exact state without "
+                             'sensor noise; the plant.noise_* and controller.* settings given '
+                             'need the middleware backend (backend:=middleware)')
+        if v['offline_first'] and not modelled_offline(spec):
+            raise ValueError('offline_first = true needs a car the offline backend models (no '
+                             'sensor noise, controller.state_source state)')
+        lower, upper = default_bounds(v['search_space'], vehicle, v['objective'])
         lower = v['lower_bounds'] if v['lower_bounds'] is not None else lower
         upper = v['upper_bounds'] if v['upper_bounds'] is not None else upper
         seed = v['seed'] if v['seed'] >= 0 else int.from_bytes(os.urandom(3), 'little')
@@ -197,6 +209,16 @@ class TunerNode(Node):
         if v['backend'] == 'middleware' and (not workers or len(set(workers)) != len(workers)):
             raise ValueError(f'workers = {workers} must name one or more node set namespaces, '
                              'each once')
+        seeds = list(v['validation_seeds'] or ())
+        reason = check_validation_seeds(seeds, spec.road.seed)
+        if reason:
+            raise ValueError(reason)
+        skyhook = v['skyhook_bounds']
+        skyhook = [100.0, skyhook_upper(vehicle)] if skyhook is None else list(skyhook)
+        if len(skyhook) != 2 or not all(math.isfinite(b) and b > 0 for b in skyhook) \
+                or skyhook[0] >= skyhook[1]:
+            raise ValueError(f'skyhook_bounds = {skyhook} must be [lower, upper] damping in '
+                             'N s/m with 0 < lower < upper')
         output = v['output']
         if not output:
             raise ValueError("output = '' must name the result file")
@@ -207,8 +229,13 @@ class TunerNode(Node):
             'episode_timeout': v['episode_timeout'], 'output': output,
             'checkpoint': v['checkpoint'] or f'{output}.checkpoint.json',
             'resume': v['resume'], 'overwrite': v['overwrite'],
-            'record_best': v['record_best'],
+            'record_best': v['record_best'], 'offline_first': v['offline_first'],
+            'refine_iterations': v['refine_iterations'],
+            'validation_seeds': seeds, 'skyhook_bounds': skyhook,
+            'validation_bag': v['validation_bag'] or f'{stem}_validation',
             'pareto_points': v['pareto_points'], 'pareto_plot': f'{stem}_pareto.png',
+            'linear_plot': f'{stem}_linear.png' if 'iso8608' in [
+                r.road.profile for r in settings.road_specs()] else '',
             'best_episode_bag': v['best_episode_bag'] or f'{stem}_best'}
         return settings, options
 
@@ -234,7 +261,7 @@ def main(args=None):
             raise BadInput(f'bad parameter: {exc}') from None
         check_outputs(options)
         spinner = spinner_for(node, make_hot_group())
-        return _tune(node, spinner, settings, options)
+        return tune(node, spinner, settings, options)
     except TunerError as exc:
         print(f'tuner: {exc}', file=sys.stderr)
         return 1
@@ -260,8 +287,14 @@ def check_outputs(options) -> None:
         raise BadInput(f'checkpoint {checkpoint!r} of an earlier tuning exists: continue it '
                        'with resume:=true, or start afresh with overwrite:=true')
     check_output(checkpoint, 'checkpoint', overwrite=True)
+    for plot in ('pareto_plot', 'linear_plot'):
+        if options[plot] and (plot != 'pareto_plot' or options['pareto_points']):
+            check_output(options[plot], plot, overwrite=keep,
+                         how_to_overwrite='overwrite:=true')
     if options['record_best']:
         check_output(options['best_episode_bag'], 'best_episode_bag', directory=True)
+        if options['validation_seeds'] and options['backend'] != 'offline':
+            check_output(options['validation_bag'], 'validation_bag', directory=True)
 
 
 def _interrupted(options) -> int:
@@ -274,256 +307,6 @@ def _interrupted(options) -> int:
         return 0
     print('tuner: interrupted before the first checkpoint', file=sys.stderr)
     return 130
-
-
-def _tune(node, spinner, settings, options) -> int:
-    log = node.get_logger().info
-    started = time.monotonic()
-    for path in (options['output'], options['checkpoint']):  # checked: they can be made
-        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    specs = settings.road_specs()
-    objective = settings.objective
-    # the ride objective's normaliser, the same number for both backends (offline is exact)
-    # (no force, so no actuator or estimator matters: the ideal car's, exact but for lift-off)
-    passive = {spec.road.profile: _first(offline_metrics(replace(spec, realistic=IDEAL),
-                                                         [[0.0] * 4])) for spec in specs}
-    pool = None
-    if options['backend'] != 'offline':
-        pool = WorkerPool(node, spinner, options['workers'], specs[0], log,
-                          options['answer_timeout'], options['episode_timeout'], objective)
-        pool.connect(options['connect_timeout'])
-        pool.use_road(specs[0], passive[specs[0].road.profile])
-    evaluate = _evaluator(pool, specs, objective, passive)
-    checkpoint = options['checkpoint']
-    if options['resume'] and os.path.exists(checkpoint):
-        try:
-            tuning = Tuning.resume(checkpoint, settings, evaluate, log)
-        except ValueError as exc:
-            raise TunerError(str(exc)) from None
-        log(f'resuming {checkpoint} after iteration {tuning.iteration}')
-    else:
-        if options['resume']:
-            log(f'resume: no checkpoint {checkpoint} yet, starting afresh')
-        tuning = Tuning(settings, evaluate, log, checkpoint)
-    spec = settings.episode
-    total = settings.runs * settings.pso.population * settings.pso.iterations
-    log(f'tuning {settings.search_space} by {settings.pso.variant} PSO: {settings.runs} run(s) x '
-        f'{settings.pso.iterations} iterations x {settings.pso.population} particles = {total} '
-        f'candidates x {len(specs)} road(s) ({", ".join(s.road.profile for s in specs)}), '
-        f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s), objective '
-        f'{_describe(objective, spec)}, seed {settings.pso.seed}'
-        + (f', seeded with {", ".join(settings.seed_designs)}' if settings.seed_designs else '')
-        + f', backend {options["backend"]}')
-    result = tuning.run()
-    result['backend'] = options['backend']
-    result['versions'] = software_versions()
-    if pool is not None:
-        result['workers'] = {'used': [w.namespace or '/' for w in pool.workers] + [
-            d.split(':', 1)[0] for d in pool.dropped], 'dropped': pool.dropped,
-            'episodes_rerun': pool.reruns}
-        for episode in result['episodes']:
-            episode['worker'] = pool.assignments.get(episode['name'])
-    if not math.isfinite(result['best_cost']) or result['best_cost'] >= PENALTY_BASE:
-        write_result(options['output'], result)
-        raise TunerError(_infeasible(objective, specs, result, options['output']))
-    measured = _measure(node, spinner, pool, settings, options, result, passive)
-    result.update(measured)
-    if options['pareto_points']:
-        result.update(_pareto(pool, settings, options, passive, measured, log))
-    result['tuning_wall_time'] = round(time.monotonic() - started, 3)
-    write_result(options['output'], result)
-    comparison = result['comparison']
-    log(f'best cost {result["best_cost"]:.6g} with K = {result["best_gains"]} (run '
-        f'{result["best_run"]}): {format_change(comparison["vs_passive_percent"])} against '
-        'passive, '
-        f'{format_change(comparison["vs_best_lqr_percent"])} against the best plain LQR '
-        f'({comparison["best_lqr"]}); result in {options["output"]}; '
-        f'{time.monotonic() - started:.1f} s in all')
-    return 0
-
-
-def _evaluator(pool, specs, objective, passive):
-    """``evaluate(jobs)``: each job's cost, the mean over the roads, offline (``pool`` None)
-    or on the pool's workers."""
-    if pool is None:
-        def evaluate(jobs):
-            gains = [job.gains for job in jobs]
-            return np.mean([offline_costs(spec, objective, gains, passive[spec.road.profile])
-                            for spec in specs], axis=0)
-        return evaluate
-
-    def evaluate(jobs):
-        pool.objective = objective
-        costs = []
-        for spec in specs:
-            if len(specs) > 1 or pool.spec is not spec:
-                pool.use_road(spec, passive[spec.road.profile])
-            costs.append(pool.evaluate(jobs))
-        return np.mean(costs, axis=0)
-    return evaluate
-
-
-def _pareto(pool, settings, options, passive, measured, log) -> dict:
-    """Tune once per weighting, measure each best on every road, keep the non-dominated set
-    (``pareto``) and draw it (``pareto_plot``)."""
-    specs = settings.road_specs()
-    points = []
-    for weight in weightings(options['pareto_points']):
-        weighted = replace(settings, objective=replace(settings.objective,
-                                                       road_holding_weight=weight))
-        log(f'pareto: tuning with road_holding_weight {weight:.4g}')
-        best = Tuning(weighted, _evaluator(pool, specs, weighted.objective, passive),
-                      log).run()
-        metrics = {}
-        for spec in specs:
-            road = spec.road.profile
-            if pool is None:
-                metrics[road] = _first(offline_metrics(spec, [best['best_gains']]))
-            else:
-                pool.use_road(spec, passive[road])
-                metrics[road] = pool.measure(f'pareto_{len(points)}_{road}', best['best_gains'],
-                                             spec.state_convention)
-        if best['best_cost'] < PENALTY_BASE:  # within the limits
-            points.append({'road_holding_weight': weight, 'gains': best['best_gains'],
-                           'cost': best['best_cost'], 'metrics': metrics})
-    pairs = [normalised_pair(p['metrics'], passive) for p in points]
-    front = [points[i] for i in non_dominated(pairs)]
-    baselines = {name: normalised_pair(by_road, passive)
-                 for name, by_road in measured['baselines'].items()}
-    plot_front(options['pareto_plot'], [(p['road_holding_weight'], pair) for p, pair in
-                                        zip(points, pairs) if p in front], baselines)
-    log(f'pareto: {len(front)} of {len(points)} weightings non-dominated; picture in '
-        f"{options['pareto_plot']}")
-    return {'pareto': front, 'pareto_plot': options['pareto_plot']}
-
-
-def _first(metrics: dict) -> dict:
-    return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}
-
-
-def _describe(objective, spec) -> str:
-    text = (f'ITSE of e = {spec.itse_signal}' if objective.name == 'itse' else
-            'Wk RMS / passive' + (f' + {objective.road_holding_weight:g} x tyre load RMS / '
-                                  'passive' if objective.road_holding_weight else ''))
-    limits = [f'{name} {value:g} {unit}' for name, value, unit in (
-        ('travel_limit', objective.travel_limit, 'm'),
-        ('force_limit', objective.force_limit, 'N')) if value > 0]
-    if objective.no_lift_off:
-        limits.append('no lift-off')
-    return text + (f' under {", ".join(limits)}' if limits else '')
-
-
-def _infeasible(objective, specs, result, output) -> str:
-    """Why no candidate met the limits, naming them and how close the best came."""
-    best = _first(offline_metrics(specs[0], [result['best_gains']]))
-    broken = []
-    if objective.travel_limit > 0:
-        broken.append(f'travel_limit {objective.travel_limit:g} m (best: peak travel '
-                      f'{best["travel_peak"]:.4g} m)')
-    if objective.force_limit > 0:
-        broken.append(f'force_limit {objective.force_limit:g} N (best: peak force '
-                      f'{best["force_peak"]:.4g} N)')
-    if objective.no_lift_off:
-        broken.append(f'no_lift_off (best: the dynamic tyre load takes '
-                      f'{100 * best["lift_off_ratio"]:.0f} % of the static load)')
-    return ('no candidate met the limits ' + '; '.join(broken) + ' on road '
-            f'{specs[0].road.profile}: loosen them or widen the search (the tuning, without '
-            f'feasible gains, is in {output})')
-
-
-def _measure(node, spinner, pool, settings, options, result, passive) -> dict:
-    """The best gains and the baselines on every road: over DDS on a worker (the best ones
-    recorded when ``record_best``), or offline with the offline backend. Returns the result's
-    ``best_metrics``, ``baselines``, ``comparison`` and ``best_episode``."""
-    specs, objective = settings.road_specs(), settings.objective
-    designs = baseline_designs(settings.episode.vehicle)
-    if settings.episode.realistic.state_source == 'estimator':
-        # an estimate has no absolute heights: the baselines that need none
-        designs = {name: (gains, 'deflection') for name, (gains, convention) in designs.items()
-                   if name == 'passive' or convention == 'deflection'}
-    best = (result['best_gains'], settings.episode.state_convention)
-    measured = {name: {} for name in ('tuned', *designs)}
-    for spec in specs:
-        road = spec.road.profile
-        if pool is not None:
-            pool.use_road(spec, passive[road])
-        for name, (gains, convention) in designs.items():
-            if pool is None:
-                measured[name][road] = _first(offline_metrics(
-                    _with_convention(spec, convention), [gains]))
-            else:
-                measured[name][road] = pool.measure(f'baseline_{name}_{road}', gains,
-                                                    convention)
-        if pool is None:
-            measured['tuned'][road] = _first(offline_metrics(spec, [best[0]]))
-    best_episode = None
-    if pool is not None:
-        if options['record_best']:
-            best_episode = _record_best(spinner, pool, specs, passive, options, result,
-                                        measured['tuned'])
-        else:
-            for spec in specs:
-                pool.use_road(spec, passive[spec.road.profile])
-                measured['tuned'][spec.road.profile] = pool.measure(
-                    f'tuned_best_{spec.road.profile}', *best)
-    tuned = measured.pop('tuned')
-    comparison = compare(objective, tuned, measured, passive)
-    if result['best_itse'] is None:
-        result['best_itse'] = float(np.mean([m['itse'] for m in tuned.values()]))
-    out = {'best_metrics': tuned, 'baselines': measured, 'comparison': comparison,
-           'measured_by': 'middleware' if pool is not None else 'offline'}
-    if best_episode is not None:
-        out['best_episode'] = best_episode
-    return out
-
-
-def _with_convention(spec, convention):
-    return replace(spec, state_convention=convention)
-
-
-def _record_best(spinner, pool, specs, passive, options, result, tuned) -> dict:
-    """Re-run the best gains on each road on the first worker left while ``record`` records
-    its topics; fills ``tuned`` ({road: metrics}); returns the result's ``best_episode``."""
-    from qc_bag.record import RECORDER_READY
-    from qc_client.processes import start_node
-
-    bag = options['best_episode_bag']
-    namespace = pool.workers[0].namespace
-    os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
-    names = topics.in_namespace(namespace, topics.EPISODE_TOPICS + (
-        () if specs[0].realistic.ideal else topics.REALISTIC_TOPICS))
-    # volatile: the bag holds the re-runs only, not the streams' history of the tuning episodes
-    overrides = f'{bag}.qos_overrides.yaml'
-    with open(overrides, 'w', encoding='utf-8') as f:
-        f.writelines(f'{name}: {{durability: volatile}}\n' for name in names)
-    recorder = start_node('qc_bag', 'record',
-                          [*names, '-o', bag, '--qos-profile-overrides-path', overrides,
-                           '--custom-data', f'qc.tuner.result={options["output"]}'],
-                          f'{bag}.record.log', name='record')
-    episodes = []
-    try:
-        if not recorder.wait_for_output(RECORDER_READY, options['connect_timeout'],
-                                        spinner.spin_some):
-            raise TunerError(f'the recorder did not start; its output is in '
-                             f'{recorder.log_path}')
-        for spec in specs:
-            road = spec.road.profile
-            name = f'tuned_best_{road}'
-
-            def announce(client, name=name):
-                client.announce_settings(name, client.node_settings(options['answer_timeout']),
-                                         tuner_best_cost=result['best_cost'],
-                                         seed=result['seed'])
-            pool.use_road(spec, passive[road])
-            tuned[road] = pool.measure(name, result['best_gains'], spec.state_convention,
-                                       announce)
-            episodes.append({'name': name, 'road': road, 'itse': tuned[road]['itse']})
-    finally:
-        recorder.stop()
-    pool.log(f'best gains re-run on {namespace or "/"} on {len(specs)} road(s), recorded to '
-             f'{bag}')
-    return {'bag': bag, 'worker': namespace or '/', 'episodes': episodes,
-            'itse': episodes[0]['itse'], 'outcome': 'done'}
 
 
 if __name__ == '__main__':

@@ -24,19 +24,24 @@ from qc_controller.lqr import lqr_gains
 from qc_model.choices import not_allowed
 from qc_model.conventions import parse_convention
 from qc_road.profiles import PROFILES
+from qc_tuner.baselines import FITTED
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
 from qc_tuner.pso import ParticleSwarm, PsoSettings
-from qc_tuner.search_space import gains_of, lqr_design_position
+from qc_tuner.search_space import DIMENSIONS, SEARCH_SPACES, gains_of, lqr_design_position
 
 __all__ = ['CHECKPOINT_FORMAT', 'DESIGN_Q', 'DESIGN_R', 'Job', 'SEED_DESIGNS', 'Tuning',
            'TuningSettings']
 
 CHECKPOINT_FORMAT = 'qc_tuner checkpoint 2'
-SEED_DESIGNS = ('lqr', 'passive')
+SEED_DESIGNS = ('lqr', 'passive', 'skyhook', 'comfort_lqr')
 """Known designs that may seed the swarm's first particles: ``lqr`` (Q = DESIGN_Q I, R = DESIGN_R
-in the tuning's state convention, the plain LQR the tuning must beat) and ``passive`` (K = 0,
-in the ``gains`` search space only)."""
+in the tuning's state convention, the plain LQR the tuning must beat), ``passive`` (K = 0, in
+the ``gains`` search space only), and the fitted ``skyhook`` (``gains`` only) and
+``comfort_lqr`` (``gains`` on the deflection state, or ``comfort_lqr``): fitted to the tuning's
+objective first (``qc_tuner.baselines``)."""
+_SPACES_OF = {'lqr': ('gains', 'lqr_weights'), 'passive': ('gains',), 'skyhook': ('gains',),
+              'comfort_lqr': ('gains', 'comfort_lqr')}
 DESIGN_Q, DESIGN_R = 1000.0, 1e-4
 
 
@@ -71,9 +76,16 @@ class TuningSettings:
         for design in self.seed_designs:
             if design not in SEED_DESIGNS:
                 raise ValueError(not_allowed('seed_designs', design, SEED_DESIGNS))
-        if 'passive' in self.seed_designs and self.search_space != 'gains':
-            raise ValueError("seed_designs 'passive' (K = 0) needs search_space 'gains': no "
-                             'LQR weights give K = 0')
+        for design in self.seed_designs:
+            if self.search_space not in _SPACES_OF[design]:
+                raise ValueError(f'seed_designs {design!r} is not a point of search_space '
+                                 f'{self.search_space!r}; it is one of '
+                                 + ', '.join(map(repr, _SPACES_OF[design])))
+        if self.episode.state_convention != 'deflection' and (
+                self.search_space == 'comfort_lqr' or 'comfort_lqr' in self.seed_designs):
+            raise ValueError("the comfort LQR feeds back the tyre deflection: search_space or "
+                             "seed_designs 'comfort_lqr' needs state_convention 'deflection', "
+                             f'not {self.episode.state_convention!r}')
         if len(self.seed_designs) > self.pso.population:
             raise ValueError(f'seed_designs = {list(self.seed_designs)} are more than the '
                              f'{self.pso.population} particles')
@@ -81,7 +93,9 @@ class TuningSettings:
             raise ValueError(f'runs = {self.runs!r} must be a whole number >= 1')
         if self.pso.seed is None:
             raise ValueError('a tuning needs a seed (so its result can be reproduced)')
-        expected = 5 if self.search_space == 'lqr_weights' else 4
+        if self.search_space not in DIMENSIONS:
+            raise ValueError(not_allowed('search_space', self.search_space, SEARCH_SPACES))
+        expected = DIMENSIONS[self.search_space]
         if self.pso.dimensions != expected:
             raise ValueError(f'search_space {self.search_space!r} has {expected} dimensions; '
                              f'the bounds have {self.pso.dimensions}')
@@ -101,11 +115,23 @@ class TuningSettings:
         return [replace(self.episode, road=replace(self.episode.road, profile=name))
                 for name in self.roads] or [self.episode]
 
-    def initial_positions(self) -> list:
-        """The positions of ``seed_designs`` in the search space."""
+    @property
+    def fitted_seeds(self) -> tuple:
+        """The seed designs that are fitted before the tuning (``qc_tuner.baselines``)."""
+        return tuple(design for design in self.seed_designs if design in FITTED)
+
+    def initial_positions(self, fitted: dict = None) -> list:
+        """The positions of ``seed_designs`` in the search space; ``fitted``: the fits of
+        ``fitted_seeds`` (``{name: fit}``)."""
         positions = []
         for design in self.seed_designs:
-            if design == 'passive':
+            if design in FITTED:
+                fit = (fitted or {}).get(design)
+                if fit is None:
+                    raise ValueError(f'seed_designs {design!r} needs its fit')
+                positions.append(list(fit['gains']) if self.search_space == 'gains' else
+                                 [float(np.log10(v)) for v in fit['parameters'].values()])
+            elif design == 'passive':
                 positions.append([0.0] * 4)
             elif self.search_space == 'lqr_weights':
                 positions.append(lqr_design_position(DESIGN_Q, DESIGN_R))
@@ -120,14 +146,15 @@ class Tuning:
     """Runs the swarms of ``settings`` with ``evaluate`` (see the module docstring)."""
 
     def __init__(self, settings: TuningSettings, evaluate, log=print, checkpoint: str = '',
-                 _swarms=None, _episodes=None, _elapsed=0.0):
+                 fitted: dict = None, initial=None, _swarms=None, _episodes=None,
+                 _elapsed=0.0):
         self.settings = settings
         self.evaluate = evaluate
         self.log = log
         self.checkpoint = checkpoint
         self.swarms = _swarms or [
             ParticleSwarm(replace(settings.pso, seed=settings.pso.seed + run),
-                          settings.initial_positions())
+                          settings.initial_positions(fitted) if initial is None else initial)
             for run in range(settings.runs)]
         self.episodes = _episodes if _episodes is not None else []  # scored, in order
         self._elapsed = _elapsed  # wall time of the iterations before a resume [s]
@@ -152,7 +179,7 @@ class Tuning:
                     f'checkpoint {path!r} was made with {name} = '
                     f'{saved["settings"].get(name)!r}, not {ours.get(name)!r}: resume with the '
                     'same settings, or start afresh without resume')
-        return cls(settings, evaluate, log, path, swarms, saved['episodes'],
+        return cls(settings, evaluate, log, path, None, None, swarms, saved['episodes'],
                    float(saved['elapsed']))
 
     @property
@@ -217,6 +244,20 @@ class Tuning:
         return [float(k) for k in gains_of(self.settings.search_space,
                                            swarm.best_position[None, :],
                                            self.settings.episode)[0]]
+
+    def best_candidates(self, count: int) -> list:
+        """Up to ``count`` distinct ``(gains, cost)`` of the lowest personal-best costs over
+        every run, lowest first (finite costs only)."""
+        rows = []
+        for swarm in self.swarms:
+            positions, costs = swarm.personal_bests
+            gains = gains_of(self.settings.search_space, positions, self.settings.episode)
+            rows.extend((tuple(float(k) for k in g), float(c)) for g, c in zip(gains, costs)
+                        if math.isfinite(c) and all(math.isfinite(k) for k in g))
+        chosen = {}
+        for gains, cost in sorted(rows, key=lambda row: row[1]):
+            chosen.setdefault(gains, cost)
+        return list(chosen.items())[:count]
 
     def save(self, path: str) -> None:
         """Write the checkpoint atomically (a kill mid-write leaves the previous one)."""

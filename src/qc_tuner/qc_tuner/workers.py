@@ -19,7 +19,7 @@ import uuid
 from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
 from qc_tuner.episode_spec import EpisodeSpec
-from qc_tuner.objectives import Objective, episode_metrics
+from qc_tuner.objectives import METRICS, Objective, episode_metrics
 
 __all__ = ['TunerError', 'WorkerPool', 'received_metrics']
 
@@ -244,7 +244,8 @@ class WorkerPool:
         Raises
         ------
         SilError
-            If the worker does not answer, or the episode does not end ``done``.
+            If the worker does not answer, or the episode ends neither ``done`` nor
+            ``diverged`` (whose metrics are +inf).
         """
         client = self._measuring_client()
         client.set_parameters('controller', {'gains': [float(k) for k in gains],
@@ -258,6 +259,8 @@ class WorkerPool:
             client.set_parameters('controller', {'state_convention':
                                                  self.spec.state_convention},
                                   self.answer_timeout)
+        if result.outcome is Outcome.DIVERGED:  # a design that is unstable on this car
+            return {**{metric: math.inf for metric in METRICS}, 'outcome': 'diverged'}
         if result.outcome is not Outcome.DONE:
             raise SilError(f'episode {name!r} ended {result.outcome.value} '
                            f'({result.status.reason or "no reason given"})')

@@ -1,0 +1,95 @@
+"""The report's tuning section: what a tuner result's gains are worth against the designs an
+engineer would use, on the roads they were judged on (validation, when the tuning had them)
+with the training figures beside."""
+
+import math
+
+__all__ = ['tuning_section', 'verdict_line']
+
+
+def verdict_line(result: dict) -> str:
+    """One line: whether the tuned gains beat the best baseline, where and by how much; it
+    says first when they lose."""
+    comparison = result['comparison']
+    on = comparison.get('on', 'training')
+    best = comparison.get('best_baseline', comparison.get('best_lqr'))
+    change = comparison.get('vs_best_baseline_percent', comparison.get('vs_best_lqr_percent'))
+    where = (f"{len(result.get('validation', {}).get('roads', {}))} roads the tuning never saw"
+             if on == 'validation' else 'the tuning\'s own roads')
+    if change is None:
+        return f'**The tuned gains could not be compared with {best}** on {where}.'
+    if change > 0:
+        return (f'**The tuned gains LOSE to `{best}` by {change:+.1f} %** on {where} '
+                f"(objective `{comparison['objective']}`).")
+    return (f'**The tuned gains beat the best baseline, `{best}`, by {-change:.1f} %** on '
+            f"{where} (objective `{comparison['objective']}`).")
+
+
+def tuning_section(result: dict) -> str:
+    """Markdown: the verdict, then each controller's cost on the judged roads and on the
+    training roads, with each baseline's design."""
+    comparison = result['comparison']
+    training = comparison.get('training', comparison)
+    judged_on = comparison.get('on', 'training')
+    settings = result.get('settings', {})
+    roads = ', '.join(settings.get('roads') or [settings.get('road', {}).get('profile', '?')])
+    car = _car(settings.get('plant', {}))
+    cost, peaks = comparison['cost'], comparison['force_peak']
+    broken = comparison.get('broken_limits', {})
+    best = comparison.get('best_baseline', comparison.get('best_lqr'))
+    lines = ['## Tuning', '', verdict_line(result), '',
+             f"Objective `{comparison['objective']}`, tuned on {roads} (mean over the roads) "
+             f'on {car}; every figure measured by the tuner '
+             f"({result.get('measured_by', 'middleware')}). "]
+    if judged_on == 'validation':
+        validation = result['validation']
+        lines[-1] += (f"Judged on {', '.join(validation['roads'])} (validation seeds "
+                      f"{validation.get('seeds')}), without the limit penalties: a limit a "
+                      'design breaks there is listed beside it.')
+    lines[-1] += ' Negative percentages: lower (better) than that controller.'
+    lines += ['', f'| controller | design | {judged_on} | vs passive | vs {best} | training '
+              f'| peak force [N] | limits broken |', '|---|---|---:|---:|---:|---:|---:|---|']
+    designs = result.get('baseline_designs', {})
+    for name in cost:
+        design = _design(designs.get(name)) if name != 'tuned' else 'tuned gains'
+        lines.append(f"| {name} | {design} | {cost[name]:.4g} "
+                     f"| {_percent(cost[name], cost['passive'])} "
+                     f"| {_percent(cost[name], cost[best])} "
+                     f"| {training['cost'].get(name, math.nan):.4g} | {peaks[name]:.0f} "
+                     f"| {', '.join(broken.get(name, [])) or 'none'} |")
+    gains = ', '.join(f'{k:.5g}' for k in result['best_gains'])
+    lines += ['', f"Tuned K = [{gains}] on the `{settings.get('state_convention', '?')}` state."]
+    expected = result.get('expected')
+    if expected:
+        lines += ['', f"Expected on the ideal car on ISO 8608 class {expected['iso_class']} at "
+                  f"{expected['speed']:g} m/s (PSD method, seed-free): "
+                  + '; '.join(f"{name} {figures['wk_rms']:.3g} m/s^2 Wk RMS"
+                              for name, figures in expected['designs'].items() if figures)
+                  + '.']
+    return '\n'.join(lines) + '\n\n'
+
+
+def _car(plant: dict) -> str:
+    parts = []
+    if plant.get('force_limit'):
+        parts.append(f"an actuator of at most {plant['force_limit']:g} N")
+    if plant.get('actuator_time_constant'):
+        parts.append(f"a {1000 * plant['actuator_time_constant']:g} ms actuator lag")
+    if plant.get('tire_lift_off'):
+        parts.append('a wheel that can lift off')
+    return ', '.join(parts) if parts else 'the ideal car (ideal actuator, tyre that holds)'
+
+
+def _design(design) -> str:
+    if not design:
+        return '—'
+    parameters = design.get('parameters') or {}
+    if not parameters:
+        return 'K = 0' if not any(design.get('gains', [])) else 'fixed gains'
+    return ', '.join(f'{name} {value:.4g}' for name, value in parameters.items())
+
+
+def _percent(value, base) -> str:
+    if not (math.isfinite(value) and math.isfinite(base)) or base == 0:
+        return '—'
+    return f'{100.0 * (value / base - 1.0):+.1f} %'

@@ -1,0 +1,74 @@
+"""What the tuner records: the best gains re-run on each road while ``record`` records them,
+and the validation episodes in the worker plant's own bag."""
+
+import contextlib
+import os
+
+from qc_common import topics
+from qc_tuner.workers import TunerError
+
+__all__ = ['record_best', 'recording_validation']
+
+
+@contextlib.contextmanager
+def recording_validation(pool, options):
+    """While in the block, the first worker's plant records its episodes to
+    ``validation_bag`` (its ``record_bag``; with ``record_best`` over DDS only); yields the
+    bag's path, or None when nothing is recorded."""
+    if pool is None or not options['record_best']:
+        yield None
+        return
+    bag = options['validation_bag']
+    os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
+    client = pool.workers[0].client
+    client.set_parameters('plant', {'record_bag': bag}, options['answer_timeout'])
+    try:
+        yield bag
+    finally:
+        client.set_parameters('plant', {'record_bag': ''}, options['answer_timeout'])
+    pool.log(f'validation episodes recorded to {bag}')
+
+
+def record_best(spinner, pool, specs, passive, options, result, tuned) -> dict:
+    """Re-run the best gains on each road on the first worker left while ``record`` records
+    its topics; fills ``tuned`` ({road: metrics}); returns the result's ``best_episode``."""
+    from qc_bag.record import RECORDER_READY
+    from qc_client.processes import start_node
+
+    bag = options['best_episode_bag']
+    namespace = pool.workers[0].namespace
+    os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
+    names = topics.in_namespace(namespace, topics.EPISODE_TOPICS + (
+        () if specs[0].realistic.ideal else topics.REALISTIC_TOPICS))
+    # volatile: the bag holds the re-runs only, not the streams' history of the tuning episodes
+    overrides = f'{bag}.qos_overrides.yaml'
+    with open(overrides, 'w', encoding='utf-8') as f:
+        f.writelines(f'{name}: {{durability: volatile}}\n' for name in names)
+    recorder = start_node('qc_bag', 'record',
+                          [*names, '-o', bag, '--qos-profile-overrides-path', overrides,
+                           '--custom-data', f'qc.tuner.result={options["output"]}'],
+                          f'{bag}.record.log', name='record')
+    episodes = []
+    try:
+        if not recorder.wait_for_output(RECORDER_READY, options['connect_timeout'],
+                                        spinner.spin_some):
+            raise TunerError(f'the recorder did not start; its output is in '
+                             f'{recorder.log_path}')
+        for spec in specs:
+            road = spec.road.profile
+            name = f'tuned_best_{road}'
+
+            def announce(client, name=name):
+                client.announce_settings(name, client.node_settings(options['answer_timeout']),
+                                         tuner_best_cost=result['best_cost'],
+                                         seed=result['seed'])
+            pool.use_road(spec, passive[road])
+            tuned[road] = pool.measure(name, result['best_gains'], spec.state_convention,
+                                       announce)
+            episodes.append({'name': name, 'road': road, 'itse': tuned[road]['itse']})
+    finally:
+        recorder.stop()
+    pool.log(f'best gains re-run on {namespace or "/"} on {len(specs)} road(s), recorded to '
+             f'{bag}')
+    return {'bag': bag, 'worker': namespace or '/', 'episodes': episodes,
+            'itse': episodes[0]['itse'], 'outcome': 'done'}
