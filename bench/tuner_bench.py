@@ -16,7 +16,11 @@ differential evolution, as a ratio;
 episode on the same kind of set / steps per episode; target >= 0.8), beside what 750-step
 episodes run back to back reach on that set with nothing read but their status, and with a
 client taking every state (what any tuner that scores from the ``state`` stream pays);
-(e) with --paper-protocol: the paper's Table 2 protocol over the middleware (target <= 10 min),
+(e) the ride verdict: ``./run.sh --tune ride``'s tuning (the realistic actuator, fitted
+baselines, offline-first search confirmed over DDS, validation roads, Pareto front) on one
+worker set: each design's training and validation cost and the tuning's wall time (target
+<= 6 min), and whether the tuned gains beat the best baseline there;
+(f) with --paper-protocol: the paper's Table 2 protocol over the middleware (target <= 10 min),
 its best ITSE against the offline backend's for the same gains, and how much the ITSE of the
 best gains changes at dt = 1 ms. Resident memory of every process is sampled along the way.
 """
@@ -211,8 +215,32 @@ def main():
               f'{cost / optimum:.3f} x the box optimum')
     print(f'ratio offline (400 at once) / middleware (1 worker): '
           f'{offline[400] / per_worker[1]:.0f}')
+    ride(env, log_dir)
     if args.paper_protocol:
         paper(args.paper_workers, env, log_dir, spec)
+
+
+def ride(env, log_dir):
+    from qc_bringup.sil import TUNING
+
+    _, wall, _, memory, result = middleware_run(1, TUNING['ride'], env, log_dir, 'ride')
+    comparison = result['comparison']
+    training = comparison.get('training', comparison)
+    print(f"ride tuning (--tune ride, 1 worker, {result['settings']['plant']}): "
+          f"{result['tuning_wall_time']:.0f} s tuning and validation ({wall:.0f} s with "
+          'start-up; target <= 360 s)')
+    print(f"  {'design':15s} {'training':>9s} {comparison.get('on', 'training'):>11s}  "
+          'limits broken there')
+    for name, cost in comparison['cost'].items():
+        broken = ', '.join(comparison['broken_limits'].get(name, [])) or 'none'
+        print(f"  {name:15s} {training['cost'][name]:9.4f} {cost:11.4f}  {broken}")
+    best = comparison['best_baseline']
+    print(f"  tuned against the best baseline ({best}): "
+          f"{comparison['vs_best_baseline_percent']:+.1f} % on {comparison.get('on')} roads "
+          f"(ratio {comparison['cost']['tuned'] / comparison['cost'][best]:.3f}, target <= 1.02);"
+          f" {training['vs_best_baseline_percent']:+.1f} % against {training['best_baseline']} "
+          'on the training roads')
+    print('  RSS at the end: ' + ', '.join(f'{n} {m:.0f} MiB' for n, m in memory[-1].items()))
 
 
 def paper(workers, env, log_dir, spec):

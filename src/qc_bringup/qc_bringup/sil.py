@@ -374,9 +374,13 @@ def main(argv=None):
         recorder = None  # closed
         if tuning is not None:
             shutil.copy(os.path.join(log_dir, 'tuning.yaml'), os.path.join(bag, 'tuning.yaml'))
-            if tuning.get('pareto_plot'):
-                shutil.copy(tuning['pareto_plot'], os.path.join(bag, 'tuning_pareto.png'))
-                print(f"Pareto front of the tuning: {os.path.join(bag, 'tuning_pareto.png')}")
+            for key, name, what in (('pareto_plot', 'tuning_pareto.png',
+                                     'Pareto front of the tuning'),
+                                    ('linear_plot', 'tuning_linear.png',
+                                     'linear view of the tuned gains and the baselines')):
+                if tuning.get(key):
+                    shutil.copy(tuning[key], os.path.join(bag, name))
+                    print(f'{what}: {os.path.join(bag, name)}')
         report = build_report([bag], os.path.join(bag, 'report'))
         print('\n' + report.markdown)
         print('plots:\n' + '\n'.join(f'  {path}' for path in report.plots))

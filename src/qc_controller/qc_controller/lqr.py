@@ -1,6 +1,7 @@
 """LQR design of the full-state feedback gains with python-control."""
 
 import math
+import numbers
 
 import control
 import numpy as np
@@ -91,7 +92,8 @@ def comfort_lqr_gains(vehicle: VehicleParameters, travel_weight: float, tyre_wei
     weights = {'travel_weight': travel_weight, 'tyre_weight': tyre_weight,
                'force_weight': force_weight}
     for name, value in weights.items():
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) \
+                or not math.isfinite(value) or value < 0.0:
             raise ValueError(f'{name} = {value!r} must be a finite number >= 0')
     model = design_model(quarter_car(vehicle), StateConvention.DEFLECTION)
     a, b = model.A[1:2, :], model.B[1:2, :]

@@ -1,8 +1,8 @@
 """The designs a suspension engineer fits by hand, fitted to the tuning's own objective, roads,
 limits and car (ROS-free; the episodes are run by a callable).
 
-``skyhook``: ``u = -c z1'``, c by a bounded search on a log scale (a grid, then a finer one
-around its best). ``comfort_lqr``: Hrovat's LQR (``qc_controller.lqr.comfort_lqr_gains``),
+``skyhook``: ``u = -c z1'``, c by a bounded search on a log scale (a grid, then two finer
+ones around its best). ``comfort_lqr``: Hrovat's LQR (``qc_controller.lqr.comfort_lqr_gains``),
 rho1, rho2 and r by a log-spaced grid, then a finer one around its best. Both are scored by
 ``cost(designs)``, the tuning's cost (limits included) of each ``(gains, state_convention)``,
 the mean over the tuning's roads: the offline backend where it models the car, the middleware
@@ -27,10 +27,14 @@ of body acceleration at the grid's middle; r from nothing beside the acceleratio
 (1.1e-5 for the paper's car) to ten times it."""
 
 
-def skyhook_upper(vehicle) -> float:
+def skyhook_upper(vehicle, dt: float) -> float:
     """The default largest skyhook damping [N s/m]: 50 times the body's critical damping on
-    its spring, ``2 sqrt(k1 M1)`` (what an ideal actuator can use on a smooth road)."""
-    return 100.0 * math.sqrt(vehicle.suspension_stiffness * vehicle.sprung_mass)
+    its spring, ``2 sqrt(k1 M1)`` (what an ideal actuator can use on a smooth road), but at
+    most ``M1 / dt``: a sampled skyhook ``u_k = -c z1'_k`` held over ``dt`` turns the body's
+    rate unstable near ``c = 2 M1 / dt``, so this keeps a gain margin of 2 to that edge (a fit
+    would otherwise ride on it)."""
+    return min(100.0 * math.sqrt(vehicle.suspension_stiffness * vehicle.sprung_mass),
+               vehicle.sprung_mass / dt)
 
 
 def fit_skyhook(cost, lower: float, upper: float, points: int = 16) -> dict:
@@ -39,12 +43,15 @@ def fit_skyhook(cost, lower: float, upper: float, points: int = 16) -> dict:
     if not (0.0 < lower < upper and math.isfinite(upper)):
         raise ValueError(f'skyhook bounds [{lower!r}, {upper!r}] N s/m must satisfy '
                          '0 < lower < upper')
-    grid = np.geomspace(lower, upper, points)
-    best, best_cost = _least(cost, grid, lambda c: (skyhook_gains(c), 'deflection'))
+    def design(c):
+        return skyhook_gains(c), 'deflection'
+    best, best_cost = _least(cost, np.geomspace(lower, upper, points), design)
     step = (upper / lower) ** (1.0 / (points - 1))
-    finer = np.geomspace(max(lower, best / step), min(upper, best * step), points)
-    best, best_cost = min([(best, best_cost), _least(
-        cost, finer, lambda c: (skyhook_gains(c), 'deflection'))], key=lambda pair: pair[1])
+    for _ in range(2):  # the best is often at a limit's edge: home in on it
+        finer = np.geomspace(max(lower, best / step), min(upper, best * step), points)
+        best, best_cost = min([(best, best_cost), _least(cost, finer, design)],
+                              key=lambda pair: pair[1])
+        step = step ** (2.0 / (points - 1))
     return {'gains': [float(k) for k in skyhook_gains(best)], 'state_convention': 'deflection',
             'parameters': {'damping': float(best)}, 'cost': float(best_cost)}
 

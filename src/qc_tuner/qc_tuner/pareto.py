@@ -9,7 +9,7 @@ load (means over the roads, each over the passive car's on that road).
 
 import numpy as np
 
-__all__ = ['normalised_pair', 'non_dominated', 'plot_front', 'weightings']
+__all__ = ['dominated_by', 'normalised_pair', 'non_dominated', 'plot_front', 'weightings']
 
 WEIGHT_RANGE = (0.01, 100.0)
 """The road-holding weights a sweep spans, log-spaced."""
@@ -46,10 +46,18 @@ def non_dominated(pairs) -> list:
     return keep
 
 
-def plot_front(path: str, front, baselines: dict) -> None:
+def dominated_by(pair, others: dict) -> list:
+    """The names in ``others`` (``{name: (comfort, holding)}``) whose pair dominates ``pair``."""
+    a, b = pair
+    return [name for name, (c, d) in others.items() if c <= a and d <= b and (c < a or d < b)]
+
+
+def plot_front(path: str, front, baselines: dict, families: dict = None,
+               roads: str = 'the roads') -> None:
     """A PNG of the front's normalised Wk RMS against normalised RMS dynamic tyre load, with the
     baselines marked. ``front``: ``[(weight, (comfort, holding))]``; ``baselines``:
-    ``{name: (comfort, holding)}``."""
+    ``{name: (comfort, holding)}``; ``families``: ``{label: [(parameter, (comfort,
+    holding))]}``, a baseline design swept over one parameter, drawn as a dashed line."""
     import matplotlib
 
     matplotlib.use('Agg')
@@ -67,7 +75,12 @@ def plot_front(path: str, front, baselines: dict) -> None:
     for name, (comfort, holding) in baselines.items():
         marker, colour = markers.get(name, ('x', 'grey'))
         ax.plot([holding], [comfort], marker, color=colour, markersize=9, label=name)
-    ax.set_xlabel('RMS dynamic tyre load / passive (mean over the roads)')
+    for (label, members), colour in zip((families or {}).items(), ('tab:purple', 'tab:brown',
+                                                                    'tab:olive')):
+        ordered = sorted(members, key=lambda item: item[1][1])
+        ax.plot([m[1][1] for m in ordered], [m[1][0] for m in ordered], '.--', color=colour,
+                label=label)
+    ax.set_xlabel(f'RMS dynamic tyre load / passive (mean over {roads})')
     ax.set_ylabel('ISO 2631-1 Wk RMS body acceleration / passive')
     ax.set_title('Comfort against road holding')
     ax.grid(True, alpha=0.3)

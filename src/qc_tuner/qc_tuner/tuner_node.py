@@ -214,7 +214,8 @@ class TunerNode(Node):
         if reason:
             raise ValueError(reason)
         skyhook = v['skyhook_bounds']
-        skyhook = [100.0, skyhook_upper(vehicle)] if skyhook is None else list(skyhook)
+        skyhook = [100.0, skyhook_upper(vehicle, spec.dt)] if skyhook is None \
+            else list(skyhook)
         if len(skyhook) != 2 or not all(math.isfinite(b) and b > 0 for b in skyhook) \
                 or skyhook[0] >= skyhook[1]:
             raise ValueError(f'skyhook_bounds = {skyhook} must be [lower, upper] damping in '

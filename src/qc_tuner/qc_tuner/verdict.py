@@ -21,12 +21,14 @@ __all__ = ['fit_designs', 'measure_designs', 'offline_design_cost', 'passive_met
 
 
 def passive_metrics(spec) -> dict:
-    """The passive car's metrics on ``spec``'s road (the ride objective's normaliser): the
-    ideal car's, computed offline (no force: the actuator and the estimator change nothing;
-    with lift-off only, it normalises by the passive car with a tyre that holds the road)."""
+    """The passive car's metrics on ``spec``'s road and car (the ride objective's normaliser),
+    computed offline: with no force the actuator, the sensors and the estimator change
+    nothing, and a wheel that can lift off is modelled as the plant does, so the passive car
+    scores exactly 1 on every road."""
     from qc_tuner.episode_spec import RealisticSettings
 
-    metrics = offline_metrics(replace(spec, realistic=RealisticSettings()), [[0.0] * 4])
+    car = RealisticSettings(spec.realistic.actuator)
+    metrics = offline_metrics(replace(spec, realistic=car), [[0.0] * 4])
     return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}
 
 
