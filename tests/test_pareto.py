@@ -53,15 +53,31 @@ def test_a_sweep_writes_its_non_dominated_set_and_picture(ros_env, tmp_path):
     result = read_result(str(out))
     front = result['pareto']
     assert 1 <= len(front) <= 3
-    passive = result['baselines']['passive']
+    # judged where the tuning is: on the roads it never saw
+    assert result['pareto_roads'] == 'validation'
+    roads = set(result['validation']['roads'])
+    assert roads == {'bump_x0.8', 'bump_x1.2', *(f'iso8608_seed{s}' for s in
+                                                  (9001, 9002, 9003, 9004))}
+    passive = result['validation']['metrics']['passive']
     pairs = []
     for point in front:
         assert set(point) >= {'road_holding_weight', 'gains', 'metrics'}
-        assert set(point['metrics']) == {'bump', 'iso8608'}
-        pairs.append(tuple(np.mean([point['metrics'][r][m] / passive[r][m]
-                                    for r in ('bump', 'iso8608')])
+        assert set(point['metrics']) == roads
+        pairs.append(tuple(np.mean([point['metrics'][r][m] / passive[r][m] for r in roads])
                            for m in ('wk_rms', 'tyre_load_rms_ratio')))
     assert non_dominated(pairs) == list(range(len(pairs)))
+    # the fitted baselines' families on the same roads, and any point they dominate named
+    families = result['pareto_families']
+    assert set(families) <= {'skyhook over c', 'comfort_lqr over rho2'} and families
+    others = [(m['comfort'], m['road_holding']) for members in families.values()
+              for m in members]
+    others += [tuple(np.mean([result['validation']['metrics'][name][r][m] / passive[r][m]
+                              for r in roads]) for m in ('wk_rms', 'tyre_load_rms_ratio'))
+               for name in result['baselines']]
+    for point, (a, b) in zip(front, pairs):
+        beaten = any(c <= a and d <= b and (c < a or d < b) for c, d in others)
+        assert beaten == (f"w = {point['road_holding_weight']:.3g}" in
+                          result['pareto_dominated']), (point, result['pareto_dominated'])
     assert imread(result['pareto_plot']).shape[0] >= 400
 
 

@@ -1,6 +1,7 @@
 # Parameters of the tuner (qc_tuner tuner): the paper's Table 2 protocol on its pot-hole. The
 # launch file adds `workers` (its set's namespace) and `output`. lower_bounds / upper_bounds are
-# left unset: the search space's own (Table 2 for gains).
+# left unset: the search space's own (Table 2 for gains with itse, scaled with the car for
+# ride), and so is skyhook_bounds (100 N s/m .. min(100 sqrt(k1 M1), M1 / dt)).
 /**/tuner:
   ros__parameters:
     population: 20
@@ -14,6 +15,8 @@
     boundary: clip
     seed: 1
     search_space: gains
+    refine_iterations: 0        # a second swarm around the best; 0: none
+    validation_seeds: [9001, 9002, 9003, 9004]   # roads the tuning never saw ([] : none)
     road.profile: pothole
     road.amplitude: 0.1
     road.start_time: 0.5
@@ -49,6 +52,7 @@
     controller.sensor_noise: [0.05, 0.05, 0.0005]
     controller.road_corner_frequency: 1.3823007675795087
     backend: middleware
+    offline_first: false        # search on the offline model first, confirm over DDS
     connect_timeout: 30.0
     answer_timeout: 5.0
     episode_timeout: 60.0
@@ -57,3 +61,4 @@
     resume: false
     record_best: true
     best_episode_bag: ''
+    validation_bag: ''

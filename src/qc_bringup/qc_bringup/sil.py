@@ -51,7 +51,9 @@ TUNING = {
     # skyhook and comfort LQR; searched offline (the plant's own numerics), the best confirmed
     # over DDS, judged on roads it never saw; and the trade-off with road holding: three more
     # weightings, the non-dominated ones kept and drawn
-    'ride': {'population': 16, 'iterations': 10, 'refine_iterations': 15, 'objective': 'ride',
+    # (the refinement finds what the whole box's swarm does not: 16 x 4 then 45 refining beat
+    # the best fitted baseline on validation by 1.3-4.2 % over seeds 1-3, 16 x 10 then 15 lost)
+    'ride': {'population': 16, 'iterations': 4, 'refine_iterations': 45, 'objective': 'ride',
              'travel_limit': 0.15, 'roads': ['pothole', 'bump', 'iso8608'],
              'search_space': 'gains', 'state_convention': 'deflection',
              'seed_designs': ['skyhook', 'comfort_lqr', 'lqr'], 'offline_first': True,

@@ -33,7 +33,8 @@ from qc_analysis.ride_metrics import (
 )
 from qc_model.choices import not_allowed
 
-__all__ = ['METRICS', 'OBJECTIVES', 'Objective', 'PENALTY_BASE', 'episode_metrics']
+__all__ = ['METRICS', 'OBJECTIVES', 'Objective', 'PENALTY_BASE', 'episode_metrics',
+           'within_limits']
 
 OBJECTIVES = ('itse', 'ride')
 PENALTY_BASE = 1e12
@@ -44,6 +45,14 @@ METRICS = ('itse', 'wk_rms', 'vdv', 'travel_peak', 'travel_rms', 'tyre_load_rms_
 acceleration [m/s^2], its VDV [m/s^1.75], peak and RMS suspension travel [m], RMS and peak
 dynamic tyre load over the static load, peak |u| [N], and the largest share of the static load
 the dynamic load takes away (above 1: the wheel left the road)."""
+
+
+def within_limits(mean_cost: float, roads: int = 1) -> bool:
+    """True if ``mean_cost``, the mean of ``Objective.cost`` over ``roads`` roads, is that of
+    a candidate within the limits on every road: a limit broken on one road costs at least
+    PENALTY_BASE there, so at least PENALTY_BASE / roads in the mean, while a feasible
+    candidate's mean is the objective's value, far below."""
+    return math.isfinite(mean_cost) and mean_cost < PENALTY_BASE / max(1, roads)
 
 
 def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, force,

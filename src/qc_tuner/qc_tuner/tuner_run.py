@@ -15,7 +15,7 @@ import numpy as np
 from qc_analysis.linear_response import expected_ride, plot_linear_view
 from qc_tuner.baselines import FITTED
 from qc_tuner.comparison import DESIGN_PARAMETERS, baseline_designs, compare, verdict_lines
-from qc_tuner.objectives import PENALTY_BASE
+from qc_tuner.objectives import within_limits
 from qc_tuner.offline import modelled_offline, offline_costs, offline_metrics
 from qc_tuner.pareto import dominated_by, non_dominated, normalised_pair, plot_front, weightings
 from qc_tuner.recording import record_best, recording_validation
@@ -77,7 +77,7 @@ def tune(node, spinner, settings, options) -> int:
             'episodes_rerun': pool.reruns}
         for episode in result['episodes']:
             episode['worker'] = pool.assignments.get(episode['name'])
-    if not math.isfinite(result['best_cost']) or result['best_cost'] >= PENALTY_BASE:
+    if not within_limits(result['best_cost'], len(specs)):
         write_result(options['output'], result)
         raise TunerError(_infeasible(objective, specs, result, options['output']))
     designs = _designs(settings, fits)
@@ -354,7 +354,8 @@ def _pareto(pool, settings, options, passive, result, fits, log) -> dict:
     on = 'validation' if 'validation' in result else 'training'
     judged_passive = {label: passive_metrics(spec) for label, spec in judged.items()}
     families = _feasible(_families(settings, fits), _evaluator(
-        None if options['offline_first'] else pool, specs, settings.objective, passive))
+        None if options['offline_first'] else pool, specs, settings.objective, passive),
+        len(specs))
     points = []
     for weight in weightings(options['pareto_points']):
         weighted = replace(settings, objective=replace(settings.objective,
@@ -372,7 +373,7 @@ def _pareto(pool, settings, options, passive, result, fits, log) -> dict:
             tunings.append(_refine(weighted, evaluate, tunings[0], options['refine_iterations'],
                                    log))
         best = min((tuning.result() for tuning in tunings), key=lambda r: r['best_cost'])
-        if best['best_cost'] < PENALTY_BASE:  # within the limits
+        if within_limits(best['best_cost'], len(specs)):
             point = (best['best_gains'], settings.episode.state_convention)
             metrics = measure_designs({'point': point}, judged, measure,
                                       f'pareto_{len(points)}')['point']
@@ -437,14 +438,15 @@ def _families(settings, fits) -> dict:
     return families
 
 
-def _feasible(families, evaluate) -> dict:
+def _feasible(families, evaluate, roads: int) -> dict:
     """The members of ``families`` within the tuning's limits on its roads (what an engineer
     would pick from: the tuned front is held to those)."""
     kept = {}
     for name, (parameter, members) in families.items():
         costs = evaluate([Job(f'family_{name}_{i}', tuple(design[0]))
                           for i, (_, design) in enumerate(members)]) if members else []
-        kept[name] = (parameter, [m for m, c in zip(members, costs) if c < PENALTY_BASE])
+        kept[name] = (parameter, [m for m, c in zip(members, costs)
+                                  if within_limits(c, roads)])
     return kept
 
 
