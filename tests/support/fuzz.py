@@ -18,6 +18,7 @@ CASES_RUN = collections.Counter()
 # The kinds of a parameter, and values of the wrong type or out of any range there is for it,
 # as they are typed after `-p NAME:=` (YAML, parsed by rcl).
 F, INT, B, C, A4, SA = 'double', 'integer', 'bool', 'choice', 'double[4]', 'string[]'
+BOUNDS, SEEDS = 'double[2] lower < upper', 'integer[] seeds'
 BAD_VALUES = {
     F: ['abc', "''", 'true', '[1.0, 2.0]', '.nan', '.inf', '-.inf', '1e300', '-1e300', '12'],
     INT: ['abc', '1.5', 'true', '1e300', '-99999999999', '99999999999', '[1, 2]', '.nan'],
@@ -26,6 +27,10 @@ BAD_VALUES = {
     A4: ['[1.0, 2.0]', '[.nan, 0.0, 0.0, 0.0]', '[.inf, 1.0, 1.0, 1.0]', '[a, b, c, d]', '3.0',
          '[1, 2, 3, 4]', '[1.0, 2.0, 3.0, 4.0, 5.0]'],
     SA: ['3', '[/a, /a]', '[1.5]'],
+    BOUNDS: ['[1.0]', '[0.0, 1.0]', '[-1.0, 5.0]', '[5.0, 1.0]', '[.nan, 1.0]', '[a, b]', '3.0',
+             '[1.0, .inf]'],
+    # the tuner's road.seed is 1 unless set: a validation road must be another
+    SEEDS: ['[1]', '[-1]', '[9001, 9001]', '[1.5]', '[a]', '3', '[99999999999]'],
 }
 
 # Every parameter each executable declares, by kind (written from the README's parameter
@@ -50,7 +55,8 @@ PARAMETERS = {
               'objective': C, 'search_space': C, 'state_convention': C, 'variant': C,
               'vehicle': C, 'iwm_average': B, 'no_lift_off': B, 'overwrite': B,
               'record_best': B, 'resume': B, 'lower_bounds': A4, 'upper_bounds': A4,
-              'workers': SA},
+              'workers': SA, 'refine_iterations': INT, 'offline_first': B,
+              'skyhook_bounds': BOUNDS, 'validation_seeds': SEEDS},
     # the live view's port; its address and namespace are strings a bad value of which
     # (a host name to look up, a valid namespace) could serve instead of failing
     'live': {'port': INT},

@@ -66,6 +66,13 @@ def tuning_section(result: dict) -> str:
                   + '; '.join(f"{name} {figures['wk_rms']:.3g} m/s^2 Wk RMS"
                               for name, figures in expected['designs'].items() if figures)
                   + '.']
+    pictures = [f'`{name}` ({what})' for key, name, what in (
+        ('linear_plot', 'tuning_linear.png', 'transmissibilities and expected ride against '
+         'speed on ISO 8608 classes B-D'),
+        ('pareto_plot', 'tuning_pareto.png', 'comfort against road holding, beside the '
+         "baselines and their families")) if result.get(key)]
+    if pictures:
+        lines += ['', 'In the recording: ' + '; '.join(pictures) + '.']
     return '\n'.join(lines) + '\n\n'
 
 
