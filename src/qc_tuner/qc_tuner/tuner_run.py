@@ -5,7 +5,6 @@ roads and on roads the tuning never saw, the Pareto sweep, and the result file.
 Called by ``qc_tuner.tuner_node`` with its node, spinner and checked settings.
 """
 
-from dataclasses import replace
 import math
 import os
 import time
@@ -16,10 +15,11 @@ from qc_analysis.linear_response import expected_ride, plot_linear_view
 from qc_tuner.baselines import FITTED
 from qc_tuner.comparison import DESIGN_PARAMETERS, baseline_designs, compare, verdict_lines
 from qc_tuner.objectives import within_limits
-from qc_tuner.offline import modelled_offline, offline_costs, offline_metrics
-from qc_tuner.pareto import dominated_by, non_dominated, normalised_pair, plot_front, weightings
+from qc_tuner.offline import modelled_offline, offline_metrics
+from qc_tuner.pareto_sweep import sweep
 from qc_tuner.recording import record_best, recording_validation
 from qc_tuner.results import software_versions, write_result
+from qc_tuner.runners import evaluator, first, measurer, refine
 from qc_tuner.tuning import Job, Tuning
 from qc_tuner.validation import validation_roads
 from qc_tuner.verdict import (
@@ -31,12 +31,10 @@ from qc_tuner.verdict import (
 )
 from qc_tuner.workers import TunerError, WorkerPool
 
-__all__ = ['CONFIRMED', 'REFINE_SPAN', 'tune']
+__all__ = ['CONFIRMED', 'tune']
 
 CONFIRMED = 8
 """Candidates of an offline-first search measured over DDS, the best personal bests."""
-REFINE_SPAN = 0.01
-"""The refinement's box: the best position +- max(|position|, this share of the range)."""
 
 
 def tune(node, spinner, settings, options) -> int:
@@ -54,17 +52,17 @@ def tune(node, spinner, settings, options) -> int:
                           options['answer_timeout'], options['episode_timeout'], objective)
         pool.connect(options['connect_timeout'])
         pool.use_road(specs[0], passive[specs[0].road.profile])
-    evaluate = _evaluator(pool, specs, objective, passive)
-    search = _evaluator(None, specs, objective, passive) if options['offline_first'] \
+    evaluate = evaluator(pool, specs, objective, passive)
+    search = evaluator(None, specs, objective, passive) if options['offline_first'] \
         else evaluate
-    measure = _measurer(pool)
+    measure = measurer(pool)
     fits = _fit(settings, options, specs, passive, measure, log)
     tuning = _start(settings, options, search, fits, log)
     _announce(settings, options, log)
     result = tuning.run()
     tunings = [tuning]
     if options['refine_iterations']:
-        tunings.append(_refine(settings, search, tuning, options['refine_iterations'], log))
+        tunings.append(refine(settings, search, tuning, options['refine_iterations'], log))
         result.update(_refined(result, tunings[1]))
     result['backend'] = options['backend']
     result['search_backend'] = 'offline' if options['offline_first'] else options['backend']
@@ -87,51 +85,13 @@ def tune(node, spinner, settings, options) -> int:
         result.update(_validate(pool, settings, options, result, designs, measure, log))
     result.update(_expected(settings, designs, result, options))
     if options['pareto_points']:
-        result.update(_pareto(pool, settings, options, passive, result, fits, log))
+        result.update(sweep(pool, settings, options, passive, result, fits, log))
     result['tuning_wall_time'] = round(time.monotonic() - started, 3)
     write_result(options['output'], result)
     for line in verdict_lines(result):
         log(line)
     log(f'result in {options["output"]}; {time.monotonic() - started:.1f} s in all')
     return 0
-
-
-def _evaluator(pool, specs, objective, passive):
-    """``evaluate(jobs)``: each job's cost, the mean over the roads, offline (``pool`` None)
-    or on the pool's workers."""
-    if pool is None:
-        def evaluate(jobs):
-            gains = [job.gains for job in jobs]
-            return np.mean([offline_costs(spec, objective, gains, passive[spec.road.profile])
-                            for spec in specs], axis=0)
-        return evaluate
-
-    def evaluate(jobs):
-        pool.objective = objective
-        costs = []
-        for spec in specs:
-            if len(specs) > 1 or pool.spec is not spec:
-                pool.use_road(spec, passive[spec.road.profile])
-            costs.append(pool.evaluate(jobs))
-        return np.mean(costs, axis=0)
-    return evaluate
-
-
-def _measurer(pool):
-    """``measure(name, spec, gains, convention)``: one episode's metrics, on the pool's first
-    worker, or offline without a pool."""
-    if pool is None:
-        def measure(name, spec, gains, convention):
-            return _first(offline_metrics(replace(spec, state_convention=convention), [gains]))
-        return measure
-    counter = iter(range(10 ** 9))
-
-    def measure(name, spec, gains, convention):
-        if pool.spec is not spec:
-            pool.use_road(spec, None)  # no evaluation scores against it: measure only
-        # a name used once (the plant keeps the last status of each on a latched topic)
-        return pool.measure(f'{name}#{next(counter)}', gains, convention)
-    return measure
 
 
 def _fit(settings, options, specs, passive, measure, log) -> dict:
@@ -193,24 +153,6 @@ def _announce(settings, options, log) -> None:
         + f', backend {options["backend"]}'
         + (' (searching offline first, the best confirmed over DDS)'
            if options['offline_first'] else ''))
-
-
-def _refine(settings, evaluate, tuning, iterations, log) -> Tuning:
-    """A second swarm in a box around the first one's best (``REFINE_SPAN``), seeded with it:
-    the first searches the whole space, this one the neighbourhood it found."""
-    best = tuning.swarms[0].best_position if settings.runs == 1 else min(
-        tuning.swarms, key=lambda swarm: swarm.best_cost).best_position
-    lower, upper = np.array(settings.pso.lower), np.array(settings.pso.upper)
-    span = np.maximum(np.abs(best), REFINE_SPAN * (upper - lower))
-    box = (tuple(np.maximum(lower, best - span)), tuple(np.minimum(upper, best + span)))
-    refined = replace(settings, runs=1, pso=replace(settings.pso, iterations=iterations,
-                                                      lower=box[0], upper=box[1]))
-    log(f'refining around the best: {iterations} iterations in '
-        f'[{", ".join(f"{v:.4g}" for v in box[0])}] .. '
-        f'[{", ".join(f"{v:.4g}" for v in box[1])}]')
-    refinement = Tuning(refined, evaluate, log, initial=[list(best)])
-    refinement.run()
-    return refinement
 
 
 def _refined(result, refinement) -> dict:
@@ -343,131 +285,6 @@ def _expected(settings, designs, result, options) -> dict:
             'linear_plot': options['linear_plot']}
 
 
-def _pareto(pool, settings, options, passive, result, fits, log) -> dict:
-    """Tune once per weighting, measure each best on the roads the tuning is judged on (its
-    validation roads, else its own), keep the non-dominated set (``pareto``) and draw it
-    (``pareto_plot``) beside the baselines and the fitted ones' families on the same roads."""
-    specs = settings.road_specs()
-    measure = _measurer(pool)
-    judged = validation_roads(specs, options['validation_seeds']) or \
-        {spec.road.profile: spec for spec in specs}
-    on = 'validation' if 'validation' in result else 'training'
-    judged_passive = {label: passive_metrics(spec) for label, spec in judged.items()}
-    families = _feasible(_families(settings, fits), _evaluator(
-        None if options['offline_first'] else pool, specs, settings.objective, passive),
-        len(specs))
-    points = []
-    for weight in weightings(options['pareto_points']):
-        weighted = replace(settings, objective=replace(settings.objective,
-                                                       road_holding_weight=weight))
-        log(f'pareto: tuning with road_holding_weight {weight:.4g}')
-        evaluate = _evaluator(None if options['offline_first'] else pool, specs,
-                              weighted.objective, passive)
-        initial = settings.initial_positions(fits)
-        member = _best_member(families, evaluate, settings)
-        if member is not None and len(initial) < settings.pso.population:
-            initial.append(member)  # the front starts where the families' best is
-        tunings = [Tuning(weighted, evaluate, log, initial=initial)]
-        tunings[0].run()
-        if options['refine_iterations']:
-            tunings.append(_refine(weighted, evaluate, tunings[0], options['refine_iterations'],
-                                   log))
-        best = min((tuning.result() for tuning in tunings), key=lambda r: r['best_cost'])
-        if within_limits(best['best_cost'], len(specs)):
-            point = (best['best_gains'], settings.episode.state_convention)
-            metrics = measure_designs({'point': point}, judged, measure,
-                                      f'pareto_{len(points)}')['point']
-            points.append({'road_holding_weight': weight, 'gains': best['best_gains'],
-                           'cost': best['best_cost'], 'metrics': metrics})
-    pairs = [normalised_pair(p['metrics'], judged_passive) for p in points]
-    front = [points[i] for i in non_dominated(pairs)]
-    measured = result['validation']['metrics'] if on == 'validation' else \
-        {'tuned': result['best_metrics'], **result['baselines']}
-    baselines = {name: normalised_pair(by_road, judged_passive)
-                 for name, by_road in measured.items() if name != 'tuned'}
-    swept = {}
-    for name, (parameter, members) in families.items():
-        metrics = measure_designs({f'{parameter} {value:.3g}': design
-                                   for value, design in members}, judged, measure,
-                                  f'family_{name}')
-        swept[f'{name} over {parameter}'] = [
-            (value, normalised_pair(metrics[f'{parameter} {value:.3g}'], judged_passive))
-            for value, _ in members]
-    others = {**baselines, **{f'{label} = {value:.3g}': pair for label, members in swept.items()
-                              for value, pair in members}}
-    dominated = {f'w = {p["road_holding_weight"]:.3g}': dominated_by(pair, others)
-                 for p, pair in zip(points, pairs) if p in front}
-    dominated = {point: names for point, names in dominated.items() if names}
-    plot_front(options['pareto_plot'], [(p['road_holding_weight'], pair) for p, pair in
-                                        zip(points, pairs) if p in front], baselines, swept,
-               f'the {on} roads')
-    log(f'pareto: {len(front)} of {len(points)} weightings non-dominated on the {on} roads; '
-        + (f'DOMINATED by a baseline: {dominated}; ' if dominated else
-           'none dominated by a baseline or its family; ')
-        + f"picture in {options['pareto_plot']}")
-    return {'pareto': front, 'pareto_plot': options['pareto_plot'], 'pareto_roads': on,
-            'pareto_families': {label: [{'parameter': value, 'comfort': pair[0],
-                                         'road_holding': pair[1]} for value, pair in members]
-                                for label, members in swept.items()},
-            'pareto_dominated': dominated}
-
-
-FAMILY_STEPS = (0.25, 0.5, 1.0, 2.0, 4.0)
-"""The fitted skyhook's damping times these, and the fitted comfort LQR's rho2 times their
-squares (the comfort-road-holding trade of each design an engineer would sweep)."""
-
-
-def _families(settings, fits) -> dict:
-    """``{name: (parameter, [(value, (gains, convention))])}``: the fitted designs swept."""
-    from qc_controller.lqr import comfort_lqr_gains, skyhook_gains
-
-    families = {}
-    if 'skyhook' in fits:
-        damping = fits['skyhook']['parameters']['damping']
-        families['skyhook'] = ('c', [(damping * f, ([float(k) for k in skyhook_gains(
-            damping * f)], 'deflection')) for f in FAMILY_STEPS])
-    if 'comfort_lqr' in fits and settings.episode.state_convention == 'deflection':
-        p = fits['comfort_lqr']['parameters']
-        members = []
-        for f in FAMILY_STEPS:
-            rho2 = p['tyre_weight'] * f ** 2
-            gains = comfort_lqr_gains(settings.episode.vehicle, p['travel_weight'], rho2,
-                                      p['force_weight'])
-            members.append((rho2, ([float(k) for k in gains], 'deflection')))
-        families['comfort_lqr'] = ('rho2', members)
-    return families
-
-
-def _feasible(families, evaluate, roads: int) -> dict:
-    """The members of ``families`` within the tuning's limits on its roads (what an engineer
-    would pick from: the tuned front is held to those)."""
-    kept = {}
-    for name, (parameter, members) in families.items():
-        costs = evaluate([Job(f'family_{name}_{i}', tuple(design[0]))
-                          for i, (_, design) in enumerate(members)]) if members else []
-        kept[name] = (parameter, [m for m, c in zip(members, costs)
-                                  if within_limits(c, roads)])
-    return kept
-
-
-def _best_member(families, evaluate, settings):
-    """The gains of the family member of the lowest cost under ``evaluate``, if the swarm's
-    space holds it, else None."""
-    if settings.search_space != 'gains':
-        return None
-    members = [design for _, designs in families.values() for _, design in designs
-               if design[1] == settings.episode.state_convention or not any(
-                   design[0][i] for i in (0, 2, 3))]
-    if not members:
-        return None
-    costs = evaluate([Job(f'family_{i}', tuple(gains)) for i, (gains, _) in enumerate(members)])
-    return list(members[int(np.argmin(costs))][0])
-
-
-def _first(metrics: dict) -> dict:
-    return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}
-
-
 def _describe(objective, spec) -> str:
     text = (f'ITSE of e = {spec.itse_signal}' if objective.name == 'itse' else
             'Wk RMS / passive' + (f' + {objective.road_holding_weight:g} x tyre load RMS / '
@@ -482,7 +299,7 @@ def _describe(objective, spec) -> str:
 
 def _infeasible(objective, specs, result, output) -> str:
     """Why no candidate met the limits, naming them and how close the best came."""
-    best = _first(offline_metrics(specs[0], [result['best_gains']])) \
+    best = first(offline_metrics(specs[0], [result['best_gains']])) \
         if modelled_offline(specs[0]) else {}
     broken = []
     if objective.travel_limit > 0:
