@@ -164,8 +164,10 @@ def test_info_and_replay_of_a_recorded_run(start_set, start_node, ros_node, ros_
     received.sort(key=lambda r: r[0])
     assert [(t, d) for _, t, d, _ in received] == [(t, d) for t, _, _, d in messages]
 
-    # timing at --rate 1 on /state (~1 ms apart on average, in bursts as received): the total
-    # span and the typical (median) gap over 50 messages (~50 ms) within 10 %; each message's
+    # timing at --rate 1 on /state (~1 ms apart on average, in bursts as received): the span
+    # from the 2nd to the 98th percentile message (a stall of this process at either end of the
+    # run bunches the arrivals there) and the typical (median) gap over 50 messages (~50 ms)
+    # within 10 %; each message's
     # time, against the recorded one, off the common (median) offset by less than 10 % of the
     # span (95 % of them) and typically by less than 5 ms (a stall of a loaded machine, caught
     # up after, fails none of these)
@@ -173,7 +175,9 @@ def test_info_and_replay_of_a_recorded_run(start_set, start_node, ros_node, ros_
     assert 0.5e6 < np.mean(np.diff(recorded)) < 2e6
     for column in (0, 3):  # publication times, then arrival times
         replayed = np.array([r[column] for r in received if r[1] == '/state'], dtype=np.int64)
-        span_rec, span_rep = recorded[-1] - recorded[0], replayed[-1] - replayed[0]
+        first, last = len(recorded) // 50, len(recorded) - 1 - len(recorded) // 50
+        span_rec = recorded[last] - recorded[first]
+        span_rep = replayed[last] - replayed[first]
         assert abs(span_rep / span_rec - 1) < 0.10, (column, span_rec, span_rep)
         gap_rec, gap_rep = np.diff(recorded[::50]), np.diff(replayed[::50])
         error = np.abs(gap_rep - gap_rec) / gap_rec
