@@ -3,6 +3,7 @@
 one's best."""
 
 from dataclasses import replace
+import itertools
 
 import numpy as np
 
@@ -43,7 +44,7 @@ def measurer(pool):
         def measure(name, spec, gains, convention):
             return first(offline_metrics(replace(spec, state_convention=convention), [gains]))
         return measure
-    counter = iter(range(10 ** 9))
+    counter = itertools.count()
 
     def measure(name, spec, gains, convention):
         if pool.spec is not spec:

@@ -11,7 +11,6 @@ result (YAML) to ``output``, and re-runs the best gains on a worker while ``reco
     ros2 run qc_tuner tuner --ros-args -p output:=tune.yaml -p resume:=true   # after a kill
 """
 
-import math
 import os
 import signal
 import sys
@@ -28,7 +27,6 @@ from qc_common.spin import make_hot_group, spinner_for
 from qc_common.startup import BadInput, check_output, entry_point, init_rclpy
 from qc_controller.lqg import STATE_SOURCES
 from qc_model.conventions import CONVENTIONS
-from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.ranges import (
     ACTUATOR_TIME_CONSTANT_RANGE,
     DIVERGENCE_LIMIT_RANGE,
@@ -39,25 +37,18 @@ from qc_model.ranges import (
     ROAD_CORNER_RANGE,
     TUNING_DURATION_RANGE,
 )
-from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS, vehicle_from_parameters
-from qc_road.profiles import PROFILES
-from qc_road.road_parameters import declare_road_parameters, road_from_parameters
-from qc_tuner.baselines import skyhook_upper
-from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
-from qc_tuner.objectives import OBJECTIVES, Objective
-from qc_tuner.offline import modelled_offline
-from qc_tuner.pareto import weightings
-from qc_tuner.pso import BOUNDARIES, VARIANTS, PsoSettings
-from qc_tuner.search_space import SEARCH_SPACES, default_bounds
+from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS
+from qc_road.road_parameters import declare_road_parameters
+from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.objectives import OBJECTIVES
+from qc_tuner.pso import BOUNDARIES, VARIANTS
+from qc_tuner.search_space import SEARCH_SPACES
 from qc_tuner.tuner_run import tune
-from qc_tuner.tuning import TuningSettings
+from qc_tuner.tuner_settings import BACKENDS, read_settings
 from qc_tuner.validation import (
     DEFAULT_VALIDATION_SEEDS,
-    check_validation_seeds,
 )
 from qc_tuner.workers import TunerError
-
-BACKENDS = ('middleware', 'offline')
 
 
 class TunerNode(Node):
@@ -161,84 +152,7 @@ class TunerNode(Node):
 
     def settings(self):
         """(TuningSettings, dict of run options); ValueError naming a bad value."""
-        v = parameter_values(self)
-        vehicle = vehicle_from_parameters(v)
-        realistic = RealisticSettings(
-            ActuatorTyreOptions(v['plant.force_limit'], v['plant.actuator_time_constant'],
-                                v['plant.tire_lift_off']),
-            tuple(v['plant.noise_std']), tuple(v['plant.noise_bias']), v['plant.noise_seed'],
-            v['controller.state_source'], v['controller.process_noise'],
-            tuple(v['controller.sensor_noise']), v['controller.road_corner_frequency'])
-        spec = EpisodeSpec(v['vehicle'], vehicle,
-                           road_from_parameters(v, 'road.'),
-                           v['dt'], v['duration'], v['state_convention'], v['itse_signal'],
-                           v['divergence_limit'], realistic)
-        if v['backend'] == 'offline' and not modelled_offline(spec):
-            raise ValueError("backend = 'offline' runs the car on its exact state without "
-                             'sensor noise; the plant.noise_* and controller.* settings given '
-                             'need the middleware backend (backend:=middleware)')
-        if v['offline_first'] and not modelled_offline(spec):
-            raise ValueError('offline_first = true needs a car the offline backend models (no '
-                             'sensor noise, controller.state_source state)')
-        lower, upper = default_bounds(v['search_space'], vehicle, v['objective'])
-        lower = v['lower_bounds'] if v['lower_bounds'] is not None else lower
-        upper = v['upper_bounds'] if v['upper_bounds'] is not None else upper
-        seed = v['seed'] if v['seed'] >= 0 else int.from_bytes(os.urandom(3), 'little')
-        pso = PsoSettings(v['population'], v['iterations'], v['variant'],
-                          None if v['c1'] < 0 else v['c1'], None if v['c2'] < 0 else v['c2'],
-                          tuple(lower), tuple(upper), v['iwm_average'],
-                          velocity_clamp=v['velocity_clamp'], boundary=v['boundary'], seed=seed)
-        objective = Objective(v['objective'], v['road_holding_weight'], v['travel_limit'],
-                              v['force_limit'], v['no_lift_off'])
-        for road in v['roads'] or ():
-            if road not in PROFILES:
-                raise ValueError(f'roads: {road!r} is not allowed; allowed: '
-                                 + ', '.join(map(repr, PROFILES)))
-        settings = TuningSettings(spec, pso, v['runs'], v['search_space'], objective,
-                                  tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()))
-        if v['pareto_points']:
-            weightings(v['pareto_points'])  # names a bad count
-            if objective.name != 'ride':
-                raise ValueError(f"pareto_points = {v['pareto_points']} needs objective 'ride' "
-                                 f"(not {objective.name!r}): it trades comfort against road "
-                                 'holding')
-        if v['backend'] not in BACKENDS:
-            raise ValueError(f"backend = {v['backend']!r} is not allowed; allowed: "
-                             + ', '.join(map(repr, BACKENDS)))
-        workers = list(v['workers'] or ())
-        if v['backend'] == 'middleware' and (not workers or len(set(workers)) != len(workers)):
-            raise ValueError(f'workers = {workers} must name one or more node set namespaces, '
-                             'each once')
-        seeds = list(v['validation_seeds'] or ())
-        reason = check_validation_seeds(seeds, spec.road.seed)
-        if reason:
-            raise ValueError(reason)
-        skyhook = v['skyhook_bounds']
-        skyhook = [100.0, skyhook_upper(vehicle, spec.dt)] if skyhook is None \
-            else list(skyhook)
-        if len(skyhook) != 2 or not all(math.isfinite(b) and b > 0 for b in skyhook) \
-                or skyhook[0] >= skyhook[1]:
-            raise ValueError(f'skyhook_bounds = {skyhook} must be [lower, upper] damping in '
-                             'N s/m with 0 < lower < upper')
-        output = v['output']
-        if not output:
-            raise ValueError("output = '' must name the result file")
-        stem = output[:-5] if output.endswith('.yaml') else output
-        options = {
-            'backend': v['backend'], 'workers': [w if w != '/' else '' for w in v['workers']],
-            'connect_timeout': v['connect_timeout'], 'answer_timeout': v['answer_timeout'],
-            'episode_timeout': v['episode_timeout'], 'output': output,
-            'checkpoint': v['checkpoint'] or f'{output}.checkpoint.json',
-            'resume': v['resume'], 'overwrite': v['overwrite'],
-            'record_best': v['record_best'], 'offline_first': v['offline_first'],
-            'refine_iterations': v['refine_iterations'],
-            'validation_seeds': seeds, 'skyhook_bounds': skyhook,
-            'validation_bag': v['validation_bag'] or f'{stem}_validation',
-            'pareto_points': v['pareto_points'], 'pareto_plot': f'{stem}_pareto.png',
-            'linear_plot': f'{stem}_linear.png' if 'iso8608' in [
-                r.road.profile for r in settings.road_specs()] else '',
-            'best_episode_bag': v['best_episode_bag'] or f'{stem}_best'}
-        return settings, options
+        return read_settings(parameter_values(self))
 
 
 def _interrupt(signum, frame):

@@ -15,6 +15,7 @@ import numpy as np
 from qc_tuner.baselines import FITTED, fit_comfort_lqr, fit_skyhook
 from qc_tuner.comparison import compare
 from qc_tuner.offline import offline_costs, offline_metrics
+from qc_tuner.runners import first
 
 __all__ = ['fit_designs', 'measure_designs', 'offline_design_cost', 'passive_metrics',
            'validate']
@@ -28,8 +29,7 @@ def passive_metrics(spec) -> dict:
     from qc_tuner.episode_spec import RealisticSettings
 
     car = RealisticSettings(spec.realistic.actuator)
-    metrics = offline_metrics(replace(spec, realistic=car), [[0.0] * 4])
-    return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}
+    return first(offline_metrics(replace(spec, realistic=car), [[0.0] * 4]))
 
 
 def offline_design_cost(specs, objective, passive: dict):
