@@ -20,7 +20,9 @@ from qc_common.episode import Outcome
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.results import read_result
 
-PLANT = {'autostart': False, 'duration': 1.0, 'input_timeout': 2.0}
+# the plant waits input_timeout for its peers at a start too, and discovery takes up to ~5 s
+# here: 2 s once ended a start as 'road and controller not connected' before the kill
+PLANT = {'autostart': False, 'duration': 1.0, 'input_timeout': 6.0}
 
 
 def kill(node_process):
