@@ -26,7 +26,7 @@ from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, parse_st
 from qc_live import server
 from qc_live.channels import channel_schema, live_topics
 from qc_live.live_node import SERVING, STREAMING
-from qc_plant.plant_node import TAP_ATTACHED
+from qc_plant.sinks import TAP_ATTACHED
 
 ROOT = Path(__file__).resolve().parent.parent
 CLIENT = ROOT / 'tools' / 'foxglove_client' / 'client.mjs'

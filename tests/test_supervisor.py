@@ -227,3 +227,63 @@ def test_sensor_noise_is_seeded_and_a_resent_state_reads_the_same():
     # the error is bias + noise around the same true readings
     errors = np.array(once) - np.array(quiet)
     assert np.all(np.abs(errors[:, 2]) < 5e-3) and np.abs(errors[:, 0]).max() > 0.1
+
+
+def _run_to_end(sup, name, forces, now=0.0):
+    """Start ``name`` and answer every step with ``forces[k]``; return the end's actions."""
+    sup.on_start(name, now, peers_connected=True)
+    sup.on_road(0, 0.0, 0.0, now)
+    actions = []
+    for step, force in enumerate(forces):
+        actions = answer(sup, step, force, now, height=0.01 * step)
+    return actions
+
+
+def test_a_trajectory_is_handed_over_once_the_last_state_has_its_force():
+    sup = supervisor(duration=0.05)  # 5 steps, 6 states
+    sup.collect_trajectories = True
+    forces = [10.0, -20.5, 30.25, 1e-7, -3.0]
+    ended = _run_to_end(sup, 'kept', forces)
+    states = [a for a in ended if isinstance(a, PublishState)]
+    assert kinds(ended)[-2:] == [PublishState, EpisodeEnded]  # no trajectory yet
+    assert sup.on_force(4 * DT_NS, 99.0, 0.1) == []  # another stamp: not the last state's
+    done = sup.on_force(5 * DT_NS, 7.5, 0.1)
+    assert [type(a).__name__ for a in done] == ['TrajectoryDone']
+    trajectory = done[0].trajectory
+    rows = trajectory.array()
+    assert trajectory.episode == 'kept' and rows.shape == (6, 8)
+    np.testing.assert_array_equal(rows[:, 0], np.arange(6) * DT_NS)
+    np.testing.assert_array_equal(rows[:, 7], forces + [7.5])
+    assert tuple(rows[5, 1:4]) == states[-1].positions
+    assert tuple(rows[5, 4:7]) == states[-1].velocities
+    assert sup.on_force(5 * DT_NS, 7.5, 0.2) == [] and sup.tick(9.0, True) == []  # handed once
+
+
+def test_a_trajectory_without_its_last_force_goes_after_the_wait_or_at_the_next_start():
+    from qc_plant.trajectory import LAST_FORCE_WAIT_SEC
+
+    sup = supervisor(duration=0.03)
+    sup.collect_trajectories = True
+    _run_to_end(sup, 'silent', [1.0, 2.0, 3.0], now=0.0)
+    assert sup.tick(LAST_FORCE_WAIT_SEC * 0.9, True) == []
+    late = sup.tick(LAST_FORCE_WAIT_SEC * 1.1, True)
+    assert [type(a).__name__ for a in late] == ['TrajectoryDone']
+    rows = late[0].trajectory.array()
+    assert rows.shape == (4, 8) and np.isnan(rows[3, 7]) and not np.isnan(rows[:3]).any()
+    _run_to_end(sup, 'first', [1.0, 2.0, 3.0], now=10.0)
+    started = sup.on_start('second', 10.0, peers_connected=True)
+    names = [type(a).__name__ for a in started]
+    assert names[:2] == ['TrajectoryDone', 'EpisodeBegan']
+    assert started[0].trajectory.episode == 'first'
+
+
+def test_no_trajectory_unless_asked_at_the_start_or_for_an_unlimited_episode():
+    for collect, duration in ((False, 0.03), (True, 0.0)):
+        sup = supervisor(duration=duration)
+        sup.collect_trajectories = collect
+        forces = [1.0, 2.0, 3.0]
+        actions = _run_to_end(sup, 'plain', forces)
+        if duration == 0.0:
+            actions = sup.on_stop('plain', 0.0)
+        actions += sup.on_force(len(forces) * DT_NS, 4.0, 0.0) + sup.tick(5.0, True)
+        assert 'TrajectoryDone' not in [type(a).__name__ for a in actions]

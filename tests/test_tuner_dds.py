@@ -60,6 +60,25 @@ def test_tuning_over_the_middleware(start_set, start_node, tmp_path):
     assert settings[0]['nodes']['plant']['dt'] == spec.dt
 
 
+def test_scores_from_the_trajectory_equal_the_scores_from_the_streams(start_set, start_node,
+                                                                    tmp_path):
+    """``score_from`` trajectory (the default: no third reader of the loop) and state score
+    every candidate of the same seeded run the same, to the last bit."""
+    start_set('/w0', plant=IDLE_PLANT)
+    results = {}
+    for source in ('trajectory', 'state'):
+        tuner, output = run_tuner(start_node, tmp_path, source, workers=['/w0'], seed=11,
+                                  score_from=source, record_best=False)
+        finish(tuner)
+        results[source] = read_result(output)
+    by_trajectory, by_streams = results['trajectory'], results['state']
+    assert len(by_trajectory['episodes']) == 18
+    assert [(e['gains'], e['itse']) for e in by_trajectory['episodes']] \
+        == [(e['gains'], e['itse']) for e in by_streams['episodes']]
+    assert by_trajectory['best_cost'] == by_streams['best_cost']
+    assert (by_trajectory['score_from'], by_streams['score_from']) == ('trajectory', 'state')
+
+
 def test_a_worker_whose_controller_dies_is_dropped(start_set, start_node, tmp_path):
     start_set('/w0', plant=IDLE_PLANT)
     doomed = start_set('/w1', plant={**IDLE_PLANT, 'input_timeout': 2.0})

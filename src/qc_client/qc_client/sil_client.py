@@ -22,7 +22,8 @@ from std_msgs.msg import String
 from qc_common import topics
 from qc_common.cdr import decode_expected, decode_joint_state, read_stamp_ns
 from qc_common.episode import EpisodeFinished, EpisodeSettings, Outcome, parse_status
-from qc_common.qos import EPISODE_QOS, SETTINGS_QOS, STREAM_QOS
+from qc_common.qos import EPISODE_QOS, SETTINGS_QOS, STREAM_QOS, TRAJECTORY_QOS
+from qc_common.trajectory_msg import TRAJECTORY_TYPE, read_trajectory
 
 __all__ = ['EpisodeResult', 'SilClient', 'SilError']
 
@@ -66,11 +67,13 @@ class SilClient:
     The client's subscriptions join the spinner's hot group, so it keeps up with the loop. With
     ``collect=False`` it takes no ``state`` or ``actuator_force`` (episodes return only their
     status), so it adds no load to the loop; with ``forces=False`` it takes ``state`` only
-    (episodes return NaN forces), sparing the loop a second reader of ``actuator_force``.
+    (episodes return NaN forces), sparing the loop a second reader of ``actuator_force``. With
+    ``trajectory=True`` it takes neither stream but each episode's ``episode_trajectory``, the
+    same floats in one message after the episode's end: the loop then has no third reader.
     """
 
     def __init__(self, node, spinner, namespace: str = '', collect: bool = True,
-                 forces: bool = True):
+                 forces: bool = True, trajectory: bool = False):
         self.node = node
         self.spinner = spinner
         self.namespace = namespace.rstrip('/')
@@ -82,13 +85,17 @@ class SilClient:
         self._forces = {}
         self._statuses = []
         self._finished_seen = {}  # episode name -> when its end report was first seen
-        streams = ((topics.STATE, self._on_state),
-                   (topics.ACTUATOR_FORCE, self._on_force))[:(2 if forces else 1) if collect else 0]
+        self._trajectories = {}  # episode name -> rows (qc_common.trajectory_msg)
+        streams = ((topics.STATE, self._on_state), (topics.ACTUATOR_FORCE, self._on_force))[
+            :(2 if forces else 1) if collect and not trajectory else 0]
         self._data_subs = [
             node.create_subscription(topics.JOINT_STATE_TYPE, prefix + topic, callback,
                                      STREAM_QOS, callback_group=spinner.hot_group, raw=True)
             for topic, callback in streams]
         self._forces_sub = self._data_subs[1] if len(self._data_subs) > 1 else None
+        self._trajectory_sub = node.create_subscription(
+            TRAJECTORY_TYPE, prefix + topics.EPISODE_TRAJECTORY, self._on_trajectory,
+            TRAJECTORY_QOS) if trajectory else None
         self._status_sub = node.create_subscription(
             String, prefix + topics.EPISODE_STATUS, self._on_status, EPISODE_QOS)
         self._start_pub = node.create_publisher(String, prefix + topics.START_EPISODE,
@@ -117,6 +124,14 @@ class SilClient:
             return
         self._forces[fields[0]] = fields[3][0]
 
+    def _on_trajectory(self, msg):
+        try:
+            episode, rows = read_trajectory(msg)
+        except ValueError as exc:
+            self._warn(f'dropped {exc}')
+            return
+        self._trajectories[episode] = rows
+
     def _on_status(self, msg):
         try:
             self._statuses.append(parse_status(msg.data))
@@ -135,7 +150,8 @@ class SilClient:
         are matched (a test playing one node leaves it out)."""
         def connected():
             return (all(self._params[name].services_are_ready() for name in nodes)
-                    and all(sub.get_publisher_count() >= 1 for sub in self._data_subs)
+                    and all(sub.get_publisher_count() >= 1 for sub in self._data_subs
+                            + [self._trajectory_sub] if sub is not None)
                     and self._status_sub.get_publisher_count() >= 1
                     and self._start_pub.get_subscription_count() >= 1
                     and self._stop_pub.get_subscription_count() >= 1)
@@ -209,6 +225,7 @@ class SilClient:
         self._states.clear()
         self._episode_start = 0
         self._forces.clear()
+        self._trajectories.clear()
         self._statuses.clear()
         self._finished_seen.clear()
         self._start_pub.publish(String(data=name))
@@ -229,6 +246,8 @@ class SilClient:
                          f'episode {name!r} did not finish')
         # state and status are different topics: the last states may still be in flight.
         self.spinner.spin_until(lambda: self._all_states_in(self.episode_finished(name)), 5.0)
+        if self._trajectory_sub is not None:  # sent after the end and the last force
+            self.spinner.spin_until(lambda: name in self._trajectories, 5.0)
         if self._forces_sub is not None:  # the controller answers the last state too, later
             stamps = [read_stamp_ns(d) for d in self._states[self._episode_start:][-5:]]
             self.spinner.spin_until(lambda: all(s in self._forces for s in stamps), 2.0)
@@ -247,6 +266,8 @@ class SilClient:
         status = self.episode_finished(name)
         if status is None:
             return None
+        if self._trajectory_sub is not None:
+            return self._from_trajectory(name, status, states_grace_sec)
         states_in = self._all_states_in(status)
         if not states_in or not self._all_forces_in():
             seen = self._finished_seen.setdefault(name, time.monotonic())
@@ -263,6 +284,21 @@ class SilClient:
         stamps, positions, velocities = self._decode_states(self._states[self._episode_start:])
         return EpisodeResult(status, stamps * 1e-9, positions, velocities,
                              np.array([self._forces.get(int(s), np.nan) for s in stamps]))
+
+    def _from_trajectory(self, name, status, grace_sec):
+        rows = self._trajectories.get(name)
+        if rows is None:
+            seen = self._finished_seen.setdefault(name, time.monotonic())
+            if time.monotonic() - seen < grace_sec:
+                return None
+            raise SilError(f'episode {name!r}: no episode_trajectory came after its end (was '
+                           'the subscription matched when it started?)')
+        if len(rows) != status.states or np.isnan(rows[:, 7]).any():
+            raise SilError(f'episode {name!r}: its trajectory holds {len(rows)} states, '
+                           f'{int(np.isnan(rows[:, 7]).sum())} of them without a force; the '
+                           f'plant published {status.states}')
+        return EpisodeResult(status, rows[:, 0] * 1e-9, rows[:, 1:4], rows[:, 4:7],
+                             rows[:, 7].copy())
 
     def _decode_states(self, messages):
         """Stamps [ns], positions and velocities (n, 3) of ``state`` messages: at once when all
@@ -297,8 +333,9 @@ class SilClient:
     def close(self) -> None:
         """Remove the client's subscriptions and publisher from the node (its parameter
         clients go with the node)."""
-        for entity in self._data_subs + [self._status_sub]:
-            self.node.destroy_subscription(entity)
+        for entity in self._data_subs + [self._status_sub, self._trajectory_sub]:
+            if entity is not None:
+                self.node.destroy_subscription(entity)
         self.node.destroy_publisher(self._start_pub)
         self.node.destroy_publisher(self._stop_pub)
         self.node.destroy_publisher(self._settings_pub)

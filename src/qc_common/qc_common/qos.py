@@ -3,7 +3,7 @@
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ['EPISODE_QOS', 'LATCHED_QOS', 'SETTINGS_QOS', 'STATUS_PUBLISHER_QOS',
-           'STREAM_PUBLISHER_QOS', 'STREAM_QOS']
+           'STREAM_PUBLISHER_QOS', 'STREAM_QOS', 'TRAJECTORY_QOS']
 
 # Lock-step data (road_profile, state, actuator_force, /clock). Reliable, and deep enough that a
 # recorder or test subscriber on a loaded machine may lag the loop by seconds (at 1 kHz) without
@@ -42,3 +42,9 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 SETTINGS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# An ended episode's trajectory (one message per episode, up to megabytes): every one matters to
+# a reader matched when it is sent, none is replayed to a later one (it would be another run's).
+TRAJECTORY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)

@@ -24,6 +24,8 @@ ROAD_REQUEST = 'road_request'
 # JSON of every node's parameters for an episode, from whoever runs it (main job, tuner)
 EPISODE_SETTINGS = 'episode_settings'
 CLOCK = '/clock'
+# an ended episode's states and forces in one message (qc_common.trajectory_msg)
+EPISODE_TRAJECTORY = 'episode_trajectory'
 # the plant's batches of what it sent and took, for the live view (qc_common.tap)
 STREAM_TAP = 'stream_tap'
 

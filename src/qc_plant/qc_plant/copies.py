@@ -27,6 +27,7 @@ TYPES = {
     topics.ACTUATOR_APPLIED: _JOINT_STATE, topics.STATE_ESTIMATE: _JOINT_STATE,
     topics.START_EPISODE: _STRING, topics.STOP_EPISODE: _STRING,
     topics.ROAD_REQUEST: _STRING, topics.CLOCK: 'rosgraph_msgs/msg/Clock',
+    topics.EPISODE_TRAJECTORY: 'std_msgs/msg/Float64MultiArray',
 }
 """The topics the plant can copy (relative names, as the node uses them) and their types."""
 

@@ -22,6 +22,9 @@ The rules (contract sections 5-6):
 - No progress for ``input_timeout`` ends the episode as an input timeout (a step waiting for its
   wall time is progressing). Until step 0 is answered the road request and state 0 are sent
   again every ``NUDGE_AFTER`` seconds: a peer matched late may have missed them.
+- With ``collect_trajectories`` set when an episode of a set duration starts, its states and
+  the forces taken for them are kept (``qc_plant.trajectory``) and handed over once its last
+  state has its force, or ``LAST_FORCE_WAIT_SEC`` after its end (``TrajectoryDone``).
 """
 
 from dataclasses import dataclass
@@ -35,9 +38,10 @@ from qc_model.model import quarter_car
 from qc_plant.lockstep import LockstepEpisode
 from qc_plant.plant_settings import PlantSettings
 from qc_plant.sensors import SensorNoise, measured
+from qc_plant.trajectory import LAST_FORCE_WAIT_SEC, EpisodeTrajectory
 
 __all__ = ['Dropped', 'EpisodeBegan', 'EpisodeEnded', 'EpisodeSupervisor', 'NUDGE_AFTER',
-           'PublishState', 'RequestRoad', 'Resending']
+           'PublishState', 'RequestRoad', 'Resending', 'TrajectoryDone']
 
 NUDGE_AFTER = 0.5
 """Wall time without an answer to step 0 after which it is sent again [s]."""
@@ -81,6 +85,13 @@ class EpisodeEnded:
 
 
 @dataclass(frozen=True)
+class TrajectoryDone:
+    """Publish ``trajectory`` (an ended episode's ``EpisodeTrajectory``)."""
+
+    trajectory: EpisodeTrajectory
+
+
+@dataclass(frozen=True)
 class Dropped:
     """An input was refused: say why (throttled); nothing else changed."""
 
@@ -121,6 +132,9 @@ class EpisodeSupervisor:
         self._paced_due = None     # wall time at which a held (ready) step may advance
         self._noise = None         # the running episode's SensorNoise
         self._sensor_error = None  # the noise of the last new state's sensors
+        self.collect_trajectories = False  # read when an episode starts
+        self._trajectory = None    # the running episode's EpisodeTrajectory, if kept
+        self._closing = None       # an ended episode's, waiting for its last force
 
     # requests
     def on_start(self, name: str, now: float, peers_connected: bool) -> list:
@@ -133,7 +147,7 @@ class EpisodeSupervisor:
     def on_stop(self, name: str, now: float) -> list:
         """A stop request for episode ``name`` (empty: whichever runs or waits)."""
         if self.run is not None and name in ('', self.run.name):
-            return [self._finish(Outcome.STOPPED, 'stop requested', now)]
+            return self._finish(Outcome.STOPPED, 'stop requested', now)
         if self._pending is not None and name in ('', self._pending[0]):
             pending, self._pending = self._pending, None
             return [EpisodeEnded(_not_started(pending[0], Outcome.STOPPED, 'stop requested'))]
@@ -160,15 +174,23 @@ class EpisodeSupervisor:
         """An actuator force (already checked to be well formed)."""
         run = self.run
         if run is None:
+            closing = self._closing
+            if closing is not None and stamp_ns == closing.last_stamp_ns:
+                closing.add_force(force)
+                return self._hand_over()
             return []
         reason = run.offer_force(stamp_ns, force)
         if reason:
             return [Dropped(reason)]
+        if self._trajectory is not None:
+            self._trajectory.add_force(force)
         return self._advance_if_ready(run, now)
 
     # time
     def tick(self, now: float, peers_connected: bool) -> list:
         """Let time pass: start what waits for peers, time out, resend step 0."""
+        if self._closing is not None and now - self._closing.ended_at > LAST_FORCE_WAIT_SEC:
+            return self._hand_over() + self.tick(now, peers_connected)
         if self._pending is not None:
             return self._start_pending(now, peers_connected)
         if self._autostart and peers_connected:
@@ -182,8 +204,8 @@ class EpisodeSupervisor:
             missing = ['road sample'] if not run.state_ready else (
                 (['actuator force'] if not run.has_force else [])
                 + (['road sample'] if not run.has_next_road else []))
-            return [self._finish(Outcome.INPUT_TIMEOUT, f'no {" and ".join(missing)} for step '
-                                 f'{run.k} within {timeout} s', now)]
+            return self._finish(Outcome.INPUT_TIMEOUT, f'no {" and ".join(missing)} for step '
+                                f'{run.k} within {timeout} s', now)
         if run.k == 0 and stalled > NUDGE_AFTER and now > self._next_nudge:
             self._next_nudge = now + NUDGE_AFTER
             actions = [Resending(stalled), self._road_request(run)]
@@ -207,7 +229,7 @@ class EpisodeSupervisor:
     def _preempt(self, reason, now):
         actions = []
         if self.run is not None:
-            actions.append(self._finish(Outcome.PREEMPTED, reason, now))
+            actions += self._finish(Outcome.PREEMPTED, reason, now)
         if self._pending is not None:
             actions.append(EpisodeEnded(_not_started(self._pending[0], Outcome.PREEMPTED,
                                                      reason)))
@@ -240,7 +262,10 @@ class EpisodeSupervisor:
         self._wall_start = self._last_progress = now
         began = EpisodeBegan(EpisodeStarted(name, settings.dt, settings.duration,
                                             self.episode_id), settings)
-        return [began] + self._request_road(self.run)
+        actions = self._hand_over()  # the episode before's, without its last force
+        self._trajectory = (EpisodeTrajectory(name) if self.collect_trajectories
+                            and settings.steps is not None else None)
+        return actions + [began] + self._request_road(self.run)
 
     def _request_road(self, run):
         # Ask for the next road_preview samples once fewer than half of them are left.
@@ -273,8 +298,8 @@ class EpisodeSupervisor:
         if run.state_is_finite():  # a state that overflowed is reported, never published
             actions.append(self._state(run))
         if outcome is not None:
-            actions.append(self._finish(outcome, 'a state left the divergence limit'
-                                        if outcome is Outcome.DIVERGED else '', now))
+            actions += self._finish(outcome, 'a state left the divergence limit'
+                                    if outcome is Outcome.DIVERGED else '', now)
         return actions
 
     def _state(self, run, new=True):
@@ -282,6 +307,8 @@ class EpisodeSupervisor:
         self._states_published += new
         if new:  # a resent state reads the same, not new noise
             self._sensor_error = self._noise.error()
+            if self._trajectory is not None:
+                self._trajectory.add_state(run.stamp_ns(), positions, velocities)
         error, read_true = self._sensor_error, run.sensor_reader()
         return PublishState(run.stamp_ns(), positions, velocities, new,
                             lambda: measured(read_true(), error), run.applied_force)
@@ -289,9 +316,19 @@ class EpisodeSupervisor:
     def _finish(self, outcome, reason, now):
         run, self.run = self.run, None
         self._paced_due = None
-        return EpisodeEnded(EpisodeFinished(run.name, outcome, run.k, self._states_published,
-                                            run.stamp_ns() * 1e-9, now - self._wall_start,
-                                            reason, run.time_airborne))
+        ended = [EpisodeEnded(EpisodeFinished(run.name, outcome, run.k, self._states_published,
+                                              run.stamp_ns() * 1e-9, now - self._wall_start,
+                                              reason, run.time_airborne))]
+        self._closing, self._trajectory = self._trajectory, None
+        if self._closing is None:
+            return ended
+        self._closing.ended_at = now
+        return ended + (self._hand_over() if self._closing.complete else [])
+
+    def _hand_over(self):
+        """The ended episode's trajectory, as it is now, to publish."""
+        closing, self._closing = self._closing, None
+        return [] if closing is None else [TrajectoryDone(closing)]
 
 
 def _not_started(name, outcome, reason):

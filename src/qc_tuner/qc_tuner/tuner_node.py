@@ -44,7 +44,7 @@ from qc_tuner.objectives import OBJECTIVES
 from qc_tuner.pso import BOUNDARIES, VARIANTS
 from qc_tuner.search_space import SEARCH_SPACES
 from qc_tuner.tuner_run import tune
-from qc_tuner.tuner_settings import BACKENDS, read_settings
+from qc_tuner.tuner_settings import BACKENDS, SCORE_SOURCES, read_settings
 from qc_tuner.validation import (
     DEFAULT_VALIDATION_SEEDS,
 )
@@ -135,6 +135,10 @@ class TunerNode(Node):
         d('offline_first', False, 'middleware: the swarm searches on the offline model of the '
           'car, then its best candidates are confirmed over DDS (every figure reported is '
           "measured over DDS); needs a car the offline backend models")
+        d('score_from', 'trajectory', "middleware: score each episode from the plant's "
+          'episode_trajectory (one message after its end) or from the state and '
+          'actuator_force streams (a third reader of the loop, slower); the same floats',
+          choices=SCORE_SOURCES)
         self.declare_parameter('workers', ['/'])
         d('connect_timeout', 30.0, 'wall time for the workers to connect [s]', 0.1, 3600.0)
         d('answer_timeout', 5.0, 'wall time a worker has to answer a request [s]', 0.1, 600.0)

@@ -49,7 +49,8 @@ def tune(node, spinner, settings, options) -> int:
     pool = None
     if options['backend'] != 'offline':
         pool = WorkerPool(node, spinner, options['workers'], specs[0], log,
-                          options['answer_timeout'], options['episode_timeout'], objective)
+                          options['answer_timeout'], options['episode_timeout'], objective,
+                          options['score_from'])
         pool.connect(options['connect_timeout'])
         pool.use_road(specs[0], passive[specs[0].road.profile])
     evaluate = evaluator(pool, specs, objective, passive)
@@ -65,6 +66,8 @@ def tune(node, spinner, settings, options) -> int:
         tunings.append(refine(settings, search, tuning, options['refine_iterations'], log))
         result.update(_refined(result, tunings[1]))
     result['backend'] = options['backend']
+    if pool is not None:
+        result['score_from'] = options['score_from']
     result['search_backend'] = 'offline' if options['offline_first'] else options['backend']
     result['versions'] = software_versions()
     if options['offline_first'] and pool is not None:

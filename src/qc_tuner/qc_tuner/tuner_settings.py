@@ -18,9 +18,10 @@ from qc_tuner.search_space import default_bounds
 from qc_tuner.tuning import TuningSettings
 from qc_tuner.validation import check_validation_seeds
 
-__all__ = ['BACKENDS', 'read_settings']
+__all__ = ['BACKENDS', 'SCORE_SOURCES', 'read_settings']
 
 BACKENDS = ('middleware', 'offline')
+SCORE_SOURCES = ('trajectory', 'state')
 
 
 def read_settings(v: dict):
@@ -95,7 +96,7 @@ def read_settings(v: dict):
         'checkpoint': v['checkpoint'] or f'{output}.checkpoint.json',
         'resume': v['resume'], 'overwrite': v['overwrite'],
         'record_best': v['record_best'], 'offline_first': v['offline_first'],
-        'refine_iterations': v['refine_iterations'],
+        'refine_iterations': v['refine_iterations'], 'score_from': v['score_from'],
         'validation_seeds': seeds, 'skyhook_bounds': skyhook,
         'validation_bag': v['validation_bag'] or f'{stem}_validation',
         'pareto_points': v['pareto_points'], 'pareto_plot': f'{stem}_pareto.png',

@@ -2,12 +2,13 @@
 
 Each worker is a road + plant + controller set in its own namespace, on this host or another of
 the same ROS domain. For each episode the pool sets the controller's ``gains`` through its
-parameter service, starts the episode on ``start_episode``, takes every ``state`` the plant
-publishes and every ``actuator_force`` the controller answers, and scores the objective from
-them (``objectives.episode_metrics``). An episode is scored only if it ended ``done`` with every
-state and force received (``diverged`` scores +inf); any other end (an input timeout, a lost
-state, a preemption) puts it back in the queue. A worker that does not answer (its parameter
-service or its plant) is dropped, and its episode goes to another.
+parameter service, starts the episode on ``start_episode``, takes the plant's
+``episode_trajectory`` after its end (every state and the force taken for it; or, with
+``score_from`` state, every ``state`` and ``actuator_force`` as they pass) and scores the
+objective from them (``objectives.episode_metrics``). An episode is scored only if it ended
+``done`` with every state and force received (``diverged`` scores +inf); any other end (an
+input timeout, a lost state, a preemption) puts it back in the queue. A worker that does not
+answer (its parameter service or its plant) is dropped, and its episode goes to another.
 """
 
 import collections
@@ -73,11 +74,16 @@ class WorkerPool:
         Wall time a worker has to answer a parameter request [s].
     episode_timeout : float
         Wall time an episode may take from its start request to its end report [s].
+    objective : Objective
+        The cost (default: ITSE).
+    score_from : str
+        ``trajectory``: each episode scored from the plant's ``episode_trajectory``;
+        ``state``: from the ``state`` (and ``actuator_force``) streams as they pass.
     """
 
     def __init__(self, node, spinner, namespaces, spec: EpisodeSpec, log=print,
                  answer_timeout: float = 5.0, episode_timeout: float = 60.0,
-                 objective: Objective = None):
+                 objective: Objective = None, score_from: str = 'trajectory'):
         if not namespaces:
             raise TunerError('workers is empty: name at least one node set namespace')
         if len(set(namespaces)) != len(namespaces):
@@ -92,9 +98,11 @@ class WorkerPool:
         # a second reader of actuator_force slows the loop: take the forces only if the cost
         # reads them (``measure`` takes them in any case, on a client of its own)
         self._node = node
-        self._forces = self.objective.needs_forces
+        self._trajectory = score_from == 'trajectory'  # then no reader of the streams
+        self._forces = self.objective.needs_forces or self._trajectory
         self._measurer = None
-        self.workers = [_Worker(ns, SilClient(node, spinner, ns, forces=self._forces))
+        self.workers = [_Worker(ns, SilClient(node, spinner, ns, forces=self._forces,
+                                              trajectory=self._trajectory))
                         for ns in namespaces]
         self.dropped = []
         self.reruns = 0
