@@ -13,6 +13,9 @@ one with ``ros2 run qc_live live`` and a Foxglove protocol client (tools/foxglov
 subscribed to every channel. For the recorded ones, the messages the bag misses (must be 0) and
 the bytes/s written; for the live one, the client's share of the states and the CPU of the live
 node and the client; and each node's resident memory after every round.
+Each round starts with episodes of COLD_STEPS steps back to back, as a tuner runs them: their
+rate over the long episode's right after them is what an episode's start costs (its first steps
+after the idle gap between episodes, and the start itself; target >= 0.85).
 Prints the figures, the ratio SIL steps/s / wait-set round trips/s (target >= 0.7) and the cost
 of each recorder and of the live view: 1 - the median over the rounds of its episode's rate over
 the one just before it (target <= 10 %).
@@ -181,14 +184,18 @@ class LiveView:
         self.node.stop()
 
 
+COLD_STEPS = 150
+"""Steps of the short episodes whose rate is set against a long episode's (a start is slow)."""
+
 MODES = (('off', 'SIL lock-step                '),
          ('plant', 'SIL, in-process recorder on  '),
          ('external', 'SIL, external recorder on    '),
          ('live', 'SIL, live view with a client '))
 
 
-def sil_rate(steps: int, episodes: int, env, log_dir: str):
-    """Episodes in turn without a recorder, with the plant's, with the external one."""
+def sil_rate(steps: int, episodes: int, env, log_dir: str, cold_episodes: int):
+    """Episodes in turn: short ones back to back, then without a recorder, with the plant's,
+    with the external one, with the live view."""
     from qc_client.processes import SetProcesses
     from qc_client.sil_client import SilClient
     from qc_common.spin import make_hot_group, spinner_for
@@ -199,6 +206,7 @@ def sil_rate(steps: int, episodes: int, env, log_dir: str):
     memory, dropped, written, recorder_cpu = [], {'plant': [], 'external': []}, \
         {'plant': [], 'external': []}, []
     viewed, live_cpu = [], []  # the client's share of the states; live node's, client's CPU
+    cold = {'rates': [], 'ratios': []}  # the short episodes' rates; their median / the next long
     with SetProcesses(road={'profile': 'pothole'},
                       plant={'autostart': False, 'dt': dt, 'duration': steps * dt},
                       controller={'lqr_q_diag': [1000.0] * 4, 'lqr_r': 1e-4},
@@ -219,9 +227,17 @@ def sil_rate(steps: int, episodes: int, env, log_dir: str):
                 return rates['off'][-1]
 
             for i in range(episodes):
+                if cold_episodes:
+                    client.set_parameters('plant', {'duration': COLD_STEPS * dt})
+                    short = [client.run_episode(f'bench_cold_{i}_{j}').status
+                             for j in range(cold_episodes)]
+                    client.set_parameters('plant', {'duration': steps * dt})
+                    cold['rates'].append(statistics.median(s.steps / s.wall_time for s in short))
                 # each mode right after an episode without anything: the pair's ratio is what
                 # the mode costs, free of the machine's drift between rounds
                 before = unrecorded(f'bench_{i}_a')
+                if cold_episodes:
+                    cold['ratios'].append(cold['rates'][-1] / before)
                 memory.append({n.name: rss_mib(n.process.pid) for n in nodes.nodes})
                 status, lost, bytes_per_s, _ = _plant_recorder_episode(
                     client, f'bench_plant_{i}', log_dir)
@@ -250,7 +266,7 @@ def sil_rate(steps: int, episodes: int, env, log_dir: str):
             spinner.shutdown()
             node.destroy_node()
             rclpy.shutdown(context=context)
-    return rates, ratios, memory, dropped, written, recorder_cpu, viewed, live_cpu
+    return rates, ratios, memory, dropped, written, recorder_cpu, viewed, live_cpu, cold
 
 
 def main():
@@ -262,6 +278,9 @@ def main():
                              'recorder or the live view, for each of the three')
     parser.add_argument('--round-trips', type=int, default=10000)
     parser.add_argument('--repeats', type=int, default=3, help='ping-pong runs per style')
+    parser.add_argument('--cold-episodes', type=int, default=5,
+                        help=f'episodes of {COLD_STEPS} steps back to back at the start of each '
+                             'round')
     args = parser.parse_args()
 
     log_dir, env = bench_environment('qc_bench_', '42')
@@ -274,8 +293,8 @@ def main():
         print(f'ping-pong {style:9s}: {ping[style]:7.0f} round trips/s '
               f'(median of {args.repeats}: {", ".join(f"{r:.0f}" for r in runs)})')
     start = time.monotonic()
-    rates, ratios, memory, dropped, written, recorder_cpu, viewed, live_cpu = sil_rate(
-        args.steps, args.episodes, env, log_dir)
+    rates, ratios, memory, dropped, written, recorder_cpu, viewed, live_cpu, cold = sil_rate(
+        args.steps, args.episodes, env, log_dir, args.cold_episodes)
     sil = statistics.median(rates['off'])
     for mode, label in MODES:
         runs = rates[mode]
@@ -285,7 +304,13 @@ def main():
           + ', off, '.join(mode for mode, _ in MODES[1:]) + '; each ratio is a mode\'s episode '
           'over the one just before it)')
     print(f'ratio SIL / wait-set ping-pong: {sil / ping["waitset"]:.2f} (target >= 0.70)')
-    print(f'ratio SIL / spinner ping-pong : {sil / ping["spinner"]:.2f}')
+    print(f'ratio SIL / spinner ping-pong : {sil / ping["spinner"]:.2f} (target >= 0.6)')
+    if cold['ratios']:
+        print(f'SIL, episodes of {COLD_STEPS} steps back to back: '
+              f'{statistics.median(cold["rates"]):7.0f} steps/s (median of the rounds\' medians '
+              f'of {args.cold_episodes}); ratio to the long episode after them: '
+              f'{statistics.median(cold["ratios"]):.2f} (rounds: '
+              f'{", ".join(f"{r:.2f}" for r in cold["ratios"])}; target >= 0.85)')
     for mode, what in (('plant', 'in-process recorder (plant record_bag)'),
                        ('external', 'external recorder (ros2 run qc_bag record)')):
         ratio = statistics.median(ratios[mode])

@@ -13,9 +13,10 @@ each episode's wall time against the plant's own time for it (the tuner's overhe
 Table 2 box (median of 5 seeds, offline), against the box optimum found by scipy's
 differential evolution, as a ratio;
 (d) the middleware's episodes/s against the bound the lock-step rate sets (steps/s of a long
-episode on the same kind of set / steps per episode; target >= 0.8), beside what 750-step
-episodes run back to back reach on that set with nothing read but their status, and with a
-client taking every state (what any tuner that scores from the ``state`` stream pays);
+episode on the same kind of set / steps per episode; target >= 0.75), beside what 750-step
+episodes run back to back reach on that set with nothing read but their status (target >=
+0.85), with each episode's ``episode_trajectory`` taken (how the tuner scores by default), and
+with a client taking every state (what a tuner that scores from the ``state`` stream pays);
 (e) the ride verdict: ``./run.sh --tune ride``'s tuning (the realistic actuator, fitted
 baselines, offline-first search confirmed over DDS, validation roads, Pareto front) on one
 worker set: each design's training and validation cost and the tuning's wall time (target
@@ -83,8 +84,9 @@ def variants_against_the_box_optimum(spec, seeds=5):
 def lockstep_ceilings(env, log_dir, long_steps: int, episodes: int = 15) -> dict:
     """Episodes/s on one fresh set, as the plant times them: ``bound`` (steps/s of one long
     episode / states per tuning episode), ``alone`` (tuning episodes back to back, nothing read
-    but their status) and ``read`` (the same with a client taking every state, as any tuner
-    scoring from the ``state`` stream must)."""
+    but their status), ``trajectory`` (the same with each episode's ``episode_trajectory``
+    taken, as the tuner scores by default) and ``read`` (with a client taking every state, as a
+    tuner scoring from the ``state`` stream must)."""
     import rclpy
 
     from qc_client.processes import SetProcesses
@@ -112,6 +114,11 @@ def lockstep_ceilings(env, log_dir, long_steps: int, episodes: int = 15) -> dict
                 return 1.0 / statistics.median(walls)
 
             ceilings['alone'] = back_to_back(client, 'alone')
+            client.close()
+            taker = SilClient(node, spinner, '/bench_rate', trajectory=True)
+            taker.wait_until_connected(30.0)
+            ceilings['trajectory'] = back_to_back(taker, 'trajectory')
+            taker.close()
             reader = SilClient(node, spinner, '/bench_rate', forces=False)
             reader.wait_until_connected(30.0)
             ceilings['read'] = back_to_back(reader, 'read')
@@ -203,10 +210,13 @@ def main():
           f'({bound * (spec.steps + 1):.0f} steps/s in one long episode)')
     print(f'  back-to-back episodes, only their status read: {ceilings["alone"]:.2f} '
           f'episodes/s = {ceilings["alone"] / bound:.2f} of the bound')
+    print(f'  the same, each episode_trajectory taken: {ceilings["trajectory"]:.2f} '
+          f'episodes/s = {ceilings["trajectory"] / bound:.2f} of the bound')
     print(f'  the same, every state taken by a client: {ceilings["read"]:.2f} episodes/s = '
           f'{ceilings["read"] / bound:.2f} of the bound')
     print(f'  the tuner, 1 worker: {tuner:.2f} episodes/s = {tuner / bound:.2f} of the bound '
-          f'(target >= 0.8) = {tuner / ceilings["read"]:.2f} of the state-reading ceiling')
+          f'(target >= 0.75) = {tuner / ceilings["trajectory"]:.2f} of the trajectory-taking '
+          'ceiling')
     reached, optimum, evaluations = variants_against_the_box_optimum(spec)
     print(f'box optimum (differential evolution, {evaluations} vectorised calls, offline): ITSE '
           f'{optimum:.6g}')

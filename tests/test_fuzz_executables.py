@@ -3,8 +3,9 @@
 range), malformed ROS arguments and parameter files, random bad options and bad files
 (missing, empty, foreign, truncated, a directory). Each run must end within its time limit
 with exit code 2 and an error line, print no traceback, leave no process behind and change no
-file (hashes of every planted file before and after). The counts go to the terminal summary
-(``conftest.pytest_terminal_summary``).
+file (hashes of every planted file before and after). Hypothesis draws a test's cases first;
+they run after, WORKERS at a time, each in a domain of its own (``support.fuzz.run_cases``).
+The counts go to the terminal summary (``conftest.pytest_terminal_summary``).
 """
 
 import os
@@ -15,19 +16,18 @@ from hypothesis import strategies as st
 import pytest
 from support.environment import isolated_env
 from support.fuzz import (
-    CASES_RUN,
     PARAMETERS,
+    Case,
     PlantedFiles,
-    assert_refused,
     bad_parameter,
     malformed_ros_arguments,
-    run_executable,
-    snapshot,
+    run_cases,
 )
 
 EXAMPLES = int(os.environ.get("QC_FUZZ_EXAMPLES", 100))  # >= 100 in CI
 NODE_TIME_LIMIT = 30.0
 TOOL_TIME_LIMIT = 60.0
+WORKERS = int(os.environ.get('QC_FUZZ_WORKERS', 3))  # cases at a time: CI has 2 cores
 
 # no shrinking: a failing case is shown as found, and a run takes a bounded time
 fuzz = settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database=None,
@@ -37,7 +37,8 @@ fuzz = settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database
 
 @pytest.fixture(scope='module')
 def planted(tmp_path_factory):
-    """Planted files, a small real bag and a truncated copy, an environment of its own."""
+    """Planted files, a small real bag and a truncated copy, WORKERS environments (each a
+    domain of its own)."""
     root = tmp_path_factory.mktemp('fuzz_files')
     files = PlantedFiles.make(root)
     bag = os.path.join(files.root, 'good_bag')
@@ -48,8 +49,9 @@ def planted(tmp_path_factory):
         data = f.read()
     with open(truncated, 'wb') as f:
         f.write(data[:len(data) * 2 // 3])
-    env = isolated_env(tmp_path_factory.mktemp('fuzz_logs'))
-    return files, bag, truncated, env
+    logs = tmp_path_factory.mktemp('fuzz_logs')
+    envs = [isolated_env(logs) for _ in range(WORKERS)]
+    return files, bag, truncated, envs
 
 
 def _write_small_bag(path):
@@ -71,13 +73,10 @@ def _executable(package, name):
     return os.path.join(get_package_prefix(package), 'lib', package, name)
 
 
-def _check(planted, name, command, time_limit, codes=(2,), cwd=None):
-    files, _, _, env = planted
-    before = snapshot(files.root)
-    run = run_executable(command, env, cwd or files.root, time_limit)
-    assert_refused(run, codes)
-    assert snapshot(files.root) == before, f'{command} changed planted files'
-    CASES_RUN[name] += 1
+def _run(planted, cases):
+    """Run the drawn cases in the planted files' folder, every check on each."""
+    files, _, _, envs = planted
+    run_cases(cases, envs, files.root)
 
 
 def _node_case(planted, table):
@@ -89,17 +88,22 @@ def _node_case(planted, table):
 @pytest.mark.parametrize('package,name', [('qc_road', 'road'), ('qc_plant', 'plant'),
                                           ('qc_controller', 'controller')])
 def test_nodes_refuse_bad_parameters_and_arguments(planted, package, name):
+    cases = []
+
     @fuzz
     @given(entries=_node_case(planted, PARAMETERS[name]))
     def case(entries):
         args = ['--ros-args'] + [token for entry in entries for token in entry]
-        _check(planted, name, [_executable(package, name), *args], NODE_TIME_LIMIT)
+        cases.append(Case(name, [_executable(package, name), *args], NODE_TIME_LIMIT,
+                          f'entries={entries!r}'))
     case()
+    _run(planted, cases)
 
 
 def test_live_refuses_bad_parameters_and_arguments(planted):
     files = planted[0]
     table = PARAMETERS['live']
+    cases = []
 
     @fuzz
     @given(bad=bad_parameter(table),
@@ -108,8 +112,10 @@ def test_live_refuses_bad_parameters_and_arguments(planted):
     def case(bad, others):
         # always one bad port: a parameter file the live node declares nothing of is valid
         args = ['--ros-args', *bad] + [token for entry in others for token in entry]
-        _check(planted, 'live', [_executable('qc_live', 'live'), *args], NODE_TIME_LIMIT)
+        cases.append(Case('live', [_executable('qc_live', 'live'), *args], NODE_TIME_LIMIT,
+                          f'bad={bad!r}, others={others!r}'))
     case()
+    _run(planted, cases)
 
 
 def test_tuner_refuses_bad_parameters_arguments_and_outputs(planted):
@@ -123,21 +129,25 @@ def test_tuner_refuses_bad_parameters_arguments_and_outputs(planted):
         ['-p', 'pareto_points:=1'], ['-p', 'travel_limit:=-0.1']])
     entry = st.one_of(bad_parameter(PARAMETERS['tuner']), malformed_ros_arguments(files),
                       outputs)
+    cases = []
 
     @fuzz
     @given(entries=st.lists(entry, min_size=1, max_size=3))
     def case(entries):
         # what keeps a tuning that wrongly ran offline and out of the planted files, for each
-        # name the case does not set itself (rcl has no clear rule for a name given twice)
+        # name the case does not set itself (rcl has no clear rule for a name given twice);
+        # an output (and so a checkpoint) of the case's own, as the cases run side by side
         tokens = [token for entry in entries for token in entry]
         given_names = {t.split(':=')[0] for t in tokens if ':=' in t}
         defaults = {'backend': 'offline', 'record_best': 'false',
-                    'output': os.path.join(files.root, 'never_written.yaml')}
+                    'output': os.path.join(files.root, f'never_written_{len(cases)}.yaml')}
         args = ['--ros-args', *tokens] + [token for name, value in defaults.items()
                                           if name not in given_names
                                           for token in ('-p', f'{name}:={value}')]
-        _check(planted, 'tuner', [_executable('qc_tuner', 'tuner'), *args], TOOL_TIME_LIMIT)
+        cases.append(Case('tuner', [_executable('qc_tuner', 'tuner'), *args], TOOL_TIME_LIMIT,
+                          f'entries={entries!r}'))
     case()
+    _run(planted, cases)
 
 
 def test_record_refuses_bad_options_and_outputs(planted):
@@ -153,6 +163,7 @@ def test_record_refuses_bad_options_and_outputs(planted):
         ['-a', '/state'], ['--ros-args', '-p', 'x:='], ['--ros-args', '-r', '__ns:=//x'],
         ['/bad topic name'], ['--max-bag-size', 'abc']])
     neutral = st.sampled_from([['/state'], ['--use-sim-time'], ['--include-hidden-topics']])
+    cases = []
 
     @fuzz
     @given(bads=st.lists(bad, min_size=1, max_size=3), others=st.lists(neutral, max_size=2))
@@ -160,8 +171,10 @@ def test_record_refuses_bad_options_and_outputs(planted):
         args = [token for entry in others + bads for token in entry]
         if not any(a.startswith('/') and ' ' not in a for a in args) and '-a' not in args:
             args = ['/state', *args]
-        _check(planted, 'record', [_executable('qc_bag', 'record'), *args], TOOL_TIME_LIMIT)
+        cases.append(Case('record', [_executable('qc_bag', 'record'), *args], TOOL_TIME_LIMIT,
+                          f'bads={bads!r}, others={others!r}'))
     case()
+    _run(planted, cases)
 
 
 def test_replay_refuses_bad_options_and_files(planted):
@@ -175,6 +188,7 @@ def test_replay_refuses_bad_options_and_files(planted):
         ['--start-offset', 'inf'], ['-d', '-1'], ['-d', 'nan'],
         ['--wait-for-subscribers', 'inf'], ['--topics', '/not_in_the_bag'], ['--bogus'],
         ['--storage', 'sqlite3'], ['--ros-args', '-p', 'x:=']])
+    cases = []
 
     @fuzz
     @given(path=st.one_of(bad_bags, st.sampled_from([bag, truncated])),
@@ -183,9 +197,11 @@ def test_replay_refuses_bad_options_and_files(planted):
         if path in (bag, truncated) and not options:
             options = [['--rate', '0']]
         args = [path] + [token for entry in options for token in entry]
-        _check(planted, 'replay', [_executable('qc_bag', 'replay'), *args], TOOL_TIME_LIMIT)
+        cases.append(Case('replay', [_executable('qc_bag', 'replay'), *args], TOOL_TIME_LIMIT,
+                          f'path={path!r}, options={options!r}'))
     open(os.path.join(files.root, 'empty.mcap'), 'w').close()
     case()
+    _run(planted, cases)
 
 
 def test_report_refuses_bad_files_and_outputs(planted):
@@ -194,6 +210,7 @@ def test_report_refuses_bad_files_and_outputs(planted):
                                 files.csv, files.existing_file])
     outputs = st.sampled_from([['-o', files.existing_file], ['-o', files.directory],
                                ['-o', '/proc/no/report'], ['--bogus']])
+    cases = []
 
     @fuzz
     @given(paths=st.lists(st.one_of(bad_bags, st.just(bag)), min_size=1, max_size=2),
@@ -202,9 +219,10 @@ def test_report_refuses_bad_files_and_outputs(planted):
         if all(p == bag for p in paths) and not options:
             options = [['-o', files.directory]]
         args = paths + [token for entry in options for token in entry]
-        _check(planted, 'report', [_executable('qc_analysis', 'report'), *args],
-               TOOL_TIME_LIMIT)
+        cases.append(Case('report', [_executable('qc_analysis', 'report'), *args],
+                          TOOL_TIME_LIMIT, f'paths={paths!r}, options={options!r}'))
     case()
+    _run(planted, cases)
 
 
 @pytest.mark.parametrize('name', ['sil', 'study'])
@@ -218,15 +236,17 @@ def test_jobs_refuse_bad_options_before_starting_anything(planted, name):
                    ['--tune-iterations', 'x'], ['--tune-seed', '-1'], ['--roads', 'cobbles'],
                    ['--controllers', 'magic'], ['--tune', 'none', '--controllers', 'tuned']],
            'study': [['--output', files.directory], ['--output', '/proc/no/study.md']]}[name]
+    cases = []
 
     @fuzz
     @given(entries=st.lists(st.sampled_from(common + own), min_size=1, max_size=3))
     def case(entries):
-        args = ['--recordings', os.path.join(files.root, 'recordings_never_made')]
-        args += [token for entry in entries for token in entry]
-        _check(planted, name, [_executable('qc_bringup', name), *args], TOOL_TIME_LIMIT)
-        assert not os.path.exists(os.path.join(files.root, 'recordings_never_made'))
+        never_made = os.path.join(files.root, f'recordings_never_made_{len(cases)}')
+        args = ['--recordings', never_made] + [token for entry in entries for token in entry]
+        cases.append(Case(name, [_executable('qc_bringup', name), *args], TOOL_TIME_LIMIT,
+                          f'entries={entries!r}', absent=(never_made,)))
     case()
+    _run(planted, cases)
 
 
 def test_ros2_command_refuses_bad_arguments_and_files(planted, tmp_path_factory):
@@ -244,17 +264,21 @@ def test_ros2_command_refuses_bad_arguments_and_files(planted, tmp_path_factory)
     bad_bags = st.sampled_from([files.missing, files.empty, files.foreign_mcap, files.directory])
     magic = b'\x89MCAP0\r\n'
     random_bag = st.tuples(st.booleans(), st.binary(max_size=4000))
+    cases = []
 
     def random_file(case):
+        """A file of the case's own (the cases run after they are all drawn)."""
         with_magic, data = case
-        path = scratch / 'random.mcap'
+        path = scratch / f'random_{len(cases)}.mcap'
         path.write_bytes((magic if with_magic else b'') + data)
         return ['bag', 'info', str(path)], (1, 2)
 
     @fuzz
     @given(case_args=st.one_of(with_bogus, bad_bags.map(lambda p: (['bag', 'info', p], (1, 2))),
-                               random_bag.map(random_file)))
+                               random_bag.map(lambda bag: ('random', bag))))
     def case(case_args):
-        args, codes = case_args
-        _check(planted, 'ros2', [ros2, *args], TOOL_TIME_LIMIT, codes)
+        args, codes = random_file(case_args[1]) if case_args[0] == 'random' else case_args
+        cases.append(Case('ros2', [ros2, *args], TOOL_TIME_LIMIT, f'case_args={case_args!r}',
+                          codes))
     case()
+    _run(planted, cases)

@@ -1,13 +1,17 @@
 """What the executable fuzz tests share: bad values by kind of parameter, the files a user may
-hand an executable by mistake, and one run of an executable with every check a bad input needs
-(exit code, no traceback, time limit, no process left behind, no file changed)."""
+hand an executable by mistake, one run of an executable with every check a bad input needs
+(exit code, no traceback, time limit, no process left behind, no file changed), and the drawn
+cases run several at a time."""
 
 import collections
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 import hashlib
 import os
+import queue
 import signal
 import subprocess
+import threading
 import time
 
 from hypothesis import strategies as st
@@ -56,7 +60,7 @@ PARAMETERS = {
               'vehicle': C, 'iwm_average': B, 'no_lift_off': B, 'overwrite': B,
               'record_best': B, 'resume': B, 'lower_bounds': A4, 'upper_bounds': A4,
               'workers': SA, 'refine_iterations': INT, 'offline_first': B,
-              'skyhook_bounds': BOUNDS, 'validation_seeds': SEEDS},
+              'skyhook_bounds': BOUNDS, 'validation_seeds': SEEDS, 'score_from': C},
     # the live view's port; its address and namespace are strings a bad value of which
     # (a host name to look up, a valid namespace) could serve instead of failing
     'live': {'port': INT},
@@ -176,3 +180,80 @@ def assert_refused(run: Run, codes=(2,)) -> None:
     if run.code == 2:
         errors = [line for line in run.output.splitlines() if 'error' in line.lower()]
         assert errors, shown
+
+
+@dataclass
+class Case:
+    """One drawn bad input: the command, what its run must show, the drawn arguments."""
+
+    name: str
+    """The executable, for ``CASES_RUN``."""
+    command: list
+    time_limit: float
+    drawn: str
+    codes: tuple = (2,)
+    absent: tuple = ()
+    """Paths the run must not make."""
+
+
+def run_cases(cases, envs, root, cwd=None) -> None:
+    """Run ``cases`` (in ``cwd``, ``root`` unless given) ``len(envs)`` at a time, each with an
+    environment of ``envs`` no case running alongside it has (a domain of its own). Each case
+    gets every check of a single run: ``run_executable``, ``assert_refused``, no path of its
+    ``absent`` made, every file under ``root`` after it as before it (a change fails the case
+    that made it and those that ran alongside it, named in the report); ``root`` after the last
+    case as before the first. The passed cases count in ``CASES_RUN``; the test fails with
+    every failing case."""
+    domains = [env['ROS_DOMAIN_ID'] for env in envs]
+    assert len(set(domains)) == len(domains), f'domains shared: {domains}'
+    before = snapshot(root)
+    free = queue.SimpleQueue()
+    for env in envs:
+        free.put(env)
+    lock = threading.Lock()
+    running = set()
+    alongside = [set() for _ in cases]  # the cases that ran at some time with each case
+
+    def check(index, case):
+        env = free.get()
+        with lock:
+            for other in running:
+                alongside[other].add(index)
+                alongside[index].add(other)
+            running.add(index)
+        try:
+            at_start = snapshot(root)
+            run = run_executable(case.command, env, cwd or root, case.time_limit)
+            assert_refused(run, case.codes)
+            made = [path for path in case.absent if os.path.exists(path)]
+            assert not made, f'{case.command} made {made}'
+            changed = _changes(at_start, snapshot(root))
+            if changed:
+                with lock:
+                    others = sorted(alongside[index])
+                raise AssertionError(f'{case.command} or one of cases {others} running '
+                                     f'alongside it changed planted files: {changed}')
+            return None
+        except Exception as error:  # each failing case is reported, not only the first
+            kind = '' if isinstance(error, AssertionError) else f'{type(error).__name__}: '
+            drawn = case.drawn if len(case.drawn) <= 500 else case.drawn[:500] + '...'
+            return f'case {index} ({drawn}):\n{kind}{error}'
+        finally:
+            with lock:
+                running.discard(index)
+            free.put(env)
+
+    with ThreadPoolExecutor(max_workers=len(envs)) as pool:
+        results = list(pool.map(check, range(len(cases)), cases))
+    CASES_RUN.update(case.name for case, failure in zip(cases, results) if failure is None)
+    failures = [failure for failure in results if failure is not None]
+    changed = _changes(before, snapshot(root))
+    if changed:
+        failures.append(f'planted files changed from the first case to the last: {changed}')
+    assert not failures, f'{len(cases)} cases run; failed:\n\n' + '\n\n'.join(failures)
+
+
+def _changes(before, after) -> list:
+    """The paths added, removed or changed from snapshot ``before`` to ``after``."""
+    return sorted(path for path in before.keys() | after.keys()
+                  if before.get(path) != after.get(path))

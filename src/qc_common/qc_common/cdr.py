@@ -16,6 +16,7 @@ Layout (offsets after the 4-byte encapsulation header, each field aligned to its
 
 from dataclasses import dataclass
 import math
+import operator
 import struct
 
 import numpy as np
@@ -96,33 +97,58 @@ class JointStateLayout:
         self._offsets = tuple(offsets)
         self.fields = tuple(f for f, o in zip(_ARRAYS, offsets) if o is not None)
         self._template = bytes(_CDR_LE + payload)
-        self._doubles = struct.Struct('<%dd' % n)
-        self._stamp = struct.Struct('<iI')
         # what every message of this layout has in common: all after the stamp, up to the
         # first array's values (names, counts, padding)
         self._fixed_end = min((o for o in offsets if o is not None), default=len(self._template))
-        self._fixed = self._template[_HEADER + 8:self._fixed_end]
+        # The whole message as one struct, the bytes every message shares (header, names,
+        # counts, padding) as 's' fields around the stamp and the values: each message of the
+        # loop is encoded or decoded once per step on its critical path, and one pack or unpack
+        # of it all costs a third of a template copy with a pack_into per array, or of slice
+        # comparisons with an unpack_from per array.
+        self._present = tuple(i for i, o in enumerate(offsets) if o is not None)
+        fmt, constants, constant_at, slices, at, index = '<', [], [], [None] * 3, 0, 0
+        for array, offset, code in [(None, _HEADER, 'iI')] + [(i, offsets[i], '%dd' % n)
+                                                             for i in self._present]:
+            constants.append(self._template[at:offset])
+            constant_at.append(index)
+            fmt += '%ds%s' % (offset - at, code)
+            count = 2 if array is None else n
+            if array is not None:
+                slices[array] = slice(index + 1, index + 1 + n)
+            index += 1 + count
+            at = offset + struct.calcsize('<' + code)
+        constants.append(self._template[at:])
+        constant_at.append(index)
+        self._wire = struct.Struct(fmt + '%ds' % (len(self._template) - at))
+        self._constants = tuple(constants)
+        self._pick_constants = operator.itemgetter(*constant_at)
+        self._slices = tuple(s or slice(0, 0) for s in slices)  # an absent array unpacks as ()
 
     def encode(self, stamp_ns: int, position=(), velocity=(), effort=()) -> bytes:
         """Return the CDR bytes of one message stamped ``stamp_ns`` (nanoseconds, >= 0)."""
-        buf = bytearray(self._template)
-        self._stamp.pack_into(buf, _HEADER, stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
-        for offset, values in zip(self._offsets, (position, velocity, effort)):
-            if offset is not None:
-                self._doubles.pack_into(buf, offset, *values)
-        return bytes(buf)
+        c, present = self._constants, self._present
+        arrays = (position, velocity, effort)
+        head = (c[0], stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000, c[1])
+        if len(present) == 2:  # the state, the road
+            return self._wire.pack(*head, *arrays[present[0]], c[2], *arrays[present[1]], c[3])
+        if len(present) == 1:  # a force, the sensors
+            return self._wire.pack(*head, *arrays[present[0]], c[2])
+        values = []
+        for i, array in enumerate(present):
+            values += (*arrays[array], c[2 + i])
+        return self._wire.pack(*head, *values)
 
     def decode(self, data: bytes):
         """``(stamp_ns, position, velocity, effort)`` of a message of exactly this layout, or
         None if ``data`` is anything else (decode it with ``decode_joint_state`` to see what).
-        Costs a comparison and an unpack: the lock-step nodes' fast path."""
-        if (len(data) != len(self._template) or data[:_HEADER] != _CDR_LE
-                or data[_HEADER + 8:self._fixed_end] != self._fixed):
+        Costs one unpack and one comparison: the lock-step nodes' fast path."""
+        if len(data) != self._wire.size:
             return None
-        sec, nanosec = self._stamp.unpack_from(data, _HEADER)
-        arrays = [self._doubles.unpack_from(data, offset) if offset is not None else ()
-                  for offset in self._offsets]
-        return (sec * 1_000_000_000 + nanosec, *arrays)
+        v = self._wire.unpack(data)
+        if self._pick_constants(v) != self._constants:
+            return None
+        position, velocity, effort = self._slices
+        return v[1] * 1_000_000_000 + v[2], v[position], v[velocity], v[effort]
 
     def decode_many(self, messages):
         """``(stamps_ns, {field: array (n, len(names))})`` of messages that are all of exactly
@@ -236,7 +262,10 @@ def decode_expected(layout: JointStateLayout, data: bytes, what: str, frame_ids=
             return None, (f'{what} with frame_id {msg.frame_id!r}, from another episode; '
                           f'expected one of {sorted(frame_ids)}')
         fields = (msg.stamp_ns, msg.position, msg.velocity, msg.effort)
-    if all_finite(fields[1]) and all_finite(fields[2]) and all_finite(fields[3]):
+    # A sum of floats is finite only if every term is (infinities and NaN propagate); only a
+    # finite sum that overflowed needs the term-by-term look.
+    if (math.isfinite(sum(fields[1]) + sum(fields[2]) + sum(fields[3]))
+            or (all_finite(fields[1]) and all_finite(fields[2]) and all_finite(fields[3]))):
         return fields, ''
     return None, f'{what} with non-finite values {list(fields[1:])}; all must be finite'
 

@@ -7,13 +7,18 @@ docs/performance.md). That needs names rclpy does not promise to keep: its C ext
 pip machines, but an apt machine gets whatever Jazzy ships, so ``missing_names()`` says which of
 them this rclpy lacks, and ``qc_common.spin.spinner_for`` falls back to the public
 ``rclpy.experimental.EventsExecutor`` (with a warning) when any is missing.
+
+``raw_publish`` and ``subscription_count`` skip the Python layer of a publisher (a lock, type
+checks: 1-1.5 us of a 2 us call here) for what a node does at every step; where the publisher
+handle lacks the name they return the public method.
 """
 
 import inspect
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-__all__ = ['RCLError', 'REQUIRED', 'callback_takes_message_info', 'missing_names', 'wait_set']
+__all__ = ['RCLError', 'REQUIRED', 'callback_takes_message_info', 'missing_names', 'raw_publish',
+           'subscription_count', 'wait_set']
 
 REQUIRED = {
     'WaitSet': ('add_client', 'add_service', 'add_subscription', 'add_timer', 'clear_entities',
@@ -53,3 +58,16 @@ def callback_takes_message_info(callback) -> bool:
         return False
     except TypeError:
         return True
+
+
+def raw_publish(publisher):
+    """A function publishing serialized bytes (``bytes``) on ``publisher``: its handle's own
+    when it has one, else ``publisher.publish``."""
+    return getattr(publisher.handle, 'publish_raw', None) or publisher.publish
+
+
+def subscription_count(publisher):
+    """A function returning how many subscriptions ``publisher`` is matched with, as
+    ``publisher.get_subscription_count`` does."""
+    return (getattr(publisher.handle, 'get_subscription_count', None)
+            or publisher.get_subscription_count)

@@ -135,28 +135,56 @@ class LockstepSpinner(_Spinner):
         ``rcl_wait`` costs about 0.1 ms on this kind of machine even when it returns at once,
         about what a lock-step peer takes to answer, so polling first halves the loop's
         latency; it spends CPU, so only nodes on the critical path should poll.
+    alarm : object, optional
+        See the module's description.
+    linger_sec : float, optional
+        How long after its last hot message a polling node goes on polling instead of
+        blocking [s] (default ``HOT_LINGER`` if ``poll_sec`` > 0, else 0).
     """
 
     OTHERS_PERIOD = 0.01
     """How often, at most, a busy loop stops to serve services and timers [s]."""
 
-    def __init__(self, node, hot_group, poll_sec: float = 0.0, alarm=None):
+    HOT_LINGER = 0.15
+    """A polling node's default ``linger_sec`` [s]. Between two episodes the loop is idle for a
+    few milliseconds (the end report goes out, the next start request comes in). A node that
+    blocks meanwhile lets its core go idle, and on this kind of machine (a KVM guest) the next
+    episode's first 100-150 steps then run at about half speed while the host brings the
+    cores back; polling through the gap keeps them. The bound is what an idle node spends: at
+    most this much of a core after its last message."""
+
+    def __init__(self, node, hot_group, poll_sec: float = 0.0, alarm=None, linger_sec=None):
         super().__init__(node, hot_group, alarm)
         self.poll_sec = float(poll_sec)
+        if linger_sec is None:
+            linger_sec = self.HOT_LINGER if self.poll_sec > 0.0 else 0.0
+        self.linger_sec = float(linger_sec)
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(node)
         self._wait_set = None
         self._wait_set_size = None
         self._hot = []
+        # per hot subscription, what taking and handling its messages needs, looked up once
+        # per refresh of the node's entities, not per message: (take, type, callback, info)
+        self._takers = ()
         # subscription -> whether its callback takes the message info
         self._with_info = weakref.WeakKeyDictionary()
         self._next_others = 0.0
+        self._hot_until = 0.0  # time.monotonic() until which the loop polls instead of blocking
 
     def _entities(self):
         hot, other_subs = [], []
         for sub in self.node.subscriptions:
             (hot if sub.callback_group is self.hot_group else other_subs).append(sub)
         self._hot = hot
+        takers = []
+        for sub in hot:
+            with_info = self._with_info.get(sub)
+            if with_info is None:
+                with_info = self._with_info[sub] = rclpy_private.callback_takes_message_info(
+                    sub.callback)
+            takers.append((sub.handle.take_message, sub.msg_type, sub.callback, with_info))
+        self._takers = tuple(takers)
         return hot, other_subs
 
     def _ensure_wait_set(self, n_subs, n_timers, n_clients, n_services):
@@ -170,8 +198,8 @@ class LockstepSpinner(_Spinner):
     def _take_hot(self) -> int:
         """Take and handle every hot message already here, without waiting; return how many."""
         taken = 0
-        for sub in self._hot:
-            taken += self._drain(sub)
+        for taker in self._takers:
+            taken += self._drain(*taker)
         return taken
 
     def spin_some(self, timeout_sec: float) -> None:
@@ -184,24 +212,32 @@ class LockstepSpinner(_Spinner):
         """
         if not self._context.ok():
             raise ExternalShutdownException()
-        timeout_sec = self._alarm_wait(timeout_sec)
-        if timeout_sec is None:
+        wait_sec = self._alarm_wait(timeout_sec)
+        if wait_sec is None:
             return
         if self._take_hot() or self._poll_hot():
-            if time.monotonic() >= self._next_others:
+            now = time.monotonic()
+            self._hot_until = now + self.linger_sec
+            if now >= self._next_others:
                 self._wait_and_serve(0.0, hot_too=False)
             return
-        self._wait_and_serve(timeout_sec, hot_too=True)
+        if wait_sec >= timeout_sec and time.monotonic() < self._hot_until:
+            # lingering (unless an alarm is due sooner: then its time is known, and waiting
+            # for it is what pacing means): serve the rest without blocking, poll again
+            self._wait_and_serve(0.0, hot_too=True)
+            return
+        self._wait_and_serve(wait_sec, hot_too=True)
 
     def _poll_hot(self) -> int:
         if self.poll_sec <= 0.0:
             return 0
-        deadline = time.perf_counter() + self.poll_sec
-        while time.perf_counter() < deadline:
-            taken = self._take_hot()
+        clock, take_hot, sched_yield = time.perf_counter, self._take_hot, os.sched_yield
+        deadline = clock() + self.poll_sec
+        while clock() < deadline:
+            taken = take_hot()
             if taken:
                 return taken
-            os.sched_yield()  # let this process's DDS threads, or a peer, have the core
+            sched_yield()  # let this process's DDS threads, or a peer, have the core
         return 0
 
     def _wait_and_serve(self, timeout_sec, hot_too):
@@ -226,9 +262,9 @@ class LockstepSpinner(_Spinner):
 
         ready_subs = wait_set.get_ready_entities('subscription')
         if hot_too:
-            for sub in hot:
-                if sub.handle.pointer in ready_subs:
-                    self._drain(sub)
+            for sub, taker in zip(hot, self._takers):
+                if sub.handle.pointer in ready_subs and self._drain(*taker):
+                    self._hot_until = time.monotonic() + self.linger_sec
         others = (len(wait_set.get_ready_entities('timer'))
                   + len(wait_set.get_ready_entities('client'))
                   + len(wait_set.get_ready_entities('service'))
@@ -236,11 +272,7 @@ class LockstepSpinner(_Spinner):
         if others:
             self._serve_others(others)
 
-    def _drain(self, sub) -> int:
-        take, msg_type, callback = sub.handle.take_message, sub.msg_type, sub.callback
-        with_info = self._with_info.get(sub)
-        if with_info is None:
-            with_info = self._with_info[sub] = rclpy_private.callback_takes_message_info(callback)
+    def _drain(self, take, msg_type, callback, with_info) -> int:
         taken = 0
         while True:
             try:

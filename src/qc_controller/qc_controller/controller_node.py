@@ -16,7 +16,7 @@ next episode; gains at once.
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from qc_common import topics
+from qc_common import rclpy_private, topics
 from qc_common.cdr import decode_expected
 from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
 from qc_common.params import (
@@ -90,6 +90,8 @@ class ControllerNode(Node):
             topics.JOINT_STATE_TYPE, topics.ACTUATOR_FORCE, STREAM_PUBLISHER_QOS)
         self._estimate_pub = self.create_publisher(
             topics.JOINT_STATE_TYPE, topics.STATE_ESTIMATE, STREAM_PUBLISHER_QOS)
+        self._publish_force = rclpy_private.raw_publish(self._force_pub)
+        self._estimate_readers = rclpy_private.subscription_count(self._estimate_pub)
         self._source_subs, self._source = [], None
         self._sensed = self._applied = None  # the latest (stamp, values) of each
         self._feedback = EstimatedFeedback()
@@ -182,20 +184,19 @@ class ControllerNode(Node):
             callback_group=self._hot_group, raw=True) for topic, callback in streams]
         self._source, self._sensed, self._applied = source, None, None
 
-    # lock-step
+    # lock-step: each answer is on the loop's critical path (one warning call site per
+    # stream: rclpy throttles per call site)
     def _on_state(self, data):
         fields, reason = decode_expected(self._state_layout, data, 'state')
         if fields is None:
             self.get_logger().warning(f'dropped {reason}', throttle_duration_sec=1.0)
             return
-        stamp, positions, velocities, _ = fields
-        x = state_vector(self._convention, positions, velocities)
-        self._answer(stamp, x)
+        self._answer(fields[0], state_vector(self._convention, fields[1], fields[2]))
 
     def _answer(self, stamp, x):
         k = self._gains
         force = -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3])
-        self._force_pub.publish(self._force_layout.encode(stamp, effort=(force,)))
+        self._publish_force(self._force_layout.encode(stamp, effort=(force,)))
 
     # lock-step on the estimate: a step is answered once its sensors and applied force are in
     def _on_sensors(self, data):
@@ -228,7 +229,7 @@ class ControllerNode(Node):
             xi = None
         x = (0.0, 0.0, 0.0, 0.0) if xi is None else tuple(float(v) for v in xi[:4])
         self._answer(stamp, x)
-        if self._estimate_pub.get_subscription_count():
+        if self._estimate_readers():
             positions, velocities = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) if xi is None \
                 else estimate_fields(xi)
             self._estimate_pub.publish(self._state_layout.encode(stamp, positions, velocities))

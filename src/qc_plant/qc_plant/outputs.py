@@ -8,7 +8,7 @@ produces it; ``episode_trajectory`` is kept only for an episode that starts whil
 
 from std_msgs.msg import String
 
-from qc_common import topics
+from qc_common import rclpy_private, topics
 from qc_common.cdr import encode_time
 from qc_common.episode import Outcome
 from qc_common.qos import (
@@ -46,6 +46,10 @@ class PlantOutputs:
         self.road_request_pub = publisher(String, topics.ROAD_REQUEST, EPISODE_QOS)
         self._trajectory_pub = publisher(TRAJECTORY_TYPE, topics.EPISODE_TRAJECTORY,
                                          TRAJECTORY_QOS)
+        # what every step calls, without the publishers' Python layer (rclpy_private)
+        self._publish_state = rclpy_private.raw_publish(self.state_pub)
+        self._readers = {pub: rclpy_private.subscription_count(pub)
+                         for pub in (self._applied_pub, self.sensors_pub, self._clock_pub)}
 
     def keep(self, name, data):
         """Copy the serialized bytes of a message the plant took on ``name``."""
@@ -64,19 +68,19 @@ class PlantOutputs:
     def publish_state(self, action):
         # sensors and the applied force go first: an estimating controller answers on them
         # (the sensors are computed only when written)
-        copies, stamp_ns = self._copies, action.stamp_ns
-        readers = self._applied_pub.get_subscription_count()
+        copies, stamp_ns, readers_of = self._copies, action.stamp_ns, self._readers
+        readers = readers_of[self._applied_pub]()
         if readers or topics.ACTUATOR_APPLIED in copies.produced:
             self._send(self._applied_pub, readers, topics.ACTUATOR_APPLIED,
                        self._applied_layout.encode(stamp_ns, effort=(action.applied_force,)))
-        readers = self.sensors_pub.get_subscription_count()
+        readers = readers_of[self.sensors_pub]()
         if readers or topics.SENSORS in copies.produced:
             self._send(self.sensors_pub, readers, topics.SENSORS,
                        self._sensors_layout.encode(stamp_ns, action.read_sensors()))
         state = self._state_layout.encode(stamp_ns, action.positions, action.velocities)
-        self.state_pub.publish(state)
+        self._publish_state(state)
         # a late subscriber of /clock gets the next step's
-        readers = self._clock_pub.get_subscription_count()
+        readers = readers_of[self._clock_pub]()
         if readers or topics.CLOCK in copies.produced:
             self._send(self._clock_pub, readers, topics.CLOCK, encode_time(stamp_ns))
         if copies.sinks:

@@ -104,4 +104,3 @@ def settings_from(values: dict) -> PlantSettings:
                          tuple(float(v) for v in values['noise_std']),
                          tuple(float(v) for v in values['noise_bias']),
                          int(values['noise_seed']))
-
