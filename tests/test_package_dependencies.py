@@ -27,7 +27,7 @@ ROSDEP_KEYS = {
     'matplotlib': 'python3-matplotlib',
 }
 # installed by ./setup.sh from PyPI: rosdep has no key for them
-WITHOUT_ROSDEP_KEY = {'control', 'mcap', 'mcap_ros2', 'foxglove'}
+WITHOUT_ROSDEP_KEY = {'control', 'mcap', 'mcap_ros2', 'foxglove', 'threadpoolctl'}
 
 
 def _sources(package):

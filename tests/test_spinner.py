@@ -1,6 +1,10 @@
 """The spinners: the private rclpy names the fast one needs exist here, the public fallback does
 the same work, and both wait for an alarm without blocking messages."""
 
+import json
+import os
+import subprocess
+import sys
 import time
 import types
 
@@ -114,3 +118,30 @@ def test_a_subscription_destroyed_between_spins_is_left_alone(context_node, kind
         assert len(received) == 1
     finally:
         spinner.shutdown()
+
+
+def test_a_polling_spinner_leaves_its_process_one_blas_thread(ros_env):
+    """In a fresh process (where OpenBLAS starts with a thread per core), building a polling
+    spinner leaves numpy's and scipy's BLAS at one thread, as OpenBLAS itself reports."""
+    child = (
+        'import ctypes, json, numpy, scipy.linalg, rclpy\n'
+        'from qc_common.spin import LockstepSpinner, make_hot_group\n'
+        'paths = {l.split()[-1] for l in open("/proc/self/maps") if "openblas" in l.lower()}\n'
+        'getters = []\n'
+        'for path in sorted(paths):\n'
+        '    lib = ctypes.CDLL(path)\n'
+        '    getters += [getattr(lib, n) for n in ("openblas_get_num_threads",\n'
+        '                "scipy_openblas_get_num_threads", "scipy_openblas_get_num_threads64_")\n'
+        '                if hasattr(lib, n)][:1]\n'
+        'before = [get() for get in getters]\n'
+        'rclpy.init(); node = rclpy.create_node("blas_probe")\n'
+        'LockstepSpinner(node, make_hot_group(), poll_sec=1e-4)\n'
+        'print(json.dumps([before, [get() for get in getters]]))\n')
+    env = {k: v for k, v in ros_env.items()
+           if k not in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS')}
+    out = subprocess.run([sys.executable, '-c', child], env=env, capture_output=True, text=True,
+                         timeout=60, check=True).stdout
+    before, after = json.loads(out.strip().splitlines()[-1])
+    assert after and after == [1] * len(after), out
+    if len(os.sched_getaffinity(0)) > 1:
+        assert max(before) > 1, f'OpenBLAS began single-threaded: this test proves nothing: {out}'

@@ -31,7 +31,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from qc_common import rclpy_private
 
-__all__ = ['ExecutorSpinner', 'LockstepSpinner', 'make_hot_group', 'spinner_for']
+__all__ = ['ExecutorSpinner', 'LockstepSpinner', 'make_hot_group', 'single_threaded_blas',
+           'spinner_for']
 
 
 def make_hot_group():
@@ -52,6 +53,24 @@ def spinner_for(node, hot_group, poll_sec: float = 0.0, alarm=None, message_info
             type(spinner.executor).__name__)
         return spinner
     return LockstepSpinner(node, hot_group, poll_sec, alarm)
+
+
+def single_threaded_blas() -> int:
+    """Make every BLAS this process has loaded (numpy's, scipy's OpenBLAS) compute in the
+    calling thread only; return how many libraries that was.
+
+    Spinners of nodes on the loop's critical path call it. After a call it spreads over threads
+    (the plant's ``expm`` of its model at each episode start, an LQR design), OpenBLAS leaves
+    its worker thread spinning, measured here at 70-100 ms of a core per episode start: on the
+    two cores the plant and the controller both need, the next episode's first 100-200 steps
+    ran at half speed (episodes of 150 steps back to back: 0.42 of a long episode's rate; 1.0
+    with one thread). Their matrices are at most 9 x 9, too small to gain from threads, and the
+    results are the same bits either way.
+    """
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    threadpool_limits(limits=1, user_api='blas')  # applies at once, for the process's life
+    return sum(1 for library in threadpool_info() if library['user_api'] == 'blas')
 
 
 class _Spinner:
@@ -104,6 +123,8 @@ class ExecutorSpinner(_Spinner):
         from rclpy.experimental import EventsExecutor
 
         super().__init__(node, hot_group, alarm)
+        if poll_sec > 0.0:  # a node on the loop's critical path (see LockstepSpinner)
+            single_threaded_blas()
         kind = SingleThreadedExecutor if message_info else EventsExecutor
         self.executor = kind(context=node.context)
         self.executor.add_node(node)
@@ -134,31 +155,18 @@ class LockstepSpinner(_Spinner):
         How long to poll the hot subscriptions before blocking in a wait [s]. A blocking
         ``rcl_wait`` costs about 0.1 ms on this kind of machine even when it returns at once,
         about what a lock-step peer takes to answer, so polling first halves the loop's
-        latency; it spends CPU, so only nodes on the critical path should poll.
-    alarm : object, optional
-        See the module's description.
-    linger_sec : float, optional
-        How long after its last hot message a polling node goes on polling instead of
-        blocking [s] (default ``HOT_LINGER`` if ``poll_sec`` > 0, else 0).
+        latency; it spends CPU, so only nodes on the critical path should poll. Such a node's
+        BLAS is made single-threaded (``single_threaded_blas``).
     """
 
     OTHERS_PERIOD = 0.01
     """How often, at most, a busy loop stops to serve services and timers [s]."""
 
-    HOT_LINGER = 0.15
-    """A polling node's default ``linger_sec`` [s]. Between two episodes the loop is idle for a
-    few milliseconds (the end report goes out, the next start request comes in). A node that
-    blocks meanwhile lets its core go idle, and on this kind of machine (a KVM guest) the next
-    episode's first 100-150 steps then run at about half speed while the host brings the
-    cores back; polling through the gap keeps them. The bound is what an idle node spends: at
-    most this much of a core after its last message."""
-
-    def __init__(self, node, hot_group, poll_sec: float = 0.0, alarm=None, linger_sec=None):
+    def __init__(self, node, hot_group, poll_sec: float = 0.0, alarm=None):
         super().__init__(node, hot_group, alarm)
         self.poll_sec = float(poll_sec)
-        if linger_sec is None:
-            linger_sec = self.HOT_LINGER if self.poll_sec > 0.0 else 0.0
-        self.linger_sec = float(linger_sec)
+        if self.poll_sec > 0.0:  # a node on the loop's critical path
+            single_threaded_blas()
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(node)
         self._wait_set = None
@@ -170,7 +178,6 @@ class LockstepSpinner(_Spinner):
         # subscription -> whether its callback takes the message info
         self._with_info = weakref.WeakKeyDictionary()
         self._next_others = 0.0
-        self._hot_until = 0.0  # time.monotonic() until which the loop polls instead of blocking
 
     def _entities(self):
         hot, other_subs = [], []
@@ -212,21 +219,14 @@ class LockstepSpinner(_Spinner):
         """
         if not self._context.ok():
             raise ExternalShutdownException()
-        wait_sec = self._alarm_wait(timeout_sec)
-        if wait_sec is None:
+        timeout_sec = self._alarm_wait(timeout_sec)
+        if timeout_sec is None:
             return
         if self._take_hot() or self._poll_hot():
-            now = time.monotonic()
-            self._hot_until = now + self.linger_sec
-            if now >= self._next_others:
+            if time.monotonic() >= self._next_others:
                 self._wait_and_serve(0.0, hot_too=False)
             return
-        if wait_sec >= timeout_sec and time.monotonic() < self._hot_until:
-            # lingering (unless an alarm is due sooner: then its time is known, and waiting
-            # for it is what pacing means): serve the rest without blocking, poll again
-            self._wait_and_serve(0.0, hot_too=True)
-            return
-        self._wait_and_serve(wait_sec, hot_too=True)
+        self._wait_and_serve(timeout_sec, hot_too=True)
 
     def _poll_hot(self) -> int:
         if self.poll_sec <= 0.0:
@@ -263,8 +263,8 @@ class LockstepSpinner(_Spinner):
         ready_subs = wait_set.get_ready_entities('subscription')
         if hot_too:
             for sub, taker in zip(hot, self._takers):
-                if sub.handle.pointer in ready_subs and self._drain(*taker):
-                    self._hot_until = time.monotonic() + self.linger_sec
+                if sub.handle.pointer in ready_subs:
+                    self._drain(*taker)
         others = (len(wait_set.get_ready_entities('timer'))
                   + len(wait_set.get_ready_entities('client'))
                   + len(wait_set.get_ready_entities('service'))
