@@ -19,6 +19,7 @@ import uuid
 
 from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
+from qc_common.spin import single_threaded_blas
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import METRICS, Objective, episode_metrics
 
@@ -27,6 +28,8 @@ __all__ = ['TunerError', 'WorkerPool', 'received_metrics']
 RESEND_SEC = 1.0
 """A parameter request unanswered this long is sent again (a request sent while the service
 had no server, e.g. a controller being restarted, is lost; setting gains is idempotent)."""
+WAKE_SEC = 0.05
+"""Longest wait for news between looks at the workers' deadlines [s]."""
 MAX_FAILURES = 3
 """Episodes in a row a worker may fail (input timeouts, lost states) before it is dropped."""
 
@@ -89,6 +92,9 @@ class WorkerPool:
         if len(set(namespaces)) != len(namespaces):
             raise TunerError(f'workers = {list(namespaces)} names a set twice')
         self.spinner = spinner
+        # this process shares the cores with the lock-step nodes: an OpenBLAS worker left
+        # spinning after a cost is computed would slow the next episode (see qc_common.spin)
+        single_threaded_blas()
         self.spec = spec
         self.objective = objective or Objective()
         self.passive = None  # the passive car's metrics on the road in use (objective ride)
@@ -160,7 +166,10 @@ class WorkerPool:
                 self._advance(worker, queue, costs)
             if not self.workers:
                 raise TunerError('every worker set stopped answering: ' + '; '.join(self.dropped))
-            self.spinner.spin_some(0.001)
+            # blocks until a status, trajectory or parameter answer comes in: polling here
+            # (1 ms waits) woke this process a thousand times a second during each episode,
+            # taking turns from the plant and controller on the same cores
+            self.spinner.spin_some(WAKE_SEC)
         return [costs[job.name] for job in jobs]
 
     def _advance(self, worker, queue, costs):
