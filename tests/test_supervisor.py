@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from support.reference_model import TABLE1, ExactStep, state_space
 
-from qc_common.episode import Outcome
+from qc_common.episode import MAX_EPISODE_NAME, Outcome
 from qc_model.vehicle import PHYSICAL_FIELDS
 from qc_plant.plant_settings import settings_from
 from qc_plant.supervisor import (
@@ -122,6 +122,32 @@ def test_a_new_start_preempts_and_a_stop_ends_only_its_episode():
     sup.on_start('waiting', 1.0, False)
     [stopped] = sup.on_stop('', 1.1)
     assert stopped.report.episode == 'waiting' and stopped.report.steps == 0
+
+
+def test_a_start_with_an_overlong_name_is_dropped_and_the_running_episode_goes_on():
+    sup = supervisor()
+    sup.on_start('one', 0.0, True)
+    sup.on_road(0, 0.0, 0.0, 0.0)
+    [dropped] = sup.on_start('x' * (MAX_EPISODE_NAME + 1), 0.1, True)
+    assert isinstance(dropped, Dropped) and f'at most {MAX_EPISODE_NAME}' in dropped.reason
+    assert len(dropped.reason) < 200, 'the name is not repeated in full'
+    assert sup.run.name == 'one'
+    assert kinds(sup.on_start('y' * MAX_EPISODE_NAME, 0.2, True)) == [
+        EpisodeEnded, EpisodeBegan, RequestRoad]
+
+
+def test_the_answer_to_a_preempted_episode_s_last_state_is_not_reported_as_dropped():
+    sup = supervisor()
+    sup.on_start('one', 0.0, True)
+    sup.on_road(0, 0.0, 0.0, 0.0)
+    for k in range(3):
+        answer(sup, k, 1.0, 0.01 * k)
+    sup.on_start('two', 0.1, True)  # preempts 'one' at step 3, its state 3 unanswered
+    sup.on_road(0, 0.0, 0.0, 0.1)
+    assert sup.on_force(3 * DT_NS, 1.0, 0.11) == [], 'late, and expected to be'
+    [dropped] = sup.on_force(3 * DT_NS, 1.0, 0.12)  # a second one is a fault again
+    assert isinstance(dropped, Dropped) and 'expected 0 ns' in dropped.reason
+    assert kinds(answer(sup, 0, 1.0, 0.13)) == [PublishState], 'the new episode runs'
 
 
 def test_no_progress_ends_the_episode_naming_the_missing_input():

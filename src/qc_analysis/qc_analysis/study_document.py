@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from qc_analysis import paper_study as ps  # noqa: E402
+from qc_analysis import study_files  # noqa: E402
 from qc_analysis.recorded_episodes import read_episodes  # noqa: E402
 from qc_analysis.report import RIDE_COLUMNS, build_report  # noqa: E402
 
@@ -170,11 +171,12 @@ def _table1_poles() -> str:
 def write_document(args, study, tuning, paper_bag, physical_bag, log_dir, command):
     """Write ``args.output`` and its figures; ``command`` is the command line that made it."""
     output = args.output
-    figure_dir = os.path.splitext(output)[0]
+    figure_dir = study_files.figure_dir(output)
     rel = os.path.basename(figure_dir)
-    if os.path.isdir(figure_dir):
-        shutil.rmtree(figure_dir)  # figures of an earlier run
+    if os.path.isdir(figure_dir):  # checked at the start (study_files.check_study_outputs)
+        shutil.rmtree(figure_dir)
     os.makedirs(figure_dir)
+    open(os.path.join(figure_dir, study_files.FIGURES_MARK), 'w').close()
     paper_lines, agreement, reproduced = _paper_part(study, paper_bag, figure_dir, rel)
     _pole_plot(os.path.join(figure_dir, 'poles.png'), study)
     physical_lines, ride = _physical_part(physical_bag, figure_dir, rel)

@@ -114,15 +114,27 @@ def open_bag(path):
         raise _error(path, 'does not exist')
     if os.path.isdir(path):
         meta_path = os.path.join(path, 'metadata.yaml')
-        if os.path.isfile(meta_path):
+        if os.path.lexists(meta_path):
+            _check_regular(path, meta_path)
             return _from_metadata(path, meta_path)
         mcaps = sorted(n for n in os.listdir(path) if n.endswith('.mcap'))
         if not mcaps:
             raise _error(path, 'no metadata.yaml and no .mcap file in the directory')
+        for name in mcaps:
+            _check_regular(path, os.path.join(path, name))
         return _from_mcap_files(path, [os.path.join(path, n) for n in mcaps])
     if not path.endswith('.mcap'):
         raise _error(path, 'not a bag directory or an .mcap file')
+    _check_regular(path, path)
     return _from_mcap_files(path, [path])
+
+
+def _check_regular(path, file_path):
+    """A bag's file must be a regular file: reading a FIFO or a device would never end."""
+    if not os.path.isfile(file_path):
+        what = 'a folder' if os.path.isdir(file_path) else 'not a regular file'
+        name = 'it' if file_path == path else repr(os.path.basename(file_path))
+        raise _error(path, f'{name} is {what} (a FIFO or a device is never read)')
 
 
 def _ns(mapping, key):
@@ -156,14 +168,18 @@ def _from_metadata(path, meta_path):
             duration_ns=_ns(info.get('duration'), 'nanoseconds'),
             message_count=int(info.get('message_count', 0)), topics=topics,
             custom_data=dict(info.get('custom_data') or {}), version=int(info.get('version', 0)))
+    except UnicodeDecodeError as exc:
+        raise _error(path, f'metadata.yaml is not text (byte {exc.object[exc.start]:#04x} at '
+                           f'offset {exc.start} is not UTF-8)') from None
     except ValueError:
         raise
     except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as exc:
         raise _error(path, f'unreadable metadata.yaml ({type(exc).__name__}: {exc})') from None
     for file_path in bag.files:
-        if not os.path.isfile(file_path):
+        if not os.path.lexists(file_path):
             raise _error(path, f"file '{os.path.basename(file_path)}' named in metadata.yaml "
                                'is missing')
+        _check_regular(path, file_path)
     return bag
 
 
@@ -239,8 +255,7 @@ def _describe_mcap(file_path):
         raise _error(file_path, f'cannot read ({exc.strerror})') from None
     except (McapError, EOFError, ValueError, KeyError) as exc:
         if not _is_torn(exc):
-            raise _error(file_path, f'not a readable MCAP file ({type(exc).__name__}: {exc})') \
-                from None
+            raise _unreadable(file_path, exc) from None
     # No summary (a killed recorder): read it through.
     topics, start, end, count = {}, None, None, 0
     for channel, schema, message in _read_through(file_path):
@@ -257,6 +272,15 @@ def _describe_mcap(file_path):
         end = t if end is None else max(end, t)
     return {'topics': {k: tuple(v) for k, v in topics.items()}, 'count': count,
             'start': start or 0, 'end': end or 0, 'distro': '', 'truncated': True}
+
+
+def _unreadable(file_path, exc):
+    """The error for an MCAP file the mcap reader gave up on, saying what is wrong in words."""
+    if isinstance(exc, KeyError):  # the reader met an id no record of the file defines
+        what = f'a record refers to id {exc.args[0]!r}, which no record defines'
+    else:
+        what = str(exc) or type(exc).__name__
+    return _error(file_path, f'not a readable MCAP file: corrupt data ({what})')
 
 
 def _is_torn(exc):
@@ -307,8 +331,7 @@ def _file_messages(file_path, wanted, start_time_ns, file_index):
             indexed = reader.get_summary() is not None
         except (McapError, EOFError, ValueError, KeyError) as exc:
             if not _is_torn(exc):
-                raise _error(file_path, f'not a readable MCAP file ({type(exc).__name__}: '
-                                        f'{exc})') from None
+                raise _unreadable(file_path, exc) from None
             indexed = False
         if indexed:
             try:
@@ -322,8 +345,7 @@ def _file_messages(file_path, wanted, start_time_ns, file_index):
                     seq += 1
                 return
             except (McapError, EOFError, ValueError, KeyError) as exc:
-                raise _error(file_path, f'not a readable MCAP file ({type(exc).__name__}: '
-                                        f'{exc})') from None
+                raise _unreadable(file_path, exc) from None
     # Without index: read what is complete, then sort by log time (stable).
     items = []
     for channel, schema, message in _read_through(file_path):

@@ -41,6 +41,13 @@ def prepare_run(prog: str, recordings: str, run_name=None, log_dir=None):
         raise RunSetupError(f'--run-name {run_name!r} must be a plain directory name')
     run_name = run_name or datetime.datetime.now().strftime(f'{prog}_%Y_%m_%d-%H_%M_%S')
     path = os.path.join(recordings, run_name)
+    if log_dir is not None:  # before the recording is made: a refusal leaves nothing behind
+        if os.path.lexists(log_dir) and not os.path.isdir(log_dir):
+            raise RunSetupError(f'--log-dir {log_dir!r} is a file; name a folder')
+        try:
+            check_output(log_dir, '--log-dir', overwrite=True, directory=True)
+        except BadInput as exc:
+            raise RunSetupError(str(exc)) from None
     if os.path.lexists(path):
         raise RunSetupError(f'{path} exists already; choose another --run-name')
     try:

@@ -112,6 +112,7 @@ def _parse_args(argv):
     if args.run_name is not None and (not args.run_name or '/' in args.run_name
                                       or args.run_name in ('.', '..')):
         parser.error(f'--run-name {args.run_name!r} must be a plain directory name')
+    args.namespace = _namespace(parser, args.namespace)
     if args.controllers is None:
         args.controllers = ','.join([*CONTROLLERS] + ([TUNED] if args.tune != 'none' else []))
     if args.tune == 'none' and TUNED in args.controllers.split(','):
@@ -134,6 +135,20 @@ def _parse_args(argv):
     if not (math.isfinite(args.dt) and low <= args.dt <= high):
         parser.error(f'--dt {args.dt} must be within [{low}, {high}] s')
     return args
+
+
+def _namespace(parser, namespace: str) -> str:
+    """``--namespace`` made absolute ('sil' is '/sil'), or a usage error naming what is wrong."""
+    from rclpy.exceptions import InvalidNamespaceException
+    from rclpy.validate_namespace import validate_namespace
+
+    absolute = namespace if namespace.startswith('/') else '/' + namespace
+    try:
+        validate_namespace(absolute)
+    except InvalidNamespaceException as exc:
+        reason = str(exc).splitlines()[0].split(': ', 1)[-1].rstrip(':')
+        parser.error(f'--namespace {namespace!r} is not a ROS namespace: {reason}')
+    return absolute
 
 
 def _interrupt(signum, frame):

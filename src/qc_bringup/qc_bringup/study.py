@@ -25,12 +25,13 @@ import sys
 import time
 
 from qc_analysis import paper_study as ps
+from qc_analysis.study_files import check_study_outputs
 from qc_bag.record import RECORDER_READY
 from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run
 from qc_bringup.scenarios import ROADS
 from qc_client.processes import SetProcesses, start_node
 from qc_common import topics
-from qc_common.startup import ArgumentParser, BadInput, check_output, entry_point, finite_option
+from qc_common.startup import ArgumentParser, BadInput, entry_point, finite_option
 
 # a node set per part: a bag of one part holds none of the other's transient-local history
 NAMESPACES = {'paper': '/study_paper', 'physical': '/study_car'}
@@ -48,14 +49,17 @@ def _parse_args(argv):
     parser.add_argument('--output', default='docs/paper_study.md',
                         help='the document to write; its figures go beside it in '
                              '<name without .md>/ (default docs/paper_study.md)')
+    parser.add_argument('--overwrite', action='store_true',
+                        help='replace an --output document, or a figure folder beside it, that '
+                             'an earlier study did not write (its own it replaces anyway)')
     parser.add_argument('--recordings', default='recordings', help='where the bags go')
     parser.add_argument('--run-name', default=None,
                         help='name of the recording (default study_YYYY_MM_DD-HH_MM_SS)')
     parser.add_argument('--connect-timeout', default=30.0,
                         type=finite_option('--connect-timeout', 0.0, 3600.0, low_open=True))
     args = parser.parse_args(argv)
-    try:  # the document is the study's own, remade each run: only its kind and place are checked
-        check_output(args.output, '--output', overwrite=True)
+    try:  # the document is the study's own, remade each run; nothing else is replaced
+        check_study_outputs(args.output, args.overwrite)
     except BadInput as exc:
         parser.error(str(exc))
     return args

@@ -21,7 +21,13 @@ from std_msgs.msg import String
 
 from qc_common import topics
 from qc_common.cdr import decode_expected, decode_joint_state, read_stamp_ns
-from qc_common.episode import EpisodeFinished, EpisodeSettings, Outcome, parse_status
+from qc_common.episode import (
+    EpisodeFinished,
+    EpisodeSettings,
+    Outcome,
+    episode_name_error,
+    parse_status,
+)
 from qc_common.qos import EPISODE_QOS, SETTINGS_QOS, STREAM_QOS, TRAJECTORY_QOS
 from qc_common.trajectory_msg import TRAJECTORY_TYPE, read_trajectory
 
@@ -222,6 +228,9 @@ class SilClient:
     def start_episode(self, name: str = '') -> str:
         """Ask the plant to start an episode; return its name (for ``wait_for_episode``)."""
         name = name or next(self._names)
+        refused = episode_name_error(name)
+        if refused:
+            raise SilError(f'cannot start {refused}')
         self._states.clear()
         self._episode_start = 0
         self._forces.clear()

@@ -10,6 +10,10 @@ episode's name (any text; empty lets the plant choose one), and ended early by o
     {"episode": "run1", "event": "finished", "outcome": "done", "steps": 5000, "states": 5001,
      "sim_time": 5.0, "wall_time": 1.42, "reason": "", "time_airborne": 0.0}
 
+A name is at most ``MAX_EPISODE_NAME`` characters: the plant drops a longer start request with
+a warning (the episode running goes on), since names are logged, recorded and reported with
+every episode.
+
 ``episode_id`` is unique to each start (names may repeat); the road tags its samples for the
 episode with it (``header.frame_id``), so none is taken into another episode.
 
@@ -24,8 +28,20 @@ import enum
 import json
 import math
 
-__all__ = ['EpisodeFinished', 'EpisodeSettings', 'EpisodeStarted', 'Outcome', 'RoadRequest',
-           'parse_road_request', 'parse_settings', 'parse_status']
+__all__ = ['MAX_EPISODE_NAME', 'EpisodeFinished', 'EpisodeSettings', 'EpisodeStarted', 'Outcome',
+           'RoadRequest', 'episode_name_error', 'parse_road_request', 'parse_settings',
+           'parse_status']
+
+MAX_EPISODE_NAME = 200
+"""Longest episode name a start request may give [characters]."""
+
+
+def episode_name_error(name: str) -> str:
+    """Why ``name`` cannot name an episode ('' if it can)."""
+    if len(name) > MAX_EPISODE_NAME:
+        return (f'an episode name of {len(name)} characters (beginning {name[:32]!r}); at most '
+                f'{MAX_EPISODE_NAME} are allowed')
+    return ''
 
 
 class Outcome(enum.Enum):

@@ -37,7 +37,8 @@ def check_environment(environ=os.environ) -> str:
         environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', fastdds_profile())
     domain = environ.get('ROS_DOMAIN_ID', '').strip()
     if domain:
-        if not domain.isdigit() or int(domain) > _MAX_DOMAIN_ID:
+        # isdigit() also takes digits int() refuses ('²') or reads ('٣'): ASCII only
+        if not (domain.isascii() and domain.isdigit()) or int(domain) > _MAX_DOMAIN_ID:
             return (f'ROS_DOMAIN_ID={domain!r} is not allowed: use a whole number from 0 to '
                     f'{_MAX_DOMAIN_ID}')
     return ''

@@ -19,8 +19,9 @@ import re
 import sys
 import tempfile
 
-__all__ = ['ArgumentParser', 'BadInput', 'check_output', 'entry_point', 'finite_option',
-           'init_rclpy', 'int_option', 'ros_arguments']
+__all__ = ['ArgumentParser', 'BadInput', 'MAX_PARAMS_FILE_BYTES', 'check_output',
+           'check_params_files', 'entry_point', 'finite_option', 'init_rclpy', 'int_option',
+           'ros_arguments']
 
 EXIT_BAD_INPUT = 2
 
@@ -85,10 +86,30 @@ def _parsing_ros_arguments(call):
     return result
 
 
+MAX_PARAMS_FILE_BYTES = 16 * 2 ** 20
+"""Largest ``--params-file`` read: a parameter file is a few kilobytes."""
+
+
+def check_params_files(argv) -> None:
+    """Raise BadInput for a ``--params-file`` that rcl would read forever or at length: a FIFO,
+    a device, a folder, or a file above ``MAX_PARAMS_FILE_BYTES`` (rcl reports a missing or
+    malformed one itself)."""
+    argv = list(argv)
+    for flag, path in zip(argv, argv[1:]):
+        if flag != '--params-file' or not os.path.exists(path):
+            continue
+        if not os.path.isfile(path):
+            raise BadInput(f'--params-file {path!r} is not a regular file: name a YAML file')
+        if os.path.getsize(path) > MAX_PARAMS_FILE_BYTES:
+            raise BadInput(f'--params-file {path!r} is {os.path.getsize(path)} bytes; a '
+                           f'parameter file may be at most {MAX_PARAMS_FILE_BYTES} bytes')
+
+
 def init_rclpy(args=None, **init_options) -> None:
     """``rclpy.init(args=args, **init_options)``; malformed ROS arguments raise BadInput."""
     import rclpy
 
+    check_params_files(sys.argv if args is None else args)
     _parsing_ros_arguments(lambda: rclpy.init(args=args, **init_options))
 
 
@@ -97,6 +118,7 @@ def ros_arguments(argv) -> list:
     as ``rclpy.init`` would; malformed ones raise BadInput."""
     from rclpy.utilities import remove_ros_args
 
+    check_params_files(argv)
     return _parsing_ros_arguments(lambda: remove_ros_args(list(argv)))
 
 

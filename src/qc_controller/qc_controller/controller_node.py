@@ -36,7 +36,7 @@ from qc_controller.lqg import (
     EstimatedFeedback,
     check_state_source,
 )
-from qc_controller.lqr import lqr_gains
+from qc_controller.lqr import check_design_request, lqr_gains
 from qc_model.conventions import CONVENTIONS, parse_convention, state_vector
 from qc_model.ranges import PROCESS_NOISE_RANGE, ROAD_CORNER_RANGE, check_channels
 from qc_model.vehicle import PRESETS, vehicle_preset
@@ -75,7 +75,9 @@ class ControllerNode(Node):
                 '(body_acceleration [m/s^2], wheel_acceleration [m/s^2], '
                 'suspension_deflection [m]); 3 numbers > 0')
 
-        reason = self._check(self._values())
+        reason = self._check(self._values()) or (
+            'lqr_q_diag' in self._parameter_overrides
+            and check_design_request(self._values()['lqr_q_diag'], self._values()['lqr_r']))
         if reason:
             raise ValueError(reason)
         if self._design_active(self._values()):
@@ -147,6 +149,8 @@ class ControllerNode(Node):
         try:
             values = self._values(params)
             reason = self._check(values)
+            if not reason and 'lqr_q_diag' in {p.name for p in params}:
+                reason = check_design_request(values['lqr_q_diag'], values['lqr_r'])
             if not reason and self._needs_design(params, values):
                 self._designed_gains(values)  # the pre-set design failed: this says why
             if not reason and values['state_source'] == 'estimator':

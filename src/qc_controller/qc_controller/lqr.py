@@ -2,6 +2,7 @@
 
 import math
 import numbers
+import warnings
 
 import control
 import numpy as np
@@ -10,7 +11,8 @@ from qc_model.conventions import StateConvention, design_model
 from qc_model.model import quarter_car
 from qc_model.vehicle import VehicleParameters
 
-__all__ = ['check_weights', 'comfort_lqr_gains', 'lqr_gains', 'skyhook_gains']
+__all__ = ['check_design_request', 'check_weights', 'comfort_lqr_gains', 'lqr_gains',
+           'skyhook_gains']
 
 
 def check_weights(q_diag, r) -> str:
@@ -23,6 +25,15 @@ def check_weights(q_diag, r) -> str:
                 '(Q positive semi-definite)')
     if not (math.isfinite(r) and r > 0.0):
         return f'lqr_r = {r!r} must be a finite number > 0 (R positive definite)'
+    return ''
+
+
+def check_design_request(q_diag, r) -> str:
+    """'' unless a request names ``q_diag`` weights to design with while ``r`` is 0 (which
+    means "no design": the gains would silently stay as they are), else why it is refused."""
+    if any(v > 0.0 for v in q_diag) and r == 0.0:
+        return (f'lqr_q_diag = {list(q_diag)} designs gains only with lqr_r > 0, and lqr_r is 0 '
+                '(no design): set lqr_r too, in the same request or first')
     return ''
 
 
@@ -57,12 +68,17 @@ def lqr_gains(vehicle: VehicleParameters, q_diag, r: float,
         raise ValueError(reason)
     model = design_model(quarter_car(vehicle), convention)
     try:
-        K, _, _ = control.lqr(model.A, model.B, np.diag(np.asarray(q_diag, dtype=float)),
-                              np.array([[float(r)]]))
-    except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
+        with warnings.catch_warnings():  # weights at the ends of the doubles' range overflow
+            warnings.simplefilter('error', RuntimeWarning)
+            K, _, _ = control.lqr(model.A, model.B, np.diag(np.asarray(q_diag, dtype=float)),
+                                  np.array([[float(r)]]))
+        K = np.asarray(K, dtype=float).reshape(4)
+        if not np.isfinite(K).all():
+            raise ValueError(f'the gains came out as {K.tolist()}')
+    except (ValueError, RuntimeWarning, np.linalg.LinAlgError, control.ControlArgument) as exc:
         raise ValueError(f'no stabilising LQR for lqr_q_diag = {list(q_diag)}, lqr_r = {r}: '
                          f'{exc}') from None
-    return np.asarray(K, dtype=float).reshape(4)
+    return K
 
 
 def skyhook_gains(damping: float) -> np.ndarray:

@@ -32,7 +32,13 @@ import itertools
 from typing import Callable
 import uuid
 
-from qc_common.episode import EpisodeFinished, EpisodeStarted, Outcome, RoadRequest
+from qc_common.episode import (
+    EpisodeFinished,
+    EpisodeStarted,
+    Outcome,
+    RoadRequest,
+    episode_name_error,
+)
 from qc_model.exact_step import ExactStep
 from qc_model.model import quarter_car
 from qc_plant.lockstep import LockstepEpisode
@@ -128,6 +134,7 @@ class EpisodeSupervisor:
         self.episode_id = ''
         self._states_published = 0
         self._road_requested = -1  # the last road step asked for
+        self._ended_last_stamp_ns = None  # the last state stamp of the episode that ended last
         self._wall_start = self._pace_start = self._last_progress = self._next_nudge = 0.0
         self._paced_due = None     # wall time at which a held (ready) step may advance
         self._noise = None         # the running episode's SensorNoise
@@ -139,6 +146,9 @@ class EpisodeSupervisor:
     # requests
     def on_start(self, name: str, now: float, peers_connected: bool) -> list:
         """A start request (empty ``name``: the plant names the episode)."""
+        refused = episode_name_error(name)
+        if refused:  # dropped before anything changes: the episode running goes on
+            return [Dropped(f'start request: {refused}')]
         actions = self._preempt(f'start of episode {name!r} requested', now)
         self._autostart = False
         self._pending = (name or f'episode_{next(self._numbers)}', now)
@@ -181,6 +191,9 @@ class EpisodeSupervisor:
             return []
         reason = run.offer_force(stamp_ns, force)
         if reason:
+            if stamp_ns == self._ended_last_stamp_ns:  # the ended episode's last answer, late
+                self._ended_last_stamp_ns = None
+                return []
             return [Dropped(reason)]
         if self._trajectory is not None:
             self._trajectory.add_force(force)
@@ -315,6 +328,7 @@ class EpisodeSupervisor:
 
     def _finish(self, outcome, reason, now):
         run, self.run = self.run, None
+        self._ended_last_stamp_ns = run.stamp_ns()
         self._paced_due = None
         ended = [EpisodeEnded(EpisodeFinished(run.name, outcome, run.k, self._states_published,
                                               run.stamp_ns() * 1e-9, now - self._wall_start,

@@ -12,6 +12,11 @@ class CliError(Exception):
     """A failure to report to the user as one line (exit status 1)."""
 
 
+class EnvironmentRefused(CliError):
+    """The environment names something ROS cannot start with, e.g. a ``ROS_DOMAIN_ID`` that is
+    not a number: one line, exit status 2 (bad input), where ros2cli itself gives a traceback."""
+
+
 def add_verbs(parser, title='Commands'):
     """Add the sub-command level to ``parser`` (a command group such as ``ros2 topic``)."""
     verbs = parser.add_subparsers(title=title, dest='verb', metavar='<command>')

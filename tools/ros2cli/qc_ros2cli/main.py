@@ -13,7 +13,7 @@ import sys
 from rclpy.executors import ExternalShutdownException
 
 from qc_ros2cli import bag, node, param, run, topic
-from qc_ros2cli.cli import CliError
+from qc_ros2cli.cli import CliError, EnvironmentRefused
 
 #: Command modules; each has ``register(commands)`` adding its parser with a ``func`` default.
 COMMANDS = (bag, node, param, run, topic)
@@ -37,6 +37,9 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except EnvironmentRefused as e:
+        print(e, file=sys.stderr)
+        return 2
     except CliError as e:
         print(e, file=sys.stderr)
         return 1

@@ -12,6 +12,7 @@ import os
 import time
 
 import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.executors import ExternalShutdownException
 from rclpy.expand_topic_name import expand_topic_name
@@ -25,7 +26,7 @@ from rclpy.qos import (
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
-from qc_ros2cli.cli import CliError, nonnegative_int, positive_float
+from qc_ros2cli.cli import CliError, EnvironmentRefused, nonnegative_int, positive_float
 
 #: Seconds a listing command spins before it reads the graph (ros2cli's ``--spin-time``).
 #: Without a daemon the graph is discovered afresh by every command. With Fast DDS on localhost
@@ -51,6 +52,15 @@ def add_node_arguments(parser, spin_time=True):
         help='Accepted for compatibility: this ros2 never uses a daemon')
 
 
+def environment_error(exc) -> str:
+    """One line for rcl's refusal to start, naming the environment variable's value."""
+    reason = str(exc).split(', at ')[0].removeprefix('failed to initialize rcl: ')
+    for name in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_STATIC_PEERS'):
+        if name in reason:
+            return f'ros2: {name}={os.environ.get(name, "")!r} is not allowed: {reason}'
+    return f'ros2: ROS could not start: {reason}'
+
+
 class CliNode:
     """Context manager: init rclpy, create the hidden CLI node, clean up on exit."""
 
@@ -60,7 +70,10 @@ class CliNode:
         self._node = None
 
     def __enter__(self):
-        rclpy.init(args=[])
+        try:
+            rclpy.init(args=[])
+        except rclpy_implementation.RCLError as exc:
+            raise EnvironmentRefused(environment_error(exc)) from None
         self._node = rclpy.create_node(
             self._name,
             start_parameter_services=False,

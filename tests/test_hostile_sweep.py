@@ -1,0 +1,220 @@
+"""What a hostile sweep found, one test per defect, each run as a user would: the executables
+given a value they cannot use refuse it in one line with exit code 2, no traceback, and leave
+what the user made as it was."""
+
+import os
+import subprocess
+
+import pytest
+from support.ros2cli import ROS2, needs_stand_in
+
+TIMEOUT = 60
+
+EXECUTABLES = [('qc_road', 'road'), ('qc_plant', 'plant'), ('qc_controller', 'controller'),
+               ('qc_tuner', 'tuner'), ('qc_bringup', 'sil'), ('qc_bringup', 'study'),
+               ('qc_bag', 'record', '-o', 'never_written', '/state'), ('qc_live', 'live')]
+
+
+def run(env, *command, timeout=TIMEOUT, cwd=None):
+    return subprocess.run(list(command), env=env, capture_output=True, text=True,
+                          timeout=timeout, cwd=cwd)
+
+
+def one_line_refusal(proc, *names):
+    """The refusal's one stderr line, after checking exit code 2, no traceback, and that the
+    line names each of ``names``."""
+    shown = f'rc {proc.returncode}\nstdout: {proc.stdout[-1500:]}\nstderr: {proc.stderr[-1500:]}'
+    assert proc.returncode == 2, shown
+    assert 'Traceback' not in proc.stdout + proc.stderr, shown
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, shown
+    for name in names:
+        assert name in lines[0], shown
+    return lines[0]
+
+
+# 5. ``ROS_DOMAIN_ID=²`` crashed every executable: ``isdigit()`` accepts '²', ``int()`` does not.
+@pytest.mark.parametrize('domain', ['²', '٣', '1²'])
+@pytest.mark.parametrize('executable', EXECUTABLES, ids=lambda e: e[1])
+def test_a_domain_id_of_non_ascii_digits_is_refused(ros_env, tmp_path, executable, domain):
+    env = dict(ros_env, ROS_DOMAIN_ID=domain)
+    proc = run(env, 'ros2', 'run', *executable, cwd=tmp_path)
+    one_line_refusal(proc, 'ROS_DOMAIN_ID', repr(domain))
+    assert not (tmp_path / 'never_written').exists()
+
+
+@needs_stand_in
+@pytest.mark.parametrize('command', [('topic', 'list'), ('node', 'list'), ('param', 'list'),
+                                     ('topic', 'pub', '--once', '/x', 'std_msgs/msg/String',
+                                      '{}')])
+def test_the_ros2_command_refuses_a_domain_id_it_cannot_read(ros_env, command):
+    proc = run(dict(ros_env, ROS_DOMAIN_ID='²'), str(ROS2), *command)
+    one_line_refusal(proc, 'ROS_DOMAIN_ID', "'²'")
+
+
+# 1. ``study --output DIR/name.md`` deleted an existing folder ``DIR/name/`` and all in it, and
+# ``--output notes.txt`` replaced an existing file.
+def test_the_study_leaves_a_folder_beside_its_output_that_it_did_not_make(ros_env, tmp_path):
+    photos = tmp_path / 'name'
+    photos.mkdir()
+    (photos / 'holiday.png').write_bytes(b'mine')
+    proc = run(ros_env, 'ros2', 'run', 'qc_bringup', 'study', '--reduced', '--output',
+               str(tmp_path / 'name.md'), '--recordings', str(tmp_path / 'rec'))
+    one_line_refusal(proc, str(photos), '--overwrite')
+    assert (photos / 'holiday.png').read_bytes() == b'mine'
+    assert not (tmp_path / 'name.md').exists() and not (tmp_path / 'rec').exists()
+
+
+def test_the_study_does_not_replace_a_file_it_did_not_write(ros_env, tmp_path):
+    notes = tmp_path / 'notes.txt'
+    notes.write_text('my notes\n')
+    proc = run(ros_env, 'ros2', 'run', 'qc_bringup', 'study', '--reduced', '--output',
+               str(notes), '--recordings', str(tmp_path / 'rec'))
+    one_line_refusal(proc, str(notes), 'exists already', '--overwrite')
+    assert notes.read_text() == 'my notes\n'
+
+
+def test_the_study_replaces_only_what_an_earlier_study_wrote(tmp_path):
+    from qc_analysis.study_files import FIGURES_MARK, GENERATED_BY, check_study_outputs
+    from qc_common.startup import BadInput
+
+    document, figures = tmp_path / 'study.md', tmp_path / 'study'
+    document.write_text(f'# The paper\n\n{GENERATED_BY} --reduced`; do not edit.\n')
+    figures.mkdir()
+    (figures / 'fig11.png').write_bytes(b'')
+    with pytest.raises(BadInput, match='did not make'):
+        check_study_outputs(str(document))
+    (figures / FIGURES_MARK).write_bytes(b'')
+    check_study_outputs(str(document))  # both the study's own: replaced
+    document.write_text('# My own study\n')
+    with pytest.raises(BadInput, match='exists already'):
+        check_study_outputs(str(document))
+    check_study_outputs(str(document), overwrite=True)
+    (tmp_path / 'plain').write_text('a file where the figures would go')
+    with pytest.raises(BadInput, match='not a folder'):
+        check_study_outputs(str(tmp_path / 'plain.md'), overwrite=True)
+
+
+# 7. ``sil --namespace 'bad ns'`` gave an InvalidTopicNameException traceback; ``sil --log-dir``
+# naming an existing file a FileExistsError, leaving an empty run folder.
+@pytest.mark.parametrize('namespace, reason', [('bad ns', 'alphanumerics'),
+                                               ('/a//b', "repeated '/'"),
+                                               ('/9lives', 'starts with a number')])
+def test_the_main_job_refuses_a_namespace_ros_would_refuse(ros_env, tmp_path, namespace, reason):
+    proc = run(ros_env, 'ros2', 'run', 'qc_bringup', 'sil', '--namespace', namespace,
+               '--recordings', str(tmp_path / 'rec'))
+    one_line_refusal(proc, repr(namespace), reason)
+    assert not (tmp_path / 'rec').exists()
+
+
+def test_the_main_job_refuses_a_file_as_its_log_folder_before_making_anything(ros_env, tmp_path):
+    (tmp_path / 'a_file').write_text('mine')
+    proc = run(ros_env, 'ros2', 'run', 'qc_bringup', 'sil', '--log-dir', str(tmp_path / 'a_file'),
+               '--recordings', str(tmp_path / 'rec'))
+    one_line_refusal(proc, '--log-dir', str(tmp_path / 'a_file'))
+    assert (tmp_path / 'a_file').read_text() == 'mine'
+    assert not (tmp_path / 'rec').exists()
+
+
+# 10. Weights at the ends of the doubles' range printed scipy's two-line RuntimeWarning before
+# the error line; weights with lqr_r 0 ran silently with K = 0.
+@pytest.mark.parametrize('q, r, named', [
+    ('[1e308, 1e308, 1e308, 1e308]', '1e-300', 'no stabilising LQR'),
+    ('[1.0, 1.0, 1.0, 1.0]', '0.0', 'lqr_r'),
+    ('[1.0, 1.0, 1.0, 1.0]', None, 'lqr_r')])
+def test_the_controller_refuses_weights_it_cannot_design_with(ros_env, q, r, named):
+    args = ['-p', f'lqr_q_diag:={q}'] + (['-p', f'lqr_r:={r}'] if r is not None else [])
+    proc = run(ros_env, 'ros2', 'run', 'qc_controller', 'controller', '--ros-args', *args)
+    line = one_line_refusal(proc, 'lqr_q_diag', named)
+    assert 'Warning' not in proc.stderr, line
+
+
+def write_bag(path, states=20):
+    from qc_bag.bag_writer import BagWriter
+    from qc_common import topics
+
+    layout = topics.state_layout()
+    writer = BagWriter(str(path))
+    writer.add_topic('/state', 'sensor_msgs/msg/JointState')
+    for k in range(states):
+        writer.write('/state', layout.encode(k * 1_000_000, (0.0,) * 3, (0.0,) * 3),
+                     10**9 + k * 10**6)
+    writer.close()
+    return path
+
+
+# 9. A FIFO as ``--params-file``, or as the ``.mcap`` given to replay, report or ``ros2 bag
+# info``, hung with no output.
+@pytest.mark.parametrize('executable', [e for e in EXECUTABLES if e[1] not in ('sil', 'study')],
+                         ids=lambda e: e[1])
+def test_a_fifo_as_params_file_is_refused(ros_env, tmp_path, executable):
+    fifo = tmp_path / 'params.yaml'
+    os.mkfifo(fifo)
+    proc = run(ros_env, 'ros2', 'run', *executable, '--ros-args', '--params-file', str(fifo),
+               cwd=tmp_path)
+    one_line_refusal(proc, '--params-file', str(fifo), 'not a regular file')
+
+
+@pytest.mark.parametrize('command', [('ros2', 'run', 'qc_analysis', 'report'),
+                                     ('ros2', 'run', 'qc_bag', 'replay')], ids=['report', 'replay'])
+@pytest.mark.parametrize('where', ['bare', 'in_a_folder'])
+def test_a_fifo_as_a_bag_file_is_refused(ros_env, tmp_path, command, where):
+    if where == 'bare':
+        fifo = bag = tmp_path / 'run.mcap'
+    else:
+        bag = tmp_path / 'run'
+        bag.mkdir()
+        fifo = bag / 'run_0.mcap'
+    os.mkfifo(fifo)
+    proc = run(ros_env, *command, str(bag))
+    one_line_refusal(proc, str(bag), 'not a regular file')
+
+
+@needs_stand_in
+def test_bag_info_refuses_a_fifo_in_a_bag_folder(ros_env, tmp_path):
+    bag = write_bag(tmp_path / 'run')
+    [mcap] = bag.glob('*.mcap')
+    mcap.unlink()
+    os.mkfifo(mcap)
+    proc = run(ros_env, str(ROS2), 'bag', 'info', str(bag))
+    assert proc.returncode == 1 and 'not a regular file' in proc.stderr, proc.stderr
+    assert 'Traceback' not in proc.stderr
+
+
+# 13. A random-bytes ``metadata.yaml`` gave "'utf-8' codec can't decode byte 0x84 in position 2",
+# naming no file; random bytes inside an MCAP "(KeyError: 241)".
+def test_a_metadata_file_that_is_not_text_is_named(ros_env, tmp_path):
+    bag = write_bag(tmp_path / 'run')
+    (bag / 'metadata.yaml').write_bytes(bytes([0x84, 0xff, 0x00, 0x93]) * 64)
+    for command in (('ros2', 'run', 'qc_analysis', 'report'), ('ros2', 'run', 'qc_bag', 'replay')):
+        line = one_line_refusal(run(ros_env, *command, str(bag)), str(bag), 'metadata.yaml',
+                                'not text')
+        assert 'codec' not in line
+
+
+def test_a_record_naming_an_unknown_channel_is_called_corrupt(ros_env, tmp_path):
+    import struct
+
+    from mcap.writer import Writer
+
+    from qc_common import topics
+
+    path = tmp_path / 'run.mcap'
+    with open(path, 'wb') as f:  # unchunked, so that a record's channel id can be edited
+        writer = Writer(f, use_chunking=False)
+        writer.start(profile='ros2', library='test')
+        schema = writer.register_schema('sensor_msgs/msg/JointState', 'ros2msg', b'')
+        channel = writer.register_channel('/state', 'cdr', schema)
+        for k in range(5):
+            writer.add_message(channel, 10**9 + k, topics.state_layout().encode(
+                k * 10**6, (0.0,) * 3, (0.0,) * 3), 10**9 + k, sequence=k)
+        writer.finish()
+    data = bytearray(path.read_bytes())
+    position = 8  # after the magic: opcode (1 byte), length (8), then the record
+    while data[position] != 0x05:  # the first message record
+        position += 9 + struct.unpack_from('<Q', data, position + 1)[0]
+    struct.pack_into('<H', data, position + 9, 241)
+    path.write_bytes(bytes(data))
+    line = one_line_refusal(run(ros_env, 'ros2', 'run', 'qc_analysis', 'report', str(path)),
+                            str(path), 'corrupt data', '241')
+    assert 'KeyError' not in line
