@@ -10,6 +10,7 @@ import subprocess
 
 import numpy as np
 import pytest
+from support.refusals import assert_one_line_refusal
 
 from qc_bag.bag_writer import BagWriter
 from qc_common import topics
@@ -21,17 +22,6 @@ TIMEOUT = 60
 def run(env, *command, timeout=TIMEOUT):
     return subprocess.run(list(command), env=env, capture_output=True, text=True,
                           timeout=timeout)
-
-
-def assert_one_line_refusal(proc, *names):
-    shown = f'rc {proc.returncode}\nstdout: {proc.stdout[-1500:]}\nstderr: {proc.stderr[-1500:]}'
-    assert proc.returncode == 2, shown
-    assert 'Traceback' not in proc.stdout + proc.stderr, shown
-    lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, shown
-    for name in names:
-        assert name in lines[0], shown
-    return lines[0]
 
 
 def digest(path):

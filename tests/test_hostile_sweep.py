@@ -6,6 +6,7 @@ import os
 import subprocess
 
 import pytest
+from support.refusals import assert_one_line_refusal
 from support.ros2cli import ROS2, needs_stand_in
 
 TIMEOUT = 60
@@ -20,26 +21,13 @@ def run(env, *command, timeout=TIMEOUT, cwd=None):
                           timeout=timeout, cwd=cwd)
 
 
-def one_line_refusal(proc, *names):
-    """The refusal's one stderr line, after checking exit code 2, no traceback, and that the
-    line names each of ``names``."""
-    shown = f'rc {proc.returncode}\nstdout: {proc.stdout[-1500:]}\nstderr: {proc.stderr[-1500:]}'
-    assert proc.returncode == 2, shown
-    assert 'Traceback' not in proc.stdout + proc.stderr, shown
-    lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, shown
-    for name in names:
-        assert name in lines[0], shown
-    return lines[0]
-
-
 # 5. ``ROS_DOMAIN_ID=²`` crashed every executable: ``isdigit()`` accepts '²', ``int()`` does not.
 @pytest.mark.parametrize('domain', ['²', '٣', '1²'])
 @pytest.mark.parametrize('executable', EXECUTABLES, ids=lambda e: e[1])
 def test_a_domain_id_of_non_ascii_digits_is_refused(ros_env, tmp_path, executable, domain):
     env = dict(ros_env, ROS_DOMAIN_ID=domain)
     proc = run(env, 'ros2', 'run', *executable, cwd=tmp_path)
-    one_line_refusal(proc, 'ROS_DOMAIN_ID', repr(domain))
+    assert_one_line_refusal(proc, 'ROS_DOMAIN_ID', repr(domain))
     assert not (tmp_path / 'never_written').exists()
 
 
@@ -49,7 +37,7 @@ def test_a_domain_id_of_non_ascii_digits_is_refused(ros_env, tmp_path, executabl
                                       '{}')])
 def test_the_ros2_command_refuses_a_domain_id_it_cannot_read(ros_env, command):
     proc = run(dict(ros_env, ROS_DOMAIN_ID='²'), str(ROS2), *command)
-    one_line_refusal(proc, 'ROS_DOMAIN_ID', "'²'")
+    assert_one_line_refusal(proc, 'ROS_DOMAIN_ID', "'²'")
 
 
 # 1. ``study --output DIR/name.md`` deleted an existing folder ``DIR/name/`` and all in it, and
@@ -60,7 +48,7 @@ def test_the_study_leaves_a_folder_beside_its_output_that_it_did_not_make(ros_en
     (photos / 'holiday.png').write_bytes(b'mine')
     proc = run(ros_env, 'ros2', 'run', 'qc_bringup', 'study', '--reduced', '--output',
                str(tmp_path / 'name.md'), '--recordings', str(tmp_path / 'rec'))
-    one_line_refusal(proc, str(photos), '--overwrite')
+    assert_one_line_refusal(proc, str(photos), '--overwrite')
     assert (photos / 'holiday.png').read_bytes() == b'mine'
     assert not (tmp_path / 'name.md').exists() and not (tmp_path / 'rec').exists()
 
@@ -70,7 +58,7 @@ def test_the_study_does_not_replace_a_file_it_did_not_write(ros_env, tmp_path):
     notes.write_text('my notes\n')
     proc = run(ros_env, 'ros2', 'run', 'qc_bringup', 'study', '--reduced', '--output',
                str(notes), '--recordings', str(tmp_path / 'rec'))
-    one_line_refusal(proc, str(notes), 'exists already', '--overwrite')
+    assert_one_line_refusal(proc, str(notes), 'exists already', '--overwrite')
     assert notes.read_text() == 'my notes\n'
 
 
@@ -103,7 +91,7 @@ def test_the_study_replaces_only_what_an_earlier_study_wrote(tmp_path):
 def test_the_main_job_refuses_a_namespace_ros_would_refuse(ros_env, tmp_path, namespace, reason):
     proc = run(ros_env, 'ros2', 'run', 'qc_bringup', 'sil', '--namespace', namespace,
                '--recordings', str(tmp_path / 'rec'))
-    one_line_refusal(proc, repr(namespace), reason)
+    assert_one_line_refusal(proc, repr(namespace), reason)
     assert not (tmp_path / 'rec').exists()
 
 
@@ -111,7 +99,7 @@ def test_the_main_job_refuses_a_file_as_its_log_folder_before_making_anything(ro
     (tmp_path / 'a_file').write_text('mine')
     proc = run(ros_env, 'ros2', 'run', 'qc_bringup', 'sil', '--log-dir', str(tmp_path / 'a_file'),
                '--recordings', str(tmp_path / 'rec'))
-    one_line_refusal(proc, '--log-dir', str(tmp_path / 'a_file'))
+    assert_one_line_refusal(proc, '--log-dir', str(tmp_path / 'a_file'))
     assert (tmp_path / 'a_file').read_text() == 'mine'
     assert not (tmp_path / 'rec').exists()
 
@@ -125,7 +113,7 @@ def test_the_main_job_refuses_a_file_as_its_log_folder_before_making_anything(ro
 def test_the_controller_refuses_weights_it_cannot_design_with(ros_env, q, r, named):
     args = ['-p', f'lqr_q_diag:={q}'] + (['-p', f'lqr_r:={r}'] if r is not None else [])
     proc = run(ros_env, 'ros2', 'run', 'qc_controller', 'controller', '--ros-args', *args)
-    line = one_line_refusal(proc, 'lqr_q_diag', named)
+    line = assert_one_line_refusal(proc, 'lqr_q_diag', named)
     assert 'Warning' not in proc.stderr, line
 
 
@@ -152,7 +140,7 @@ def test_a_fifo_as_params_file_is_refused(ros_env, tmp_path, executable):
     os.mkfifo(fifo)
     proc = run(ros_env, 'ros2', 'run', *executable, '--ros-args', '--params-file', str(fifo),
                cwd=tmp_path)
-    one_line_refusal(proc, '--params-file', str(fifo), 'not a regular file')
+    assert_one_line_refusal(proc, '--params-file', str(fifo), 'not a regular file')
 
 
 @pytest.mark.parametrize('command', [('ros2', 'run', 'qc_analysis', 'report'),
@@ -167,7 +155,7 @@ def test_a_fifo_as_a_bag_file_is_refused(ros_env, tmp_path, command, where):
         fifo = bag / 'run_0.mcap'
     os.mkfifo(fifo)
     proc = run(ros_env, *command, str(bag))
-    one_line_refusal(proc, str(bag), 'not a regular file')
+    assert_one_line_refusal(proc, str(bag), 'not a regular file')
 
 
 @needs_stand_in
@@ -187,7 +175,7 @@ def test_a_metadata_file_that_is_not_text_is_named(ros_env, tmp_path):
     bag = write_bag(tmp_path / 'run')
     (bag / 'metadata.yaml').write_bytes(bytes([0x84, 0xff, 0x00, 0x93]) * 64)
     for command in (('ros2', 'run', 'qc_analysis', 'report'), ('ros2', 'run', 'qc_bag', 'replay')):
-        line = one_line_refusal(run(ros_env, *command, str(bag)), str(bag), 'metadata.yaml',
+        line = assert_one_line_refusal(run(ros_env, *command, str(bag)), str(bag), 'metadata.yaml',
                                 'not text')
         assert 'codec' not in line
 
@@ -215,6 +203,6 @@ def test_a_record_naming_an_unknown_channel_is_called_corrupt(ros_env, tmp_path)
         position += 9 + struct.unpack_from('<Q', data, position + 1)[0]
     struct.pack_into('<H', data, position + 9, 241)
     path.write_bytes(bytes(data))
-    line = one_line_refusal(run(ros_env, 'ros2', 'run', 'qc_analysis', 'report', str(path)),
+    line = assert_one_line_refusal(run(ros_env, 'ros2', 'run', 'qc_analysis', 'report', str(path)),
                             str(path), 'corrupt data', '241')
     assert 'KeyError' not in line
