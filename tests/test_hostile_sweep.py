@@ -206,3 +206,68 @@ def test_a_record_naming_an_unknown_channel_is_called_corrupt(ros_env, tmp_path)
     line = assert_one_line_refusal(run(ros_env, 'ros2', 'run', 'qc_analysis', 'report', str(path)),
                             str(path), 'corrupt data', '241')
     assert 'KeyError' not in line
+
+
+# 4. Resuming from an edited checkpoint gave AttributeError, KeyError and broadcast or reshape
+# ValueError tracebacks, or ran on from iteration -5 or with a wrong-length pbest_costs.
+TUNER = ('ros2', 'run', 'qc_tuner', 'tuner', '--ros-args', '-p', 'backend:=offline',
+         '-p', 'population:=4', '-p', 'iterations:=2', '-p', 'output:=tuned.yaml')
+
+
+def _drop(name):
+    return lambda saved: saved.pop(name)
+
+
+def _set_swarm(name, value):
+    return lambda saved: saved['swarms'][0].__setitem__(name, value)
+
+
+EDITS = {
+    'settings_missing': _drop('settings'),
+    'episodes_missing': _drop('episodes'),
+    'episodes_not_a_list': lambda saved: saved.__setitem__('episodes', 'nope'),
+    'an_episode_without_gains': lambda saved: saved['episodes'][0].pop('gains'),
+    'elapsed_negative': lambda saved: saved.__setitem__('elapsed', -1.0),
+    'a_list_not_an_object': lambda saved: saved.clear() or saved.__setitem__('_list', True),
+    'iteration_negative': _set_swarm('iteration', -5),
+    'pbest_costs_too_short': lambda saved: saved['swarms'][0]['pbest_costs'].pop(),
+    'positions_ragged': lambda saved: saved['swarms'][0]['positions'][0].pop(),
+    'velocities_not_numbers': _set_swarm('velocities', 'fast'),
+    'rng_not_a_state': _set_swarm('rng', 5),
+    'a_cost_nan': lambda saved: saved['swarms'][0]['pbest_costs'].__setitem__(0, float('nan')),
+    'swarm_settings_edited': lambda saved: saved['swarms'][0]['settings'].__setitem__('c1', 9.0),
+}
+
+
+@pytest.fixture(scope='module')
+def finished_tuning(tmp_path_factory):
+    from support.environment import isolated_env
+
+    folder = tmp_path_factory.mktemp('tuning')
+    env = isolated_env(folder / 'ros_log')
+    proc = run(env, *TUNER, cwd=folder, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return folder / 'tuned.yaml.checkpoint.json'
+
+
+@pytest.mark.parametrize('edit', sorted(EDITS))
+def test_an_edited_checkpoint_is_refused_before_any_work(ros_env, tmp_path, finished_tuning,
+                                                          edit):
+    import json
+
+    saved = json.loads(finished_tuning.read_text())
+    EDITS[edit](saved)
+    if '_list' in saved:
+        saved = [1, 2, 3]
+    checkpoint = tmp_path / 'tuned.yaml.checkpoint.json'
+    checkpoint.write_text(json.dumps(saved))
+    proc = run(ros_env, *TUNER, '-p', 'resume:=true', cwd=tmp_path)
+    assert_one_line_refusal(proc, 'checkpoint', str(checkpoint.name))
+    assert not (tmp_path / 'tuned.yaml').exists()
+
+
+def test_the_unedited_checkpoint_still_resumes(ros_env, tmp_path, finished_tuning):
+    (tmp_path / finished_tuning.name).write_bytes(finished_tuning.read_bytes())
+    proc = run(ros_env, *TUNER, '-p', 'resume:=true', cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert 'resuming' in proc.stderr + proc.stdout

@@ -287,12 +287,41 @@ class ParticleSwarm:
                 np.array([float(c) for c in state['pbest_costs']]),
                 np.array(state['gbest_position'], dtype=float), float(state['gbest_cost']),
                 [float(c) for c in state['history']], int(state['evaluations']))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f'not a saved swarm state: {exc}') from None
-        shape = (settings.population, settings.dimensions)
-        if swarm_state.positions.shape != shape or swarm_state.velocities.shape != shape:
-            raise ValueError(f'saved swarm positions do not have the shape {shape}')
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+            raise ValueError(f'not a saved swarm state: {type(exc).__name__} {exc}') from None
+        reason = _state_error(settings, swarm_state)
+        if reason:
+            raise ValueError(f'not a saved swarm state: {reason}')
         return cls(settings, _state=swarm_state, _rng=rng)
+
+
+def _state_error(settings: PsoSettings, state: _State) -> str:
+    """Why ``state`` cannot be a state of a swarm with ``settings`` ('' if it can): shapes,
+    ranges and values as the swarm's own steps leave them."""
+    shape = (settings.population, settings.dimensions)
+    for name in ('positions', 'velocities', 'pbest_positions'):
+        array = getattr(state, name)
+        if array.shape != shape:
+            return f'{name} has the shape {array.shape}, not {shape}'
+        if not np.isfinite(array).all():
+            return f'{name} holds values that are not finite'
+    if state.gbest_position.shape != (settings.dimensions,) \
+            or not np.isfinite(state.gbest_position).all():
+        return f'gbest_position is not {settings.dimensions} finite numbers'
+    if state.pbest_costs.shape != (settings.population,):
+        return (f'pbest_costs has {state.pbest_costs.size} values, not one per particle '
+                f'({settings.population})')
+    costs = np.append(state.pbest_costs, [state.gbest_cost, *state.history])
+    if np.isnan(costs).any():
+        return 'a cost is NaN (a cost is a number, or inf)'
+    if settings.variant == 'gbest_iwm' and (costs < 0.0).any():
+        return 'a cost is negative (the Gbest inertia weight needs costs >= 0)'
+    if not 0 <= state.iteration <= settings.iterations:
+        return f'iteration {state.iteration} is outside 0..{settings.iterations}'
+    if len(state.history) != state.iteration or state.evaluations < 0:
+        return (f'history holds {len(state.history)} costs for iteration {state.iteration}, '
+                f'evaluations {state.evaluations}')
+    return ''
 
 
 def _ratio(gbest_cost, pbest_costs):

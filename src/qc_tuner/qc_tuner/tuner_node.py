@@ -45,6 +45,7 @@ from qc_tuner.pso import BOUNDARIES, VARIANTS
 from qc_tuner.search_space import SEARCH_SPACES
 from qc_tuner.tuner_run import tune
 from qc_tuner.tuner_settings import BACKENDS, SCORE_SOURCES, read_settings
+from qc_tuner.tuning import read_checkpoint
 from qc_tuner.validation import (
     DEFAULT_VALIDATION_SEEDS,
 )
@@ -179,6 +180,11 @@ def main(args=None):
         except (ValueError, TypeError) as exc:
             raise BadInput(f'bad parameter: {exc}') from None
         check_outputs(options)
+        if options['resume'] and os.path.lexists(options['checkpoint']):
+            try:  # checked before any work, as every input is
+                read_checkpoint(options['checkpoint'], settings)
+            except ValueError as exc:
+                raise BadInput(str(exc)) from None
         spinner = spinner_for(node, make_hot_group())
         return tune(node, spinner, settings, options)
     except TunerError as exc:

@@ -31,9 +31,11 @@ from qc_tuner.pso import ParticleSwarm, PsoSettings
 from qc_tuner.search_space import DIMENSIONS, SEARCH_SPACES, gains_of, lqr_design_position
 
 __all__ = ['CHECKPOINT_FORMAT', 'DESIGN_Q', 'DESIGN_R', 'Job', 'SEED_DESIGNS', 'Tuning',
-           'TuningSettings']
+           'TuningSettings', 'read_checkpoint']
 
 CHECKPOINT_FORMAT = 'qc_tuner checkpoint 2'
+MAX_CHECKPOINT_BYTES = 256 * 2 ** 20
+"""Largest checkpoint read (20 runs x 20 particles x 50 iterations write about 3 MB)."""
 SEED_DESIGNS = ('lqr', 'passive', 'skyhook', 'comfort_lqr')
 """Known designs that may seed the swarm's first particles: ``lqr`` (Q = DESIGN_Q I, R = DESIGN_R
 in the tuning's state convention, the plain LQR the tuning must beat), ``passive`` (K = 0, in
@@ -142,6 +144,77 @@ class TuningSettings:
         return positions
 
 
+def read_checkpoint(path: str, settings: TuningSettings):
+    """``(swarms, episodes, elapsed [s])`` of checkpoint ``path``, checked against its schema
+    and against ``settings``; ValueError naming the first thing wrong (an unreadable file, a
+    missing or mistyped field, a shape, a range, a setting that differs)."""
+    try:
+        if not os.path.isfile(path):
+            raise ValueError('it is not a regular file')
+        if os.path.getsize(path) > MAX_CHECKPOINT_BYTES:
+            raise ValueError(f'it is {os.path.getsize(path)} bytes, more than a checkpoint '
+                             f'holds ({MAX_CHECKPOINT_BYTES} at most)')
+        with open(path, encoding='utf-8') as f:
+            saved = json.load(f)
+    except (OSError, ValueError, RecursionError) as exc:  # JSON and UTF-8 errors are ValueErrors
+        raise ValueError(f'cannot resume from checkpoint {path!r}: {exc}') from None
+    reason = _checkpoint_error(saved, settings)
+    if reason:
+        raise ValueError(f'cannot resume from checkpoint {path!r}: {reason}')
+    try:
+        swarms = [ParticleSwarm.from_state_dict(s) for s in saved['swarms']]
+    except ValueError as exc:
+        raise ValueError(f'cannot resume from checkpoint {path!r}: {exc}') from None
+    for run, swarm in enumerate(swarms):
+        if swarm.settings != replace(settings.pso, seed=settings.pso.seed + run):
+            raise ValueError(f'cannot resume from checkpoint {path!r}: run {run}\'s swarm was '
+                             'saved with other PSO settings than its tuning\'s')
+        if swarm.iteration != swarms[0].iteration:
+            raise ValueError(f'cannot resume from checkpoint {path!r}: its runs are at '
+                             'different iterations')
+    done = settings.runs * settings.pso.population * swarms[0].iteration  # one per candidate
+    if len(saved['episodes']) != done:
+        raise ValueError(f'cannot resume from checkpoint {path!r}: it lists '
+                         f'{len(saved["episodes"])} scored candidates, not the {done} its '
+                         f'{swarms[0].iteration} iterations scored')
+    return swarms, saved['episodes'], float(saved['elapsed'])
+
+
+def _checkpoint_error(saved, settings) -> str:
+    """Why ``saved`` (a checkpoint's JSON) is not a checkpoint of a tuning with ``settings``."""
+    if not isinstance(saved, dict):
+        return f'it holds a JSON {type(saved).__name__}, not an object'
+    if saved.get('format') != CHECKPOINT_FORMAT:
+        return f'format {saved.get("format")!r}, expected {CHECKPOINT_FORMAT!r}'
+    kinds = {'settings': dict, 'swarms': list, 'episodes': list, 'elapsed': (int, float)}
+    for name, kind in kinds.items():
+        if not isinstance(saved.get(name), kind) or isinstance(saved.get(name), bool):
+            return f'{name} is {saved.get(name)!r:.60}, not a JSON {_kind_name(kind)}'
+    if not (math.isfinite(saved['elapsed']) and saved['elapsed'] >= 0):
+        return f'elapsed = {saved["elapsed"]!r} must be a number of seconds >= 0'
+    ours = json.loads(json.dumps(settings.to_dict()))
+    for name in sorted(set(ours) | set(saved['settings'])):
+        if ours.get(name) != saved['settings'].get(name):
+            return (f'it was made with {name} = {saved["settings"].get(name)!r}, not '
+                    f'{ours.get(name)!r}: resume with the same settings, or start afresh '
+                    'without resume')
+    if len(saved['swarms']) != settings.runs or not all(isinstance(s, dict)
+                                                        for s in saved['swarms']):
+        return f'it holds {len(saved["swarms"])} swarm states, not one per run ({settings.runs})'
+    for i, episode in enumerate(saved['episodes']):
+        if not (isinstance(episode, dict) and isinstance(episode.get('name'), str)
+                and isinstance(episode.get('gains'), list) and len(episode['gains']) == 4
+                and all(isinstance(k, (int, float)) for k in episode['gains'])
+                and any(isinstance(episode.get(key), (int, float)) for key in ('itse', 'cost'))):
+            return (f'episodes[{i}] = {episode!r:.80} is not a scored candidate (name, 4 gains, '
+                    'itse or cost)')
+    return ''
+
+
+def _kind_name(kind) -> str:
+    return {dict: 'object', list: 'array'}.get(kind, 'number')
+
+
 class Tuning:
     """Runs the swarms of ``settings`` with ``evaluate`` (see the module docstring)."""
 
@@ -161,26 +234,10 @@ class Tuning:
 
     @classmethod
     def resume(cls, path: str, settings: TuningSettings, evaluate, log=print) -> 'Tuning':
-        """The tuning saved in checkpoint ``path``; ValueError if it is unreadable or was made
-        with other settings (the message names the first that differs)."""
-        try:
-            with open(path, encoding='utf-8') as f:
-                saved = json.load(f)
-            if saved.get('format') != CHECKPOINT_FORMAT:
-                raise ValueError(f'format {saved.get("format")!r}, expected '
-                                 f'{CHECKPOINT_FORMAT!r}')
-            swarms = [ParticleSwarm.from_state_dict(s) for s in saved['swarms']]
-        except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f'cannot resume from checkpoint {path!r}: {exc}') from None
-        ours = json.loads(json.dumps(settings.to_dict()))
-        for name in sorted(set(ours) | set(saved['settings'])):
-            if ours.get(name) != saved['settings'].get(name):
-                raise ValueError(
-                    f'checkpoint {path!r} was made with {name} = '
-                    f'{saved["settings"].get(name)!r}, not {ours.get(name)!r}: resume with the '
-                    'same settings, or start afresh without resume')
-        return cls(settings, evaluate, log, path, None, None, swarms, saved['episodes'],
-                   float(saved['elapsed']))
+        """The tuning saved in checkpoint ``path``; ValueError if it is not one of a tuning with
+        these settings (``read_checkpoint``)."""
+        swarms, episodes, elapsed = read_checkpoint(path, settings)
+        return cls(settings, evaluate, log, path, None, None, swarms, episodes, elapsed)
 
     @property
     def done(self) -> bool:
