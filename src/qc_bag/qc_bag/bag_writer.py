@@ -242,13 +242,18 @@ class BagWriter:
         if compression not in kinds:
             raise BagWriterError(f'compression {compression!r} is not one of {sorted(kinds)}')
         parent = os.path.dirname(self.path)
+        self.file_name = os.path.basename(self.path) + '_0.mcap'
         try:
             os.makedirs(parent, exist_ok=True)
             os.mkdir(self.path)
         except OSError as exc:
             raise BagWriterError(f"cannot create output folder '{path}': {exc.strerror}") from None
-        self.file_name = os.path.basename(self.path) + '_0.mcap'
-        self._file = open(os.path.join(self.path, self.file_name), 'wb')
+        try:
+            self._file = open(os.path.join(self.path, self.file_name), 'wb')
+        except OSError as exc:  # e.g. a name too long once '_0.mcap' is added
+            os.rmdir(self.path)  # made just now, empty: nothing is left behind
+            raise BagWriterError(f"cannot create '{self.file_name[:40]}...' in '{path}': "
+                                 f'{exc.strerror}') from None
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=kinds[compression])
         self._writer.start(profile='ros2', library='qc_bag.bag_writer (mcap python)')
         self._topics = {}
@@ -354,10 +359,12 @@ class BagWriter:
             return
         self.closed = True
         info = self.metadata()
-        self._writer.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
-            info, sort_keys=False, default_flow_style=False)})
-        self._writer.finish()
-        self._file.close()
+        try:
+            self._writer.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
+                info, sort_keys=False, default_flow_style=False)})
+            self._writer.finish()
+        finally:  # a failed finish (a full disk) must not keep the file, and its space, held
+            self._file.close()
         text = yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False,
                               default_flow_style=False, width=1000)
         tmp = os.path.join(self.path, '.metadata.yaml.tmp')

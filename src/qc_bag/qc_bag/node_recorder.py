@@ -81,5 +81,7 @@ class NodeRecorder:
 
     def close(self):
         """Write what is pending, then finish the MCAP file and write metadata.yaml."""
-        self.write_pending()
-        self._writer.close()
+        try:
+            self.write_pending()
+        finally:  # even after a failed write (a full disk): the file is closed, its space freed
+            self._writer.close()

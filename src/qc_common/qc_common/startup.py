@@ -165,6 +165,32 @@ def int_option(name: str, low: int, high: int):
     return parse
 
 
+FOLDER_NAME_ROOM = 16
+"""Bytes a folder's name leaves free for the names of the files made after it in it (a bag's
+``<name>_0.mcap``)."""
+
+
+def _check_name_lengths(path, full, what, room):
+    """BadInput for a path the file system cannot hold: a name above its NAME_MAX (less
+    ``room`` for the last one), or the whole above PATH_MAX."""
+    parent = os.path.dirname(full)
+    while not os.path.isdir(parent):
+        parent = os.path.dirname(parent)
+    try:
+        name_max, path_max = os.pathconf(parent, 'PC_NAME_MAX'), os.pathconf(parent, 'PC_PATH_MAX')
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    if len(os.fsencode(full)) + room >= path_max:
+        raise BadInput(f'{what} {path[:48]!r}... is {len(os.fsencode(full))} bytes long; a path '
+                       f'may be at most {path_max - room - 1} bytes here')
+    names = full.split(os.sep)
+    for i, name in enumerate(names):
+        limit = name_max - (room if i == len(names) - 1 else 0)
+        if len(os.fsencode(name)) > limit:
+            raise BadInput(f'{what}: the name {name[:32]!r}... is {len(os.fsencode(name))} '
+                           f'bytes long; a name may be at most {limit} bytes here')
+
+
 def check_output(path: str, what: str, overwrite: bool = False, directory: bool = False,
                  how_to_overwrite: str = ''):
     """Check, before any work, that ``path`` can be written as ``what`` (a file, or with
@@ -176,6 +202,7 @@ def check_output(path: str, what: str, overwrite: bool = False, directory: bool 
     if not path:
         raise BadInput(f'{what} is empty: name a path')
     full = os.path.abspath(path)
+    _check_name_lengths(path, full, what, FOLDER_NAME_ROOM if directory else 0)
     if directory and os.path.isdir(full) and not os.listdir(full):
         return  # an empty folder made for the purpose holds nothing to lose
     if os.path.lexists(full):
