@@ -271,3 +271,90 @@ def test_the_unedited_checkpoint_still_resumes(ros_env, tmp_path, finished_tunin
     proc = run(ros_env, *TUNER, '-p', 'resume:=true', cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert 'resuming' in proc.stderr + proc.stdout
+
+
+# --- over DDS: a running set of ros2 run processes ---------------------------------------------
+def _plant_log(sil_set):
+    return next(n for n in sil_set.nodes if n.name == 'plant').log()
+
+
+# 2. ``ros2 param set /plant record_bag <a 252-character name>`` timed out and killed the plant
+# (``File name too long`` when ``<name>_0.mcap`` was made); a 5000-character one was accepted and
+# recorded nothing.
+def test_a_record_bag_the_file_system_cannot_hold_is_refused_and_the_plant_runs_on(
+        start_set, ros_node, tmp_path):
+    from support.episodes import LQR_K, POTHOLE
+
+    from qc_client.sil_client import SilClient, SilError
+
+    start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.2},
+              controller={'gains': LQR_K})
+    node, spinner = ros_node
+    client = SilClient(node, spinner, collect=False)
+    client.wait_until_connected(timeout_sec=20.0)
+    for path, named in ((tmp_path / ('b' * 250), 'bytes long'),
+                        (tmp_path / '/'.join(['d'] * 2500), 'bytes long')):
+        with pytest.raises(SilError, match=named):
+            client.set_parameters('plant', {'record_bag': str(path)})
+    assert client.get_parameters('plant', ['record_bag']) == {'record_bag': ''}
+    assert client.run_episode('after').status.outcome.value == 'done'
+    assert not [n for n in os.listdir(tmp_path) if n.startswith(('bbb', 'd'))], 'nothing made'
+
+
+# 14. A 1 MB episode name was accepted and logged in full twice per episode.
+def test_an_overlong_episode_name_is_dropped_and_the_running_episode_goes_on(
+        start_set, ros_node):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+    from support.episodes import LQR_K, POTHOLE
+
+    from qc_client.sil_client import SilClient, SilError
+    from qc_common import topics
+    from qc_common.episode import Outcome
+
+    sil_set = start_set(road=POTHOLE, controller={'gains': LQR_K},
+                        plant={'autostart': False, 'duration': 2.0, 'real_time_factor': 1.0})
+    node, spinner = ros_node
+    client = SilClient(node, spinner)
+    client.wait_until_connected(timeout_sec=20.0)
+    with pytest.raises(SilError, match='at most 200'):
+        client.start_episode('n' * 201)  # the client refuses it too
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+    raw_start = node.create_publisher(String, topics.START_EPISODE, qos)
+    assert spinner.spin_until(lambda: raw_start.get_subscription_count() >= 1, 20.0)
+    name = client.start_episode('running')
+    assert spinner.spin_until(lambda: client.states_received() > 100, 20.0)
+    raw_start.publish(String(data='x' * 1_000_000))
+    assert spinner.spin_until(lambda: client.episode_finished(name) is not None, 30.0)
+    assert client.episode_finished(name).outcome is Outcome.DONE, 'not preempted'
+    log = _plant_log(sil_set)
+    assert 'at most 200' in log and 'x' * 100 not in log, log[-2000:]
+
+
+# 17. Every start that preempted an episode logged "dropped actuator force stamped ...
+# expected 0 ns": the controller's answer to the preempted episode's last state, arriving late.
+def test_a_start_that_preempts_an_episode_logs_no_dropped_force(start_set, ros_node):
+    from support.episodes import LQR_K, POTHOLE
+
+    from qc_client.sil_client import SilClient
+    from qc_common.episode import Outcome
+
+    sil_set = start_set(road=POTHOLE, controller={'gains': LQR_K},
+                        plant={'autostart': False, 'duration': 30.0})
+    node, spinner = ros_node
+    client = SilClient(node, spinner)
+    client.wait_until_connected(timeout_sec=20.0)
+    for round_ in range(3):
+        client.start_episode(f'first_{round_}')
+        assert spinner.spin_until(lambda: client.states_received() > 500, 20.0)
+        second = client.start_episode(f'second_{round_}')  # preempts the first at full speed
+        assert spinner.spin_until(lambda: client.states_received() > 100, 20.0)
+        client.stop_episode(second)
+        assert spinner.spin_until(lambda name=second: client.episode_finished(name) is not None,
+                                  20.0)
+    assert client.episode_finished(second).outcome is Outcome.STOPPED
+    log = _plant_log(sil_set)
+    assert all(f'first_{i}' in log for i in range(3)), log[-2000:]
+    assert log.count('preempted') >= 3, log[-2000:]
+    assert 'dropped actuator force' not in log, log[-3000:]
