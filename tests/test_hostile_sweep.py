@@ -118,14 +118,19 @@ def test_the_controller_refuses_weights_it_cannot_design_with(ros_env, q, r, nam
 
 
 def write_bag(path, states=20):
+    """A bag of ``states`` states of random values (so that compression keeps their size)."""
+    import random
+
     from qc_bag.bag_writer import BagWriter
     from qc_common import topics
 
     layout = topics.state_layout()
-    writer = BagWriter(str(path))
+    writer = BagWriter(str(path), chunk_size=16 * 1024)  # chunks a cut leaves whole
     writer.add_topic('/state', 'sensor_msgs/msg/JointState')
+    values = random.Random(0)
     for k in range(states):
-        writer.write('/state', layout.encode(k * 1_000_000, (0.0,) * 3, (0.0,) * 3),
+        positions = tuple(values.uniform(-0.1, 0.1) for _ in range(3))
+        writer.write('/state', layout.encode(k * 1_000_000, positions, (0.0,) * 3),
                      10**9 + k * 10**6)
     writer.close()
     return path
@@ -358,3 +363,72 @@ def test_a_start_that_preempts_an_episode_logs_no_dropped_force(start_set, ros_n
     assert all(f'first_{i}' in log for i in range(3)), log[-2000:]
     assert log.count('preempted') >= 3, log[-2000:]
     assert 'dropped actuator force' not in log, log[-3000:]
+
+
+# 3. The road with ``profile file``: a CSV with a 200 000-character field killed a running road
+# (``_csv.Error``), ``file:=/dev/zero`` grew to 5 GB, a FIFO blocked the node for good.
+def _road_files(tmp_path):
+    huge_field = tmp_path / 'huge_field.csv'
+    huge_field.write_text('time,height\n0,' + 'x' * 200_000 + '\n1,0\n')
+    fifo = tmp_path / 'road.csv'
+    os.mkfifo(fifo)
+    return {'huge_field': (huge_field, 'field larger than field limit'),
+            'dev_zero': ('/dev/zero', 'not a regular file'),
+            'fifo': (fifo, 'not a regular file')}
+
+
+@pytest.mark.parametrize('case', ['huge_field', 'dev_zero', 'fifo'])
+def test_the_road_refuses_a_file_it_cannot_read_at_start_up(ros_env, tmp_path, case):
+    path, named = _road_files(tmp_path)[case]
+    proc = run(ros_env, 'ros2', 'run', 'qc_road', 'road', '--ros-args', '-p', 'profile:=file',
+               '-p', f'file:={path}')
+    assert_one_line_refusal(proc, str(path), named)
+
+
+def test_a_running_road_refuses_such_files_and_runs_on(start_set, ros_node, tmp_path):
+    from support.episodes import LQR_K, POTHOLE
+
+    from qc_client.sil_client import SilClient, SilError
+
+    start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.2},
+              controller={'gains': LQR_K})
+    node, spinner = ros_node
+    client = SilClient(node, spinner, collect=False)
+    client.wait_until_connected(timeout_sec=20.0)
+    for path, named in _road_files(tmp_path).values():
+        with pytest.raises(SilError, match=named):
+            client.set_parameters('road', {'profile': 'file', 'file': str(path)})
+    assert client.get_parameters('road', ['profile']) == {'profile': 'pothole'}
+    assert client.run_episode('after').status.outcome.value == 'done'
+
+
+# 11. A bag whose ``.mcap`` was cut to half, ``metadata.yaml`` intact: report exited 0 with no
+# warning, printing metrics of a quarter of the states as valid; replay said "published 2658
+# messages" where the metadata says 10007.
+@pytest.fixture
+def cut_bag(tmp_path):
+    bag = write_bag(tmp_path / 'run', states=4000)
+    [mcap] = bag.glob('*.mcap')
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[:len(data) // 2])
+    return bag
+
+
+def test_the_report_says_a_cut_bag_is_truncated(ros_env, cut_bag, tmp_path):
+    proc = run(ros_env, 'ros2', 'run', 'qc_analysis', 'report', str(cut_bag),
+               '--output', str(tmp_path / 'report'))
+    text = proc.stdout + proc.stderr + ''.join(
+        p.read_text() for p in (tmp_path / 'report').glob('*.md'))
+    assert 'truncated' in text and 'of the 4000 messages metadata.yaml lists' in text, text[-2000:]
+
+
+def test_replay_says_a_cut_bag_is_truncated(ros_env, cut_bag):
+    proc = run(ros_env, 'ros2', 'run', 'qc_bag', 'replay', str(cut_bag))
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert 'truncated' in proc.stderr and 'of the 4000 messages' in proc.stderr, proc.stderr
+
+
+@needs_stand_in
+def test_bag_info_says_a_cut_bag_is_truncated(ros_env, cut_bag):
+    proc = run(ros_env, str(ROS2), 'bag', 'info', str(cut_bag))
+    assert proc.returncode == 0 and 'truncated' in proc.stderr, proc.stderr

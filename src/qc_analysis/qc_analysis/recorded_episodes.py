@@ -76,7 +76,7 @@ class RecordedEpisode:
     settings : EpisodeSettings or None
         Every node's parameters for the episode, where recorded.
     bag_truncated : bool
-        The bag ends in a torn record (its recorder was killed before closing it).
+        The bag's files hold less than was written to it (``bag_truncation`` says why).
     applied_force : ndarray, shape (n,) or None
         The force the actuator applied over the step that ended at each state [N], after its
         force limit and lag (so with an ideal actuator the previous state's ``force``); NaN
@@ -105,6 +105,7 @@ class RecordedEpisode:
     finished: object = None
     settings: object = None
     bag_truncated: bool = False
+    bag_truncation: str = ''
     applied_force: object = None
     sensors: object = None
     estimate_positions: object = None
@@ -324,6 +325,7 @@ def _set_episodes(bag, namespace, by_topic):
             force=np.array([forces.get(stamp, np.nan) for stamp in stamps], dtype=float),
             started=started, finished=finishes.get(name) if started else None,
             settings=settings.get(name), bag_truncated=bag.truncated,
+            bag_truncation=bag.truncation,
             applied_force=applied_force[:, 0],
             sensors=_aligned(stamps, sensors.get(index), 'position', 3),
             estimate_positions=_aligned(stamps, estimate, 'position', 3),
@@ -365,7 +367,7 @@ def recording_warnings(episodes) -> list:
             truncated.setdefault(e.bag, []).append(e)
     for path, own in truncated.items():
         complete = sum(e.finished is not None for e in own)
-        warnings.append(f'{path} is truncated (its recorder was stopped before closing it): '
+        warnings.append(f'{path} is truncated ({own[0].bag_truncation}): '
                         f'{complete} of its {len(own)} episodes are complete; the rest end at '
                         'their last recorded state')
     for e in episodes:

@@ -63,7 +63,8 @@ class Bag:
     topics: dict = field(default_factory=dict)   # name -> TopicInfo, in bag order
     custom_data: dict = field(default_factory=dict)
     version: int = 0
-    truncated: bool = False           # a file ends in a torn record (its recorder was killed)
+    truncated: bool = False           # its files hold less than was written (see truncation)
+    truncation: str = ''              # why, in words ('' if not truncated)
 
     @property
     def end_time_ns(self):
@@ -180,6 +181,11 @@ def _from_metadata(path, meta_path):
             raise _error(path, f"file '{os.path.basename(file_path)}' named in metadata.yaml "
                                'is missing')
         _check_regular(path, file_path)
+    held = sum(_describe_mcap(file_path)['count'] for file_path in bag.files)
+    if held < bag.message_count:  # a file cut short after its recorder closed it
+        bag.truncated = True
+        bag.truncation = (f'its files hold {held} of the {bag.message_count} messages '
+                          'metadata.yaml lists')
     return bag
 
 
@@ -205,7 +211,9 @@ def _from_mcap_files(path, files):
     return Bag(path=path, files=list(files), relative_file_paths=rel, storage_identifier='mcap',
                ros_distro=distro, starting_time_ns=start or 0,
                duration_ns=(end - start) if start is not None else 0, message_count=count,
-               topics=topics, truncated=truncated)
+               topics=topics, truncated=truncated,
+               truncation='a file ends in a torn record (its recorder was stopped before '
+                          'closing it)' if truncated else '')
 
 
 def _distro_from_metadata_record(data):

@@ -237,6 +237,8 @@ def _run(args, bag, topics, full_argv):
             log.warning(f'not every topic has a subscriber after {args.wait_for_subscribers} s;'
                         ' playing anyway')
         log.info(f'Playing {len(player.publishers)} topics from {bag.path}')
+        if bag.truncated:
+            log.warning(f'{bag.path} is truncated: {bag.truncation}; playing what it holds')
         while True:
             before = player.published
             if not player.play_once() or not args.loop or player.published == before:

@@ -10,10 +10,14 @@ linear; before the first and after the last it keeps their height.
 import csv
 from functools import lru_cache
 import os
+import stat
 
 import numpy as np
 
-__all__ = ['load_road']
+__all__ = ['MAX_ROAD_FILE_BYTES', 'load_road']
+
+MAX_ROAD_FILE_BYTES = 256 * 2 ** 20
+"""Largest road file read (an hour of a 1 kHz road as CSV is about 80 MB)."""
 
 
 def load_road(path: str, speed: float):
@@ -22,10 +26,16 @@ def load_road(path: str, speed: float):
     if not path:
         raise ValueError("profile 'file' needs file = the path of a CSV file or a bag")
     try:
-        stamp = os.stat(path).st_mtime_ns
+        status = os.stat(path)
     except OSError as exc:
         raise ValueError(f'file = {path!r}: {exc.strerror}') from None
-    return _load(path, stamp, float(speed))
+    if not (stat.S_ISREG(status.st_mode) or stat.S_ISDIR(status.st_mode)):
+        raise ValueError(f'file = {path!r} is not a regular file (a FIFO or a device is never '
+                         'read): name a CSV file or a bag')
+    if stat.S_ISREG(status.st_mode) and status.st_size > MAX_ROAD_FILE_BYTES:
+        raise ValueError(f'file = {path!r} is {status.st_size} bytes; a road file may be at '
+                         f'most {MAX_ROAD_FILE_BYTES} bytes')
+    return _load(path, status.st_mtime_ns, float(speed))
 
 
 @lru_cache(maxsize=8)
@@ -50,7 +60,8 @@ def _from_csv(path, speed):
                              'distance,height')
         values = np.array([[float(v) for v in row[:2]] for row in rows[1:] if row],
                           dtype=float).reshape(-1, 2)
-    except (OSError, IndexError, ValueError, UnicodeDecodeError) as exc:
+    # csv.Error: e.g. a field above csv's limit of 131 072 characters
+    except (OSError, IndexError, ValueError, UnicodeDecodeError, csv.Error) as exc:
         raise ValueError(f'file = {path!r} is not a road CSV: {exc}') from None
     time = values[:, 0] / speed if header[0] == 'distance' else values[:, 0]
     return time, values[:, 1]

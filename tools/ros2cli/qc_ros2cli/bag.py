@@ -8,6 +8,7 @@ rosbag2 prints, from ``qc_bag.bag_reader``.
 
 import argparse
 import os
+import sys
 
 from qc_ros2cli.cli import CliError, add_verbs
 from qc_ros2cli.run import executable_path
@@ -64,6 +65,8 @@ def info_verb(args):
                 print(name)
     else:
         print(summary(bag))
+    if bag.truncated:  # rosbag2 prints no such line; without it the counts above mislead
+        print(f'Warning: {bag.path} is truncated: {bag.truncation}', file=sys.stderr)
     return 0
 
 

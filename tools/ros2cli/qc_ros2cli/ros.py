@@ -12,10 +12,10 @@ import os
 import time
 
 import rclpy
-from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.executors import ExternalShutdownException
 from rclpy.expand_topic_name import expand_topic_name
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     QoSDurabilityPolicy,
