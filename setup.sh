@@ -67,11 +67,14 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 ACT
     fi
     # Our `ros2` stands in for ros2cli only where no real one exists: not the ros2cli a user
-    # installed into the venv (it owns .venv/bin/ros2), nor another `ros2` on PATH.
+    # installed into the venv (it owns .venv/bin/ros2), nor another `ros2` on PATH. Editable as
+    # a path in a .pth (compat), not setuptools' import finder: that finder made every Python
+    # start in the venv (each node's) import pathlib first.
     if ! .venv/bin/python tools/ros2cli/has_real_ros2cli.py \
         && { ! command -v ros2 >/dev/null 2>&1 \
              || [[ $(command -v ros2) == "$root/.venv/bin/ros2" ]]; }; then
-      .venv/bin/python -m pip install -q -e tools/ros2cli >build/.pip-ros2cli.log 2>&1 \
+      .venv/bin/python -m pip install -q -e tools/ros2cli \
+        --config-settings editable_mode=compat >build/.pip-ros2cli.log 2>&1 \
         || { cat build/.pip-ros2cli.log >&2; exit 1; }
     fi
   fi

@@ -432,3 +432,138 @@ def test_replay_says_a_cut_bag_is_truncated(ros_env, cut_bag):
 def test_bag_info_says_a_cut_bag_is_truncated(ros_env, cut_bag):
     proc = run(ros_env, str(ROS2), 'bag', 'info', str(cut_bag))
     assert proc.returncode == 0 and 'truncated' in proc.stderr, proc.stderr
+
+
+# 8. Ctrl-C in the first seconds of the plant or the controller (importing scipy and control)
+# gave a KeyboardInterrupt traceback; at the moment the plant logged "ready", ``no attribute
+# '_sigint_gc'``; a publish after SIGINT "bad ROS arguments ... context is invalid", exit 2.
+@pytest.mark.parametrize('executable', [('qc_plant', 'plant'), ('qc_controller', 'controller'),
+                                        ('qc_tuner', 'tuner', '--ros-args', '-p',
+                                         'backend:=offline', '-p', 'record_best:=false')],
+                         ids=lambda e: e[1])
+def test_ctrl_c_or_sigterm_at_any_moment_of_start_up_stops_quietly(tmp_path, executable):
+    import signal
+
+    from support.environment import isolated_env
+    from support.fuzz import Case, run_cases
+
+    envs = [isolated_env(tmp_path / 'logs') for _ in range(3)]
+    moments = [round(0.3 * k, 2) for k in range(1, 11)]  # 0.3 s to 3 s, past "ready"
+    extra = (['-p', f'output:={tmp_path / "tuned.yaml"}', '-p', 'overwrite:=true']
+             if executable[1] == 'tuner' else [])
+    cases = [Case(executable[1], ['ros2', 'run', *executable, *extra], 30.0, f'{sig!r} {at}',
+                  stop=(sig, at))
+             for at in moments for sig in (signal.SIGINT, signal.SIGTERM)]
+    (tmp_path / 'work').mkdir()
+    run_cases(cases, envs, str(tmp_path / 'work'))
+
+
+# 8. Every SIGTERM, and every launch Ctrl-C, of a recording plant ended in "Failed to publish log
+# message to rosout: publisher's context is invalid".
+@pytest.mark.parametrize('stop_with', ['SIGTERM', 'SIGINT'])
+def test_a_recording_plant_stopped_by_a_signal_closes_its_bag_in_silence(
+        start_set, ros_node, tmp_path, stop_with):
+    import signal
+
+    from support.episodes import LQR_K, POTHOLE
+
+    from qc_client.sil_client import SilClient
+
+    bag = tmp_path / 'plant_bag'
+    sil_set = start_set(road=POTHOLE, controller={'gains': LQR_K},
+                        plant={'autostart': False, 'duration': 30.0, 'record_bag': str(bag)})
+    node, spinner = ros_node
+    client = SilClient(node, spinner)
+    client.wait_until_connected(timeout_sec=20.0)
+    client.start_episode('stopped')
+    assert spinner.spin_until(lambda: client.states_received() > 200, 20.0)
+    plant = next(n for n in sil_set.nodes if n.name == 'plant')
+    os.killpg(plant.process.pid, getattr(signal, stop_with))
+    assert plant.process.wait(timeout=20) == 0
+    log = plant.log()
+    assert 'recorded' in log and 'messages to' in log, log[-2000:]
+    assert 'Failed to publish' not in log and 'Traceback' not in log, log[-2000:]
+    from qc_bag.bag_reader import open_bag
+
+    assert open_bag(str(bag)).message_count > 200
+
+
+# 6. Write failures: the tuner on a full disk (Errno 28 traceback, a ``.checkpoint.json.tmp``
+# left) and ``record`` on a full disk (two chained tracebacks).
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 320 KiB file system, nearly full (a tmpfs: needs root, as CI has)."""
+    folder = tmp_path / 'small_disk'
+    folder.mkdir()
+    made = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=320k', 'tmpfs', str(folder)],
+                          capture_output=True, text=True)
+    if made.returncode != 0:
+        pytest.skip(f'cannot mount a small tmpfs here: {made.stderr.strip()}')
+    try:
+        yield folder
+    finally:
+        subprocess.run(['umount', '-l', str(folder)], check=False)
+
+
+def _fill(folder, leave_bytes):
+    stats = os.statvfs(folder)
+    (folder / 'filler').write_bytes(b'\0' * max(0, stats.f_bavail * stats.f_frsize - leave_bytes))
+
+
+def test_the_tuner_on_a_full_disk_stops_in_one_line_and_leaves_no_partial_file(ros_env,
+                                                                               full_disk):
+    _fill(full_disk, 6000)  # room for the first checkpoint, not for the result
+    proc = run(ros_env, 'ros2', 'run', 'qc_tuner', 'tuner', '--ros-args', '-p',
+               'backend:=offline', '-p', 'record_best:=false', '-p', 'iterations:=3', '-p',
+               'population:=4', '-p', f'output:={full_disk / "tuned.yaml"}', timeout=120)
+    shown = f'rc {proc.returncode}\n{proc.stderr[-2000:]}'
+    assert proc.returncode == 1 and 'Traceback' not in proc.stderr, shown
+    errors = [line for line in proc.stderr.splitlines() if line.startswith('tuner:')]
+    assert len(errors) == 1 and 'No space left on device' in errors[0], shown
+    assert 'resume:=true' in errors[0], shown
+    left = sorted(os.listdir(full_disk))
+    assert not [name for name in left if name.endswith('.tmp')], left
+    assert 'tuned.yaml' not in left, left
+
+
+def test_record_on_a_full_disk_stops_in_one_line_and_keeps_what_it_wrote(ros_env, ros_node,
+                                                                         full_disk):
+    import base64
+    import signal
+
+    from std_msgs.msg import String
+
+    _fill(full_disk, 100_000)
+    node, spinner = ros_node
+    publisher = node.create_publisher(String, '/fill', 10)
+    recorder = subprocess.Popen(['ros2', 'run', 'qc_bag', 'record', '-o',
+                                 str(full_disk / 'bag'), '/fill'], env=ros_env, text=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                start_new_session=True)
+    try:
+        assert spinner.spin_until(lambda: publisher.get_subscription_count() >= 1, 20.0)
+        for _ in range(20_000):  # incompressible payloads until the recorder gives up
+            if recorder.poll() is not None:
+                break
+            publisher.publish(String(data=base64.b64encode(os.urandom(1500)).decode()))
+            spinner.spin_some(0.001)
+        out, err = recorder.communicate(timeout=30)
+    finally:
+        if recorder.poll() is None:
+            os.killpg(recorder.pid, signal.SIGINT)
+            recorder.communicate(timeout=30)
+    shown = f'rc {recorder.returncode}\n{err[-2000:]}'
+    assert recorder.returncode == 1 and 'Traceback' not in err, shown
+    errors = [line for line in err.splitlines() if line.startswith('record:')]
+    assert len(errors) == 1 and 'No space left on device' in errors[0], shown
+    assert os.path.getsize(full_disk / 'bag' / 'bag_0.mcap') > 0
+
+
+# 6. A 245-character output name: the checkpoint beside it (``<output>.checkpoint.json``) was too
+# long for the file system, found only when it was first written (Errno 36, a traceback).
+def test_the_tuner_refuses_an_output_whose_checkpoint_name_is_too_long(ros_env, tmp_path):
+    output = tmp_path / ('t' * 240 + '.yaml')
+    proc = run(ros_env, 'ros2', 'run', 'qc_tuner', 'tuner', '--ros-args', '-p',
+               'backend:=offline', '-p', 'record_best:=false', '-p', f'output:={output}')
+    assert_one_line_refusal(proc, 'checkpoint', 'bytes long', 'at most 255')
+    assert not [name for name in os.listdir(tmp_path) if name.startswith('ttt')], 'nothing made'

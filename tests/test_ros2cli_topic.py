@@ -77,12 +77,13 @@ def test_interrupted_echo_and_hz_exit_as_ros2cli(ros_env, demo, tmp_path):
 
 def test_pub_says_it_waits_while_subscriptions_are_missing(ros_env, demo):
     # ros2topic/verb/pub.py: the line on stdout at once and each second while fewer than the
-    # wanted subscriptions match (1 with --once), none when no wait is asked for.
+    # wanted subscriptions match (1 with --once), none when no wait is asked for. A
+    # subscription discovered before the first look is waited for by no line at all.
     waiting = 'Waiting for at least {} matching subscription(s)...'
     lines = ok(ros2(ros_env, 'topic', 'pub', '--once', '/command', 'std_msgs/msg/String',
                     '{data: hi}')).splitlines()
     start = lines.index('publisher: beginning loop')
-    assert start >= 1 and set(lines[:start]) == {waiting.format(1)}, lines
+    assert set(lines[:start]) <= {waiting.format(1)}, lines
 
     lines = ok(ros2(ros_env, 'topic', 'pub', '-t', '1', '-w', '0', '--keep-alive', '0.01',
                     '/command', 'std_msgs/msg/String')).splitlines()

@@ -20,7 +20,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'report = qc_analysis.report:main',
+            'report = qc_analysis.executables:report',
         ],
     },
 )

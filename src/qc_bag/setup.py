@@ -16,12 +16,13 @@ setup(
     maintainer_email='dev@quarter-car-sil.invalid',
     description=(
         'The only rosbag2 (MCAP) reading and writing in the workspace: bag writer and reader, '
-        'bag info, the record and replay executables.'),
+        'bag info, the record, replay and reindex executables.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'record = qc_bag.record:main',
-            'replay = qc_bag.replay:main',
+            'record = qc_bag.executables:record',
+            'reindex = qc_bag.executables:reindex',
+            'replay = qc_bag.executables:replay',
         ],
     },
 )

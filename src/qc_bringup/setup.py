@@ -22,8 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'sil = qc_bringup.sil:main',
-            'study = qc_bringup.study:main',
+            'sil = qc_bringup.executables:sil',
+            'study = qc_bringup.executables:study',
         ],
     },
 )

@@ -18,7 +18,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'controller = qc_controller.controller_node:main',
+            'controller = qc_controller.executables:controller',
         ],
     },
 )

@@ -18,7 +18,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'live = qc_live.live_node:main',
+            'live = qc_live.executables:live',
         ],
     },
 )

@@ -20,7 +20,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'plant = qc_plant.plant_node:main',
+            'plant = qc_plant.executables:plant',
         ],
     },
 )

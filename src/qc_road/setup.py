@@ -18,7 +18,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'road = qc_road.road_node:main',
+            'road = qc_road.executables:road',
         ],
     },
 )

@@ -19,7 +19,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'tuner = qc_tuner.tuner_node:main',
+            'tuner = qc_tuner.executables:tuner',
         ],
     },
 )

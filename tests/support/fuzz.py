@@ -1,14 +1,15 @@
 """What the executable fuzz tests share: bad values by kind of parameter, the files a user may
 hand an executable by mistake, one run of an executable with every check a bad input needs
-(exit code, no traceback, time limit, no process left behind, no file changed), and the drawn
-cases run several at a time."""
+(exit code, no traceback, time limit, no process left behind, no file changed), Ctrl-C or
+SIGTERM at a drawn moment of its start, and the drawn cases run several at a time."""
 
 import collections
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import hashlib
 import os
 import queue
+import re
 import signal
 import subprocess
 import threading
@@ -81,7 +82,28 @@ def malformed_ros_arguments(files):
         ['-p', 'dt:='], ['-p', ':=1.0'], ['-p'], ['-r', '__ns:=//bad'], ['-r', '__node:=a b'],
         ['--params-file', files.missing], ['--params-file', files.garbage],
         ['--params-file', files.directory],
-        ['--params-file', files.bad_values], ['--log-level', 'shouting']])
+        ['--params-file', files.bad_values], ['--log-level', 'shouting'],
+        ['--params-file', files.fifo], ['--params-file', files.device],
+        ['--params-file', files.long_name], ['-r', f'__ns:=/{"n" * 300}/'],
+        ['-r', f'__node:={"n" * 300}']])
+
+
+NAME_TOO_LONG = 'x' * 300
+"""A file name no Linux file system takes (NAME_MAX is 255 bytes)."""
+
+NON_ASCII_DIGITS = ['²', '٣', '1²', '௫', '①']
+"""Characters ``str.isdigit()`` takes for digits and ``int()`` refuses or reads otherwise."""
+
+
+def environment_refused():
+    """``{'ROS_DOMAIN_ID': ...}`` that no executable can start with."""
+    return st.sampled_from(NON_ASCII_DIGITS).map(lambda digit: {'ROS_DOMAIN_ID': digit})
+
+
+def signal_at_start_up(latest_sec=3.0):
+    """``(signal, seconds after the start)``: Ctrl-C or SIGTERM at a moment of start-up."""
+    return st.tuples(st.sampled_from([signal.SIGINT, signal.SIGTERM]),
+                     st.floats(0.0, latest_sec, allow_nan=False).map(lambda t: round(t, 3)))
 
 
 @dataclass
@@ -97,6 +119,14 @@ class PlantedFiles:
     foreign_mcap: str
     csv: str
     existing_file: str
+    fifo: str
+    """A named pipe: an executable that opens it for reading waits for ever."""
+    device: str = '/dev/zero'
+    """A device that reads for ever."""
+    long_name: str = ''
+    """A path whose last part is longer than any file system allows."""
+    edited_checkpoint: str = ''
+    """A tuner checkpoint edited by hand into nonsense (JSON of the wrong shape)."""
 
     @classmethod
     def make(cls, root):
@@ -117,9 +147,16 @@ class PlantedFiles:
         os.makedirs(os.path.join(paths['a_directory'], 'inside'))
         with open(os.path.join(paths['a_directory'], 'inside', 'keep.txt'), 'w') as f:
             f.write('a user file\n')
+        fifo = os.path.join(root, 'a_fifo')
+        os.mkfifo(fifo)
+        edited = os.path.join(root, 'edited.checkpoint.json')
+        with open(edited, 'w') as f:
+            f.write('{"version": 1, "iteration": -5, "settings": [], "episodes": "nope", '
+                    '"pbest_costs": [1.0]}\n')
         return cls(root, paths['missing.yaml'], paths['empty.yaml'], paths['garbage.yaml'],
                    paths['a_directory'], paths['bad_values.yaml'], paths['foreign.mcap'],
-                   paths['road.csv'], paths['existing.txt'])
+                   paths['road.csv'], paths['existing.txt'], fifo,
+                   long_name=os.path.join(root, NAME_TOO_LONG), edited_checkpoint=edited)
 
 
 def snapshot(root) -> dict:
@@ -130,6 +167,9 @@ def snapshot(root) -> dict:
             result[os.path.relpath(os.path.join(folder, name), root) + '/'] = ''
         for name in files:
             path = os.path.join(folder, name)
+            if not os.path.isfile(path):  # the planted FIFO: reading it would block
+                result[os.path.relpath(path, root)] = 'not a regular file'
+                continue
             with open(path, 'rb') as f:
                 result[os.path.relpath(path, root)] = hashlib.sha256(f.read()).hexdigest()
     return result
@@ -143,13 +183,21 @@ class Run:
     seconds: float
 
 
-def run_executable(command, env, cwd, timeout_sec) -> Run:
+def run_executable(command, env, cwd, timeout_sec, stop=None) -> Run:
     """Run ``command`` in a process group of its own; fail the test if it outlives
-    ``timeout_sec`` or leaves a process of its group behind."""
+    ``timeout_sec`` or leaves a process of its group behind. ``stop``: ``(signal, seconds)``,
+    the signal sent to the group that long after the start (the moment is the input under
+    test, not a wait for anything)."""
     started = time.monotonic()
     process = subprocess.Popen(command, env=env, cwd=cwd, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                start_new_session=True)
+    if stop is not None:
+        signum, after_sec = stop
+        try:
+            process.wait(timeout=after_sec)  # ended by itself first: nothing to send
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signum)
     try:
         output, _ = process.communicate(timeout=timeout_sec)
     except subprocess.TimeoutExpired:
@@ -182,6 +230,37 @@ def assert_refused(run: Run, codes=(2,)) -> None:
         assert errors, shown
 
 
+# A traceback that may only come before the program's own code runs: Ctrl-C while CPython
+# starts (site) or while setuptools' console-script wrapper looks up the entry point. From the
+# entry module on (``executables.py``), SIGINT is held (``qc_common.interrupts``).
+_FRAME = re.compile(r'^\s*File "([^"]+)", line \d+', re.M)
+_BEFORE_OWN_CODE = ('/executables.py', '/qc_common/interrupts.py', '/qc_ros2cli/__init__.py')
+
+
+def _project_frames(output) -> list:
+    # the console-script wrappers (``lib/qc_plant/plant``, ``bin/ros2``) are no .py files
+    return [path for path in _FRAME.findall(output)
+            if '/qc_' in path and path.endswith('.py') and not path.endswith(_BEFORE_OWN_CODE)]
+
+
+def assert_stopped_quietly(run: Run) -> None:
+    """A run stopped by Ctrl-C or SIGTERM during its start: exit 0 or 130 (128 + SIGINT; 2,
+    ros2cli's status for SIGINT, while ``ros2 run`` is still the stand-in), or ended by the
+    signal itself before Python took it (-2, -15); no traceback from the program's own code, no
+    error line, no "Exception ignored"."""
+    shown = f'{run.command}\n--- output ---\n{run.output[-3000:]}'
+    python_start = 'Fatal Python error: init_import_site' in run.output  # exits 1
+    codes = (0, 2, 130, -signal.SIGINT, -signal.SIGTERM) + ((1,) if python_start else ())
+    assert run.code in codes, f'exit code {run.code}: {shown}'
+    if 'Traceback' in run.output or python_start:
+        assert run.output.rstrip().endswith('KeyboardInterrupt'), shown
+        assert not _project_frames(run.output), shown
+        return
+    noise = [line for line in run.output.splitlines()
+             if re.search(r'error|Failed|Exception ignored', line, re.I)]
+    assert not noise, shown
+
+
 @dataclass
 class Case:
     """One drawn bad input: the command, what its run must show, the drawn arguments."""
@@ -194,6 +273,11 @@ class Case:
     codes: tuple = (2,)
     absent: tuple = ()
     """Paths the run must not make."""
+    env: dict = field(default_factory=dict)
+    """Set over the worker's environment."""
+    stop: tuple = None
+    """``(signal, seconds)`` to stop the run at a moment of its start (``run_executable``);
+    then it must stop quietly (``assert_stopped_quietly``) instead of refusing."""
 
 
 def run_cases(cases, envs, root, cwd=None) -> None:
@@ -223,8 +307,12 @@ def run_cases(cases, envs, root, cwd=None) -> None:
             running.add(index)
         try:
             at_start = snapshot(root)
-            run = run_executable(case.command, env, cwd or root, case.time_limit)
-            assert_refused(run, case.codes)
+            run = run_executable(case.command, {**env, **case.env}, cwd or root,
+                                 case.time_limit, case.stop)
+            if case.stop is None:
+                assert_refused(run, case.codes)
+            else:
+                assert_stopped_quietly(run)
             made = [path for path in case.absent if os.path.exists(path)]
             assert not made, f'{case.command} made {made}'
             changed = _changes(at_start, snapshot(root))

@@ -19,8 +19,8 @@ import time
 
 import yaml
 
-__all__ = ['Bag', 'TopicInfo', 'format_file_size', 'format_time_point', 'is_service_event_topic',
-           'open_bag', 'summary']
+__all__ = ['Bag', 'TopicInfo', 'check_mcap_file', 'format_file_size', 'format_time_point',
+           'is_service_event_topic', 'open_bag', 'summary']
 
 
 @dataclass
@@ -136,6 +136,13 @@ def _check_regular(path, file_path):
         what = 'a folder' if os.path.isdir(file_path) else 'not a regular file'
         name = 'it' if file_path == path else repr(os.path.basename(file_path))
         raise _error(path, f'{name} is {what} (a FIFO or a device is never read)')
+
+
+def check_mcap_file(path, file_path):
+    """Raise ValueError naming it unless ``file_path`` (a file of the bag ``path``, or ``path``
+    itself) is a regular file that starts with the MCAP magic."""
+    _check_regular(path, file_path)
+    _check_magic(file_path)
 
 
 def _ns(mapping, key):

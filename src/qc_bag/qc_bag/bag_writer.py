@@ -24,8 +24,9 @@ import time
 from mcap.writer import CompressionType, Writer
 import yaml
 
-__all__ = ['BagWriter', 'BagWriterError', 'message_definition', 'qos_profile_dict',
-           'qos_profiles_yaml', 'share_prefixes', 'type_description_hash']
+__all__ = ['BagWriter', 'BagWriterError', 'bag_metadata', 'message_definition',
+           'qos_profile_dict', 'qos_profiles_yaml', 'serialized_metadata', 'share_prefixes',
+           'type_description_hash', 'write_metadata_yaml']
 
 METADATA_VERSION = 9
 ROS_DISTRO = 'jazzy'
@@ -202,6 +203,71 @@ def qos_profiles_yaml(profiles):
     return '\n'.join(lines)
 
 
+def bag_metadata(topics, files, custom_data=None, ros_distro=ROS_DISTRO):
+    """The ``rosbag2_bagfile_information`` mapping of a bag (version 9, fields in the order
+    rosbag2 writes them).
+
+    ``topics``: dicts of ``name, type, serialization_format, offered_qos_profiles`` (the
+    serialised string), ``type_description_hash`` and ``message_count``, in the bag's order.
+    ``files``: ``(relative path, first log time, last log time, message count)`` per file, in
+    order (times None for a file without messages).
+    """
+    files = list(files)
+    starts = [f[1] for f in files if f[1] is not None]
+    ends = [f[2] for f in files if f[2] is not None]
+    start = min(starts) if starts else 0
+    duration = (max(ends) - start) if starts else 0
+    count = sum(f[3] for f in files)
+    return {
+        'version': METADATA_VERSION,
+        'storage_identifier': 'mcap',
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': count,
+        'topics_with_message_count': [{
+            'topic_metadata': {
+                'name': t['name'],
+                'type': t['type'],
+                'serialization_format': t['serialization_format'],
+                'offered_qos_profiles': t['offered_qos_profiles'],
+                'type_description_hash': t['type_description_hash'],
+            },
+            'message_count': t['message_count'],
+        } for t in topics],
+        'compression_format': '',
+        'compression_mode': '',
+        'relative_file_paths': [f[0] for f in files],
+        'files': [{
+            'path': path,
+            'starting_time': {'nanoseconds_since_epoch': first or 0},
+            'duration': {'nanoseconds': (last - first) if first is not None else 0},
+            'message_count': n,
+        } for path, first, last, n in files],
+        'custom_data': {str(k): str(v) for k, v in (custom_data or {}).items()},
+        'ros_distro': ros_distro,
+    }
+
+
+def serialized_metadata(info):
+    """The data of the ``rosbag2`` metadata record rosbag2 ends each MCAP file with."""
+    return {'serialized_metadata': yaml.safe_dump(info, sort_keys=False,
+                                                  default_flow_style=False)}
+
+
+def write_metadata_yaml(folder, info, fsync=False):
+    """Write ``folder/metadata.yaml`` of ``info`` (``bag_metadata``) through a temporary file
+    and a rename, so that no reader sees half of one; with ``fsync``, on disk when it returns."""
+    text = yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False,
+                          default_flow_style=False, width=1000)
+    tmp = os.path.join(folder, '.metadata.yaml.tmp')
+    with open(tmp, 'w', encoding='utf-8') as f:
+        f.write(text)
+        if fsync:
+            f.flush()
+            os.fsync(f.fileno())
+    os.replace(tmp, os.path.join(folder, 'metadata.yaml'))
+
+
 class _Topic:
     __slots__ = ('name', 'type', 'channel_id', 'qos', 'hash', 'count')
 
@@ -321,37 +387,11 @@ class BagWriter:
 
     def metadata(self):
         """The ``rosbag2_bagfile_information`` mapping (field order as rosbag2 writes it)."""
-        start = self._start or 0
-        duration = (self._end - self._start) if self._start is not None else 0
-        topics = [{
-            'topic_metadata': {
-                'name': t.name,
-                'type': t.type,
-                'serialization_format': 'cdr',
-                'offered_qos_profiles': t.qos,
-                'type_description_hash': t.hash,
-            },
-            'message_count': t.count,
-        } for t in self._topics.values()]
-        return {
-            'version': METADATA_VERSION,
-            'storage_identifier': 'mcap',
-            'duration': {'nanoseconds': duration},
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': self.message_count,
-            'topics_with_message_count': topics,
-            'compression_format': '',
-            'compression_mode': '',
-            'relative_file_paths': [self.file_name],
-            'files': [{
-                'path': self.file_name,
-                'starting_time': {'nanoseconds_since_epoch': start},
-                'duration': {'nanoseconds': duration},
-                'message_count': self.message_count,
-            }],
-            'custom_data': dict(self.custom_data),
-            'ros_distro': ROS_DISTRO,
-        }
+        topics = [{'name': t.name, 'type': t.type, 'serialization_format': 'cdr',
+                   'offered_qos_profiles': t.qos, 'type_description_hash': t.hash,
+                   'message_count': t.count} for t in self._topics.values()]
+        return bag_metadata(topics, [(self.file_name, self._start, self._end,
+                                      self.message_count)], self.custom_data)
 
     def close(self):
         """Finish the MCAP file (summary, indexes) and write metadata.yaml. Idempotent."""
@@ -360,17 +400,11 @@ class BagWriter:
         self.closed = True
         info = self.metadata()
         try:
-            self._writer.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
-                info, sort_keys=False, default_flow_style=False)})
+            self._writer.add_metadata('rosbag2', serialized_metadata(info))
             self._writer.finish()
         finally:  # a failed finish (a full disk) must not keep the file, and its space, held
             self._file.close()
-        text = yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False,
-                              default_flow_style=False, width=1000)
-        tmp = os.path.join(self.path, '.metadata.yaml.tmp')
-        with open(tmp, 'w', encoding='utf-8') as f:
-            f.write(text)
-        os.replace(tmp, os.path.join(self.path, 'metadata.yaml'))
+        write_metadata_yaml(self.path, info)
 
     def __enter__(self):
         return self

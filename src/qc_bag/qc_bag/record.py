@@ -270,7 +270,7 @@ def _run(args, custom, qos_overrides, full_argv):
     from qc_common.spin import make_hot_group, spinner_for
 
     stop = init_ros(full_argv)
-    node = spinner = writer = None
+    node = spinner = writer = failure = None
     try:
         overrides = [Parameter('use_sim_time', value=True)] if args.use_sim_time else []
         node = rclpy.create_node('rosbag2_recorder', parameter_overrides=overrides)
@@ -311,12 +311,24 @@ def _run(args, custom, qos_overrides, full_argv):
         del recorder
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (OSError, BagWriterError) as exc:  # a write failed: a full disk, a lost device
+        failure = exc
     finally:
         if writer is not None:
-            writer.close()
-            print(f'{PROG}: wrote {writer.message_count} messages to {writer.path}',
-                  file=sys.stderr)
+            try:
+                writer.close()
+            except (OSError, BagWriterError) as exc:  # the file is closed all the same
+                failure = failure or exc
+            if failure is None:
+                print(f'{PROG}: wrote {writer.message_count} messages to {writer.path}',
+                      file=sys.stderr)
         shutdown_ros(node, spinner)
+    if failure is not None:
+        reason = getattr(failure, 'strerror', None) or failure
+        print(f'{PROG}: error: writing {writer.path} failed ({reason}) after '
+              f'{writer.message_count} messages; what reached the file before is kept '
+              '(ros2 bag reindex makes it readable)', file=sys.stderr)
+        return 1
     return 0
 
 

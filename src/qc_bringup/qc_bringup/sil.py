@@ -29,7 +29,7 @@ from qc_bag.record import RECORDER_READY
 from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run, release_run
 from qc_bringup.scenarios import CONTROLLERS, ROADS, TUNED, tuned_controller
 from qc_client.processes import SetProcesses, ros_args, start_node
-from qc_common import topics
+from qc_common import interrupts, topics
 from qc_common.startup import ArgumentParser, BadInput, entry_point, finite_option, int_option
 from qc_model.ranges import DT_RANGE
 
@@ -149,10 +149,6 @@ def _namespace(parser, namespace: str) -> str:
         reason = str(exc).splitlines()[0].split(': ', 1)[-1].rstrip(':')
         parser.error(f'--namespace {namespace!r} is not a ROS namespace: {reason}')
     return absolute
-
-
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt()
 
 
 def _episode_line(name, result, gains) -> str:
@@ -312,11 +308,12 @@ def _lqr_peak_force() -> float:
                for name in LQR_BASELINES)
 
 
-@entry_point('sil')
+@entry_point('sil', hold=True)
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parse_args(argv)
-    signal.signal(signal.SIGTERM, _interrupt)  # stop the node processes on SIGTERM too
+    # SIGTERM as Ctrl-C, to stop the node processes; both held until they are in the try below
+    signal.signal(signal.SIGTERM, interrupts.on_signal)
     try:
         bag, log_dir = prepare_run('sil', args.recordings, args.run_name, args.log_dir)
     except RunSetupError as exc:
@@ -334,6 +331,7 @@ def main(argv=None):
     nodes = SetProcesses(args.namespace, plant=plant, log_dir=log_dir, config_dir=config_dir())
     recorder = client = spinner = node = live = None
     try:
+        interrupts.release()
         rclpy.init(args=[])
         node = rclpy.create_node('sil_runner')
         spinner = spinner_for(node, make_hot_group())

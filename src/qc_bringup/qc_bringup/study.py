@@ -30,7 +30,7 @@ from qc_bag.record import RECORDER_READY
 from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run
 from qc_bringup.scenarios import ROADS
 from qc_client.processes import SetProcesses, start_node
-from qc_common import topics
+from qc_common import interrupts, topics
 from qc_common.startup import ArgumentParser, BadInput, entry_point, finite_option
 
 # a node set per part: a bag of one part holds none of the other's transient-local history
@@ -141,7 +141,7 @@ def tune_offline(reduced):
     return result
 
 
-@entry_point('study')
+@entry_point('study', hold=True)
 def main(argv=None):
     args = _parse_args(sys.argv[1:] if argv is None else argv)
     try:
@@ -149,6 +149,7 @@ def main(argv=None):
     except RunSetupError as exc:
         raise BadInput(str(exc)) from None
     started = time.monotonic()  # root: made, empty, by prepare_run
+    interrupts.release()  # the offline tuning below takes a while: Ctrl-C must stop it
     study = ps.as_published()
     tuning = tune_offline(args.reduced)
     print(f'PSO (offline backend, {len(tuning["history"])} iterations): ITSE '
@@ -159,11 +160,13 @@ def main(argv=None):
     from qc_client.sil_client import SilClient, SilError
     from qc_common.spin import make_hot_group, spinner_for
 
+    interrupts.hold()  # until the node processes are in the try that stops them
     sets = [SetProcesses(ns, plant={'autostart': False}, log_dir=log_dir, config_dir=config_dir())
             for ns in NAMESPACES.values()]
     node = spinner = None
     clients = []
     try:
+        interrupts.release()
         rclpy.init(args=[])
         node = rclpy.create_node('study_runner')
         spinner = spinner_for(node, make_hot_group())

@@ -6,12 +6,15 @@ import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+import rclpy.logging
 
+from qc_common import interrupts
 from qc_common.spin import make_hot_group, spinner_for
 from qc_common.startup import BadInput, entry_point, init_rclpy
 
-__all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'fastdds_profile',
-           'ignore_further_interrupts', 'program_name', 'run_node']
+__all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'closing_logger', 'fastdds_profile',
+           'ignore_further_interrupts', 'program_name', 'quiet_half_built_executors', 'run_node',
+           'stopped_by_signal']
 
 _MAX_DOMAIN_ID = 232  # the largest domain id Fast DDS's port mapping allows
 
@@ -49,6 +52,37 @@ def program_name() -> str:
     return os.path.basename(sys.argv[0]) or 'node'
 
 
+def stopped_by_signal() -> bool:
+    """Whether a Ctrl-C came while SIGINT was held, or a signal shut down the rclpy context
+    this program initialised: what then fails (a publisher's context is invalid) is no error."""
+    return interrupts.pending() or not rclpy.ok()
+
+
+def closing_logger(node):
+    """The logger for what ``node`` says while it closes: its own, or, once a signal has shut
+    the context down (Ctrl-C, SIGTERM), ``<its name>.closing``, which does not publish to
+    ``/rosout``: the node's rosout publisher went with the context, and a log line through it
+    prints "Failed to publish log message to rosout" besides."""
+    logger = node.get_logger()
+    if node.context.ok():
+        return logger
+    return rclpy.logging.get_logger(f'{logger.name}.closing')
+
+
+def quiet_half_built_executors() -> None:
+    """rclpy's ``Executor.__del__`` reads ``_sigint_gc``, which ``__init__`` sets only after it
+    has made its guard conditions: an executor whose construction failed because a signal shut
+    the context down meanwhile prints an AttributeError when it is collected. From now on that
+    one, after a signal, is no error; anything else is shown as Python shows it."""
+    sys.unraisablehook = _quiet_half_built_executor
+
+
+def _quiet_half_built_executor(unraisable, previous=sys.unraisablehook):
+    if not (stopped_by_signal() and isinstance(unraisable.exc_value, AttributeError)
+            and '_sigint_gc' in str(unraisable.exc_value)):
+        previous(unraisable)
+
+
 def ignore_further_interrupts() -> None:
     """From now on a SIGINT is ignored: once shutdown has begun, a second Ctrl-C (``ros2
     launch`` sends its own after the terminal's) must not break the clean-up with a
@@ -68,8 +102,12 @@ def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
     Bad ROS arguments or parameter files, and a bad parameter override (out of range, wrong
     type, refused by the node's checks), exit with status 2 and one line on stderr, not a
     traceback (``qc_common.startup``).
+
+    Ctrl-C and SIGTERM at any moment of the start stop it quietly: SIGINT stays held
+    (``qc_common.interrupts``) until the node is built and about to spin, and what fails because
+    a signal shut the context down while it was being built is not an error.
     """
-    return entry_point(program_name())(_run_node)(node_class, args, poll_sec)
+    return entry_point(program_name(), hold=True)(_run_node)(node_class, args, poll_sec)
 
 
 def _run_node(node_class, args, poll_sec):
@@ -86,10 +124,17 @@ def _run_node(node_class, args, poll_sec):
         except ValueError as exc:
             raise BadInput(f'bad parameter: {exc}') from None
         alarm = node if callable(getattr(node, 'next_alarm', None)) else None
+        if stopped_by_signal():  # an executor cannot be built on a context shut down
+            return 0
+        quiet_half_built_executors()
         spinner = spinner_for(node, hot_group, poll_sec, alarm)
+        interrupts.release()
         spinner.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if not stopped_by_signal():
+            raise
     finally:
         ignore_further_interrupts()
         if spinner is not None:

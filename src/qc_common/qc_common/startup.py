@@ -16,11 +16,14 @@ import argparse
 import functools
 import os
 import re
+import stat
 import sys
 import tempfile
+import warnings
 
 __all__ = ['ArgumentParser', 'BadInput', 'MAX_PARAMS_FILE_BYTES', 'check_output',
-           'check_params_files', 'entry_point', 'finite_option', 'init_rclpy', 'int_option',
+           'check_params_files', 'entry_point', 'finite_option', 'init_rclpy', 'input_file_problem',
+           'int_option',
            'ros_arguments']
 
 EXIT_BAD_INPUT = 2
@@ -39,18 +42,28 @@ def _one_line(text) -> str:
     return line.rstrip('.,')
 
 
-def entry_point(program: str):
+def entry_point(program: str, hold: bool = False):
     """Decorate ``main(argv=None) -> int``: bad input (``BadInput``, rclpy's parameter and
-    argument errors) exits 2 with one line naming it, never a traceback."""
+    argument errors) exits 2 with one line naming it, never a traceback.
+
+    A Ctrl-C held since the program's first import (``qc_common.interrupts``) stops it quietly
+    here (exit 130), and from here on Ctrl-C is a ``KeyboardInterrupt`` again; with ``hold``,
+    SIGINT stays held and ``main`` releases it itself once it is ready to be stopped.
+    """
     def decorate(main):
         @functools.wraps(main)
         def wrapped(*args, **kwargs):
             from rclpy.exceptions import ParameterException
 
+            from qc_common import interrupts
             from qc_common.rclpy_private import RCLError
 
             try:
+                if not hold:
+                    interrupts.release()
                 return main(*args, **kwargs)
+            except KeyboardInterrupt:
+                return interrupts.EXIT_INTERRUPTED
             except BadInput as exc:
                 reason = _one_line(exc)
             except ParameterException as exc:
@@ -90,6 +103,25 @@ MAX_PARAMS_FILE_BYTES = 16 * 2 ** 20
 """Largest ``--params-file`` read: a parameter file is a few kilobytes."""
 
 
+def input_file_problem(path: str, max_bytes: int = None, folder_allowed=False) -> str:
+    """'' if ``path`` is a file a program may read: a regular file (or, ``folder_allowed``, a
+    folder) of at most ``max_bytes``; else what it is, to follow its name in an error (``is not
+    a regular file ...``, ``is N bytes; at most M are read``, the reason it cannot be looked
+    at). Reading a FIFO or a device would never end, nor would one of /dev/zero's size."""
+    try:
+        status = os.stat(path)
+    except OSError as exc:
+        return f'cannot be read: {exc.strerror}'
+    if stat.S_ISDIR(status.st_mode) and folder_allowed:
+        return ''
+    if not stat.S_ISREG(status.st_mode):
+        what = 'a folder' if stat.S_ISDIR(status.st_mode) else 'not a regular file'
+        return f'is {what} (a FIFO or a device is never read)'
+    if max_bytes is not None and status.st_size > max_bytes:
+        return f'is {status.st_size} bytes; at most {max_bytes} are read'
+    return ''
+
+
 def check_params_files(argv) -> None:
     """Raise BadInput for a ``--params-file`` that rcl would read forever or at length: a FIFO,
     a device, a folder, or a file above ``MAX_PARAMS_FILE_BYTES`` (rcl reports a missing or
@@ -98,11 +130,9 @@ def check_params_files(argv) -> None:
     for flag, path in zip(argv, argv[1:]):
         if flag != '--params-file' or not os.path.exists(path):
             continue
-        if not os.path.isfile(path):
-            raise BadInput(f'--params-file {path!r} is not a regular file: name a YAML file')
-        if os.path.getsize(path) > MAX_PARAMS_FILE_BYTES:
-            raise BadInput(f'--params-file {path!r} is {os.path.getsize(path)} bytes; a '
-                           f'parameter file may be at most {MAX_PARAMS_FILE_BYTES} bytes')
+        problem = input_file_problem(path, MAX_PARAMS_FILE_BYTES)
+        if problem:
+            raise BadInput(f'--params-file {path!r} {problem}: name a YAML parameter file')
 
 
 def init_rclpy(args=None, **init_options) -> None:
@@ -110,6 +140,11 @@ def init_rclpy(args=None, **init_options) -> None:
     import rclpy
 
     check_params_files(sys.argv if args is None else args)
+    # A node that rcl refuses to create (a node name or namespace too long, given by remapping)
+    # is refused in one line; rclpy's clean-up of the half-made node would add a two-line
+    # RuntimeWarning before it.
+    warnings.filterwarnings('ignore', message='Failed to fini rosout publisher',
+                            category=RuntimeWarning)
     _parsing_ros_arguments(lambda: rclpy.init(args=args, **init_options))
 
 

@@ -11,6 +11,7 @@ import os
 from qc_bag.bag_writer import BagWriterError
 from qc_bag.node_recorder import NodeRecorder, offered_profile
 from qc_common import topics
+from qc_common.node_main import closing_logger
 from qc_common.startup import BadInput, check_output
 from qc_plant.copies import TYPES
 
@@ -90,8 +91,8 @@ class PlantRecording:
 
     def _fail(self, exc):
         self.failure = f'{type(exc).__name__}: {exc}'
-        self._node.get_logger().error(f'record_bag {self.path}: {self.failure}; no more is '
-                                      'written to it')
+        closing_logger(self._node).error(f'record_bag {self.path}: {self.failure}; no more is '
+                                         'written to it')
 
     @property
     def message_count(self) -> int:

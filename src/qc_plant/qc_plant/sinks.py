@@ -4,6 +4,7 @@
 from std_msgs.msg import UInt8MultiArray
 
 from qc_common import topics
+from qc_common.node_main import closing_logger
 from qc_common.qos import EPISODE_QOS
 from qc_plant.copies import Copies
 from qc_plant.live_tap import LiveTap
@@ -50,7 +51,7 @@ class PlantSinks:
         recording, self._recording = self._recording, None
         if recording is not None:
             self.copies.detach(recording)
-            self._node.get_logger().info(
+            closing_logger(self._node).info(
                 f'recorded {recording.message_count} messages to {recording.path}'
                 + (f' ({recording.failure})' if recording.failure else ''))
 

@@ -10,9 +10,10 @@ linear; before the first and after the last it keeps their height.
 import csv
 from functools import lru_cache
 import os
-import stat
 
 import numpy as np
+
+from qc_common.startup import input_file_problem
 
 __all__ = ['MAX_ROAD_FILE_BYTES', 'load_road']
 
@@ -25,17 +26,10 @@ def load_road(path: str, speed: float):
     wrong with the file."""
     if not path:
         raise ValueError("profile 'file' needs file = the path of a CSV file or a bag")
-    try:
-        status = os.stat(path)
-    except OSError as exc:
-        raise ValueError(f'file = {path!r}: {exc.strerror}') from None
-    if not (stat.S_ISREG(status.st_mode) or stat.S_ISDIR(status.st_mode)):
-        raise ValueError(f'file = {path!r} is not a regular file (a FIFO or a device is never '
-                         'read): name a CSV file or a bag')
-    if stat.S_ISREG(status.st_mode) and status.st_size > MAX_ROAD_FILE_BYTES:
-        raise ValueError(f'file = {path!r} is {status.st_size} bytes; a road file may be at '
-                         f'most {MAX_ROAD_FILE_BYTES} bytes')
-    return _load(path, status.st_mtime_ns, float(speed))
+    problem = input_file_problem(path, MAX_ROAD_FILE_BYTES, folder_allowed=True)
+    if problem:
+        raise ValueError(f'file = {path!r} {problem}: name a CSV file or a bag')
+    return _load(path, os.stat(path).st_mtime_ns, float(speed))
 
 
 @lru_cache(maxsize=8)

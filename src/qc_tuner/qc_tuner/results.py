@@ -6,6 +6,8 @@ import platform
 
 import yaml
 
+from qc_common.atomic_file import WriteFailed, atomic_write
+
 __all__ = ['read_result', 'software_versions', 'write_result']
 
 _DISTRIBUTIONS = ('qc_tuner', 'qc_plant', 'qc_controller', 'qc_road', 'qc_common', 'numpy',
@@ -26,14 +28,16 @@ def software_versions() -> dict:
 
 
 def write_result(path: str, result: dict) -> None:
-    """Write ``result`` to ``path`` (YAML; a kill mid-write leaves any earlier file whole)."""
+    """Write ``result`` to ``path`` (YAML; a kill or a failed write leaves any earlier file
+    whole; ``WriteFailed`` names the failure)."""
     directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    temporary = f'{path}.tmp'
-    with open(temporary, 'w', encoding='utf-8') as f:
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as exc:
+        raise WriteFailed(f'cannot make the folder of {path!r}: {exc.strerror or exc}') from None
+    with atomic_write(path) as f:
         f.write('# qc_tuner result: best_gains are K in u = -K x (settings.state_convention)\n')
         yaml.safe_dump(result, f, sort_keys=False, default_flow_style=None, width=100)
-    os.replace(temporary, path)
 
 
 def read_result(path: str) -> dict:

@@ -21,7 +21,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from qc_analysis.itse import ITSE_SIGNALS
-from qc_common.node_main import check_environment, ignore_further_interrupts
+from qc_common import interrupts
+from qc_common.atomic_file import WriteFailed
+from qc_common.node_main import (
+    check_environment,
+    ignore_further_interrupts,
+    quiet_half_built_executors,
+    stopped_by_signal,
+)
 from qc_common.params import declare, parameter_values
 from qc_common.spin import make_hot_group, spinner_for
 from qc_common.startup import BadInput, check_output, entry_point, init_rclpy
@@ -160,16 +167,13 @@ class TunerNode(Node):
         return read_settings(parameter_values(self))
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt()
-
-
-@entry_point('tuner')
+@entry_point('tuner', hold=True)
 def main(args=None):
     error = check_environment()
     if error:
         raise BadInput(error)
-    signal.signal(signal.SIGTERM, _interrupt)  # leave the checkpoint, stop the recorder
+    # SIGTERM as Ctrl-C: leave the checkpoint, stop the recorder (held, as SIGINT, until ready)
+    signal.signal(signal.SIGTERM, interrupts.on_signal)
     init_rclpy(args)
     node = spinner = None
     options = {}
@@ -185,13 +189,23 @@ def main(args=None):
                 read_checkpoint(options['checkpoint'], settings)
             except ValueError as exc:
                 raise BadInput(str(exc)) from None
+        quiet_half_built_executors()
         spinner = spinner_for(node, make_hot_group())
+        interrupts.release()
         return tune(node, spinner, settings, options)
     except TunerError as exc:
         print(f'tuner: {exc}', file=sys.stderr)
         return 1
+    except WriteFailed as exc:  # a full disk: the last checkpoint written is whole
+        print(f'tuner: error: {exc}; the tuning so far is in its last checkpoint (free space, '
+              'then resume:=true)', file=sys.stderr)
+        return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         return _interrupted(options)
+    except Exception:
+        if stopped_by_signal():
+            return _interrupted(options)
+        raise
     finally:
         ignore_further_interrupts()
         for release in (spinner and spinner.shutdown, node and node.destroy_node):

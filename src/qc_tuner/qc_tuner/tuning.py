@@ -15,11 +15,12 @@ deterministic, so a resumed tuning gives the identical result.
 from dataclasses import asdict, dataclass, field, replace
 import json
 import math
-import os
 import time
 
 import numpy as np
 
+from qc_common.atomic_file import atomic_write
+from qc_common.startup import input_file_problem
 from qc_controller.lqr import lqr_gains
 from qc_model.choices import not_allowed
 from qc_model.conventions import parse_convention
@@ -149,11 +150,9 @@ def read_checkpoint(path: str, settings: TuningSettings):
     and against ``settings``; ValueError naming the first thing wrong (an unreadable file, a
     missing or mistyped field, a shape, a range, a setting that differs)."""
     try:
-        if not os.path.isfile(path):
-            raise ValueError('it is not a regular file')
-        if os.path.getsize(path) > MAX_CHECKPOINT_BYTES:
-            raise ValueError(f'it is {os.path.getsize(path)} bytes, more than a checkpoint '
-                             f'holds ({MAX_CHECKPOINT_BYTES} at most)')
+        problem = input_file_problem(path, MAX_CHECKPOINT_BYTES)
+        if problem:
+            raise ValueError(f'it {problem}')
         with open(path, encoding='utf-8') as f:
             saved = json.load(f)
     except (OSError, ValueError, RecursionError) as exc:  # JSON and UTF-8 errors are ValueErrors
@@ -317,14 +316,13 @@ class Tuning:
         return list(chosen.items())[:count]
 
     def save(self, path: str) -> None:
-        """Write the checkpoint atomically (a kill mid-write leaves the previous one)."""
+        """Write the checkpoint atomically (a kill or a failed write leaves the previous one;
+        ``WriteFailed`` names the failure)."""
         state = {'format': CHECKPOINT_FORMAT, 'settings': self.settings.to_dict(),
                  'swarms': [swarm.state_dict() for swarm in self.swarms],
                  'episodes': self.episodes, 'elapsed': self._elapsed}
-        temporary = f'{path}.tmp'
-        with open(temporary, 'w', encoding='utf-8') as f:
+        with atomic_write(path) as f:
             json.dump(state, f)
-        os.replace(temporary, path)
 
     def result(self) -> dict:
         """Best gains and ITSE over all runs, the convergence history (best ITSE after each

@@ -1,9 +1,9 @@
-"""``ros2 bag record|play|info``.
+"""``ros2 bag record|play|reindex|info``.
 
-``record`` and ``play`` exec qc_bag's ``record`` and ``replay`` executables with the same
-arguments (rosbag2-compatible bags, storage ``mcap``), found through the ament index like
-``ros2 run``, so signals (Ctrl-C, SIGTERM) reach them directly. ``info`` prints the summary
-rosbag2 prints, from ``qc_bag.bag_reader``.
+``record``, ``play`` and ``reindex`` exec qc_bag's ``record``, ``replay`` and ``reindex``
+executables with the same arguments (rosbag2-compatible bags, storage ``mcap``), found through
+the ament index like ``ros2 run``, so signals (Ctrl-C, SIGTERM) reach them directly. ``info``
+prints the summary rosbag2 prints, from ``qc_bag.bag_reader``.
 """
 
 import argparse
@@ -16,6 +16,7 @@ from qc_ros2cli.run import executable_path
 RECORD_PACKAGE = 'qc_bag'
 RECORD_EXECUTABLE = 'record'
 PLAY_EXECUTABLE = 'replay'
+REINDEX_EXECUTABLE = 'reindex'
 
 
 def register(commands):
@@ -28,6 +29,8 @@ def register(commands):
                          'topics and options, passed to the recorder')
     _add_forwarding_verb(verbs, 'play', 'Play back ROS data from a bag', PLAY_EXECUTABLE,
                          'bag path and options, passed to the player')
+    _add_forwarding_verb(verbs, 'reindex', 'Reconstruct metadata file for a bag',
+                         REINDEX_EXECUTABLE, 'bag path and options, passed to the reindexer')
     info = verbs.add_parser(
         'info', help='Print information about a bag to the screen',
         description='Print information about a bag to the screen')

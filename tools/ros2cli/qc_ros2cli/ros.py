@@ -38,8 +38,12 @@ DEFAULT_TIMEOUT = 10.0
 _POLL = 0.05
 
 
-def add_node_arguments(parser, spin_time=True):
-    """Add the options ros2cli gives every command that talks to the graph."""
+def add_node_arguments(parser, spin_time=True, daemon=True):
+    """Add the options ros2cli gives every command that talks to the graph.
+
+    ``daemon=False``: only ros2cli/node/direct.py's ``--spin-time`` and ``-s`` (verbs that never
+    use ros2cli's daemon, e.g. ``topic bw``), not strategy.py's ``--no-daemon``.
+    """
     if spin_time:
         parser.add_argument(
             '--spin-time', type=positive_float, default=DEFAULT_SPIN_TIME,
@@ -47,9 +51,10 @@ def add_node_arguments(parser, spin_time=True):
     parser.add_argument(
         '-s', '--use-sim-time', action='store_true',
         help='Enable ROS simulation time')
-    parser.add_argument(
-        '--no-daemon', action='store_true',
-        help='Accepted for compatibility: this ros2 never uses a daemon')
+    if daemon:
+        parser.add_argument(
+            '--no-daemon', action='store_true',
+            help='Accepted for compatibility: this ros2 never uses a daemon')
 
 
 def environment_error(exc) -> str:
@@ -151,6 +156,13 @@ def topic_names_and_types(node, include_hidden=False):
     """``[(name, [types])]`` of the graph's topics, sorted by name."""
     return sorted(
         (name, types) for name, types in node.get_topic_names_and_types()
+        if include_hidden or not topic_or_service_is_hidden(name))
+
+
+def service_names_and_types(node, include_hidden=False):
+    """``[(name, [types])]`` of the graph's services, sorted by name."""
+    return sorted(
+        (name, types) for name, types in node.get_service_names_and_types()
         if include_hidden or not topic_or_service_is_hidden(name))
 
 

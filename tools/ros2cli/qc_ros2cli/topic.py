@@ -1,11 +1,12 @@
-"""``ros2 topic list|info|echo|hz|pub``: parsers, ``list`` and ``info``.
+"""``ros2 topic list|info|type|find|echo|hz|bw|pub``: parsers, ``list``, ``info``, ``type``
+and ``find``.
 
-``echo``, ``hz`` and ``pub`` live in their own modules.
+``echo``, ``hz``, ``bw`` and ``pub`` live in their own modules.
 """
 
 import time
 
-from qc_ros2cli import echo, hz, pub
+from qc_ros2cli import bw, echo, hz, pub
 from qc_ros2cli.cli import CliError, add_verbs
 from qc_ros2cli.ros import (
     DEFAULT_TIMEOUT,
@@ -24,6 +25,9 @@ def register(commands):
     parser = commands.add_parser(
         'topic', help='Various topic related sub-commands',
         description='Various topic related sub-commands')
+    # ros2topic/command/topic.py; a verb with its own copy (list, find) sets it itself
+    parser.add_argument(
+        '--include-hidden-topics', action='store_true', help='Consider hidden topics as well')
     verbs = add_verbs(parser)
 
     list_ = verbs.add_parser(
@@ -54,8 +58,30 @@ def register(commands):
              'this topic')
     info.set_defaults(func=info_verb)
 
+    type_ = verbs.add_parser(
+        'type', help="Print a topic's type", description="Print a topic's type")
+    add_node_arguments(type_)
+    type_.add_argument(
+        'topic_name', help="Name of the ROS topic to get type (e.g. '/chatter')")
+    type_.set_defaults(func=type_verb)
+
+    find = verbs.add_parser(
+        'find', help='Output a list of available topics of a given type',
+        description='Output a list of available topics of a given type')
+    add_node_arguments(find)
+    find.add_argument(
+        'topic_type',
+        help="Name of the ROS topic type to filter for (e.g. 'std_msg/msg/String')")
+    find.add_argument(
+        '-c', '--count-topics', action='store_true',
+        help='Only display the number of topics discovered')
+    find.add_argument(
+        '--include-hidden-topics', action='store_true', help='Consider hidden topics as well')
+    find.set_defaults(func=find_verb)
+
     echo.add_parser(verbs)
     hz.add_parser(verbs)
+    bw.add_parser(verbs)
     pub.add_parser(verbs)
 
 
@@ -106,4 +132,36 @@ def info_verb(args):
             if args.verbose:
                 for endpoint in endpoints(name):
                     print(endpoint, end=line_end)
+    return 0
+
+
+def type_verb(args):
+    """Print each type of the topic named exactly ``topic_name``; status 1, silent, if unknown.
+
+    As ros2topic/verb/type.py, with the topic looked for until ``--spin-time`` has passed.
+    """
+    def types():
+        return dict(topic_names_and_types(node, args.include_hidden_topics)).get(args.topic_name)
+
+    with CliNode(args) as node:
+        spin_until(node, types, args.spin_time)
+        found = types()
+    if found is None:
+        return 1
+    for topic_type in found:
+        print(topic_type)
+    return 0
+
+
+def find_verb(args):
+    """Print the topics that have the type ``topic_type`` (or their number with ``-c``)."""
+    with CliNode(args) as node:
+        spin_for(node, args.spin_time)
+        topics = [name for name, types in topic_names_and_types(node, args.include_hidden_topics)
+                  if args.topic_type in types]
+    if args.count_topics:
+        print(len(topics))
+    else:
+        for name in topics:
+            print(name)
     return 0

@@ -1,0 +1,109 @@
+"""The controller's parameters: declared, checked, and the LQR design they ask for.
+
+``gains`` is always the K in use. Setting ``lqr_q_diag``/``lqr_r`` (or, while a design is active,
+``vehicle`` or ``state_convention``) redesigns K with ``control.lqr``, and the request gets the
+designed ``gains`` added (``with_designed_gains``), so what ``ros2 param get`` shows is applied.
+"""
+
+from rclpy.parameter import Parameter
+
+from qc_common.params import check_choice, check_finite_array, declare
+from qc_controller.estimator import DEFAULT_ROAD_CORNER
+from qc_controller.lqg import (
+    DEFAULT_PROCESS_NOISE,
+    DEFAULT_SENSOR_NOISE,
+    STATE_SOURCES,
+    check_state_source,
+)
+from qc_controller.lqr import check_design_request, lqr_gains
+from qc_model.conventions import CONVENTIONS, parse_convention
+from qc_model.ranges import PROCESS_NOISE_RANGE, ROAD_CORNER_RANGE, check_channels
+from qc_model.vehicle import PRESETS, vehicle_preset
+
+__all__ = ['DESIGN_INPUTS', 'check', 'declare_parameters', 'design_active', 'designed_gains',
+           'filter_settings', 'needs_design', 'set_error', 'start_error']
+
+DESIGN_INPUTS = ('lqr_q_diag', 'lqr_r', 'vehicle', 'state_convention')
+"""The parameters a design of K is made from."""
+
+
+def declare_parameters(node) -> None:
+    declare(node, 'gains', [0.0, 0.0, 0.0, 0.0],
+            'K in u = -K x [N/m, N s/m, N/m, N s/m]; 4 finite numbers')
+    declare(node, 'state_convention', 'absolute', 'what x is', choices=CONVENTIONS)
+    declare(node, 'vehicle', 'table1', 'vehicle preset the LQR design uses',
+            choices=sorted(PRESETS))
+    declare(node, 'lqr_q_diag', [0.0, 0.0, 0.0, 0.0],
+            'diagonal of the LQR state weight Q (4 numbers >= 0); with lqr_r > 0 and any '
+            'of these > 0, gains are designed by LQR, else used as given')
+    declare(node, 'lqr_r', 0.0, 'LQR force weight R [1/N^2]; 0 = no design', 0.0, 1e12)
+    declare(node, 'state_source', 'state', 'what x comes from: the plant\'s exact state, '
+            'or estimator: a Kalman filter on sensors and the applied force (needs '
+            'state_convention deflection: absolute heights cannot be observed)',
+            choices=STATE_SOURCES)
+    declare(node, 'process_noise', DEFAULT_PROCESS_NOISE,
+            "the estimator's road model: intensity of the white noise that drives the road "
+            'height (the road rate\'s) [m^2/s] (ISO 8608 class C at 20 m/s: 1.01e-3)',
+            *PROCESS_NOISE_RANGE)
+    declare(node, 'road_corner_frequency', DEFAULT_ROAD_CORNER,
+            "the estimator's road model: corner of the road height's first-order shaping "
+            '[rad/s] (2 pi n_min v; ISO 8608 n_min 0.011 cycles/m at 20 m/s: 1.38)',
+            *ROAD_CORNER_RANGE)
+    declare(node, 'sensor_noise', list(DEFAULT_SENSOR_NOISE),
+            "the estimator's sensor noise std "
+            '(body_acceleration [m/s^2], wheel_acceleration [m/s^2], '
+            'suspension_deflection [m]); 3 numbers > 0')
+
+
+def design_active(values) -> bool:
+    """Whether K is designed by LQR (some Q entry and R above 0) rather than given."""
+    return any(q > 0.0 for q in values['lqr_q_diag']) and values['lqr_r'] > 0.0
+
+
+def designed_gains(values) -> Parameter:
+    """``gains`` as the LQR design of ``values`` gives them (ValueError if it cannot)."""
+    K = lqr_gains(vehicle_preset(values['vehicle']), values['lqr_q_diag'],
+                  values['lqr_r'], parse_convention(values['state_convention']))
+    return Parameter('gains', Parameter.Type.DOUBLE_ARRAY, [float(k) for k in K])
+
+
+def needs_design(names, values) -> bool:
+    """Whether a request setting ``names`` must be given designed gains."""
+    names = set(names)
+    return 'gains' not in names and bool(names & set(DESIGN_INPUTS)) and design_active(values)
+
+
+def check(values) -> str:
+    """'' or why ``values`` (every parameter) cannot be used."""
+    reason = (check_finite_array('gains', values['gains'], 4)
+              or check_choice('state_convention', values['state_convention'], CONVENTIONS)
+              or check_choice('vehicle', values['vehicle'], sorted(PRESETS))
+              or check_finite_array('lqr_q_diag', values['lqr_q_diag'], 4))
+    if not reason and min(values['lqr_q_diag']) < 0.0:
+        reason = f"lqr_q_diag = {list(values['lqr_q_diag'])} must all be >= 0"
+    return (reason or check_state_source(values['state_source'], values['state_convention'])
+            or check_channels('sensor_noise', values['sensor_noise'], 0.0, strict=True))
+
+
+def start_error(values, overridden) -> str:
+    """'' or why the node cannot start with ``values``, ``overridden`` the names given at start:
+    a request that names ``lqr_q_diag`` must be one a design can be made from, and gains are
+    given or designed, not both."""
+    reason = check(values) or set_error(values, overridden)
+    if not reason and design_active(values) and 'gains' in overridden:
+        reason = 'give either gains or lqr_q_diag/lqr_r, not both'
+    return reason
+
+
+def set_error(values, names) -> str:
+    """'' or why a request setting ``names`` to reach ``values`` asks for no design it can get
+    (``check_design_request``: e.g. Q > 0 with R = 0)."""
+    if 'lqr_q_diag' in set(names):
+        return check_design_request(values['lqr_q_diag'], values['lqr_r']) or ''
+    return ''
+
+
+def filter_settings(values) -> tuple:
+    """The estimator's settings: vehicle, process noise, sensor noise, road corner."""
+    return (vehicle_preset(values['vehicle']), values['process_noise'],
+            values['sensor_noise'], values['road_corner_frequency'])
