@@ -567,3 +567,32 @@ def test_the_tuner_refuses_an_output_whose_checkpoint_name_is_too_long(ros_env, 
                'backend:=offline', '-p', 'record_best:=false', '-p', f'output:={output}')
     assert_one_line_refusal(proc, 'checkpoint', 'bytes long', 'at most 255')
     assert not [name for name in os.listdir(tmp_path) if name.startswith('ttt')], 'nothing made'
+
+
+# 15. The README's ``ros2 topic pub --once /start_episode ...`` was lost now and then with the
+# real ros2cli: it waits until *it* sees the plant, and exits 0.1 s after its message, often
+# before the plant has seen it and asked for the message again. The README's own line, as
+# written there, with whatever ``ros2`` this machine has.
+def test_the_readme_way_to_start_an_episode_by_hand_starts_it(start_set, ros_node, ros_env):
+    import shlex
+
+    from support.episodes import LQR_K, POTHOLE
+
+    from qc_client.sil_client import SilClient
+
+    readme = os.path.join(os.path.dirname(__file__), '..', 'README.md')
+    with open(readme, encoding='utf-8') as f:
+        line = next(text.strip() for text in f
+                    if text.strip().startswith('ros2 topic pub') and '/start_episode' in text)
+    start_set(road=POTHOLE, controller={'gains': LQR_K},
+              plant={'autostart': False, 'duration': 0.5})
+    node, spinner = ros_node
+    client = SilClient(node, spinner, collect=False)
+    client.wait_until_connected(timeout_sec=30.0)
+    for trial in range(2):
+        name = f'by_hand_{trial}'
+        command = [word.replace('run2', name) for word in shlex.split(line)]
+        proc = run(ros_env, *command)
+        assert proc.returncode == 0, proc.stderr
+        assert spinner.spin_until(lambda n=name: client.episode_finished(n) is not None, 30.0), \
+            f'{command} started no episode {name!r}'

@@ -22,7 +22,13 @@ import sys
 import time
 
 from qc_bag.bag_cli import ArgumentParser, init_ros, message_class, shutdown_ros
-from qc_common.startup import entry_point, finite_option, int_option, ros_arguments
+from qc_common.startup import (
+    entry_point,
+    finite_option,
+    input_file_problem,
+    int_option,
+    ros_arguments,
+)
 
 __all__ = ['RECORDER_READY', 'main']
 
@@ -69,11 +75,18 @@ _QOS_CHOICES = {'history': ('keep_last', 'keep_all'),
                 'durability': ('volatile', 'transient_local')}
 
 
+MAX_QOS_OVERRIDES_BYTES = 2 ** 20
+"""Largest QoS overrides file read (one is a few lines per topic)."""
+
+
 def load_qos_overrides(path) -> dict:
     """``{topic: {policy: value}}`` from a rosbag2 QoS overrides file; ValueError naming what
     is wrong."""
     import yaml
 
+    problem = input_file_problem(path, MAX_QOS_OVERRIDES_BYTES)
+    if problem and os.path.exists(path):  # a missing one: open() below names it
+        raise ValueError(f'--qos-profile-overrides-path {path!r} {problem}')
     try:
         with open(path, encoding='utf-8') as f:
             overrides = yaml.safe_load(f) or {}

@@ -13,8 +13,8 @@ from qc_common.spin import make_hot_group, spinner_for
 from qc_common.startup import BadInput, entry_point, init_rclpy
 
 __all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'closing_logger', 'fastdds_profile',
-           'ignore_further_interrupts', 'program_name', 'quiet_half_built_executors', 'run_node',
-           'stopped_by_signal']
+           'ignore_further_interrupts', 'init_signals', 'program_name',
+           'quiet_half_built_executors', 'run_node', 'stopped_by_signal']
 
 _MAX_DOMAIN_ID = 232  # the largest domain id Fast DDS's port mapping allows
 
@@ -52,6 +52,20 @@ def program_name() -> str:
     return os.path.basename(sys.argv[0]) or 'node'
 
 
+def init_signals(args) -> None:
+    """``rclpy.init`` without rclpy's signal handlers: SIGINT and SIGTERM are this program's
+    (``qc_common.interrupts.on_signal``: held while it starts, then a KeyboardInterrupt). rclpy's
+    own would shut the context down the moment a signal came, and every log line after that
+    (the node's "ready" while it is still being built, what it says as it closes) would print
+    "Failed to publish log message to rosout" besides. The spinners wait 50 ms at most, so the
+    interrupt is taken as quickly."""
+    from rclpy.signals import SignalHandlerOptions
+
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_IGN:
+        signal.signal(signal.SIGTERM, interrupts.on_signal)
+    init_rclpy(args, signal_handler_options=SignalHandlerOptions.NO)
+
+
 def stopped_by_signal() -> bool:
     """Whether a Ctrl-C came while SIGINT was held, or a signal shut down the rclpy context
     this program initialised: what then fails (a publisher's context is invalid) is no error."""
@@ -84,10 +98,11 @@ def _quiet_half_built_executor(unraisable, previous=sys.unraisablehook):
 
 
 def ignore_further_interrupts() -> None:
-    """From now on a SIGINT is ignored: once shutdown has begun, a second Ctrl-C (``ros2
-    launch`` sends its own after the terminal's) must not break the clean-up with a
-    KeyboardInterrupt traceback."""
+    """From now on SIGINT and SIGTERM are ignored: once shutdown has begun, a second Ctrl-C
+    (``ros2 launch`` sends its own after the terminal's) or a SIGTERM after it must not break
+    the clean-up with a KeyboardInterrupt traceback."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
 def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
@@ -114,7 +129,7 @@ def _run_node(node_class, args, poll_sec):
     error = check_environment()
     if error:
         raise BadInput(error)
-    init_rclpy(args)
+    init_signals(args)
     node = None
     spinner = None
     try:

@@ -12,7 +12,6 @@ result (YAML) to ``output``, and re-runs the best gains on a worker while ``reco
 """
 
 import os
-import signal
 import sys
 
 import rclpy
@@ -26,12 +25,13 @@ from qc_common.atomic_file import WriteFailed
 from qc_common.node_main import (
     check_environment,
     ignore_further_interrupts,
+    init_signals,
     quiet_half_built_executors,
     stopped_by_signal,
 )
 from qc_common.params import declare, parameter_values
 from qc_common.spin import make_hot_group, spinner_for
-from qc_common.startup import BadInput, check_output, entry_point, init_rclpy
+from qc_common.startup import BadInput, check_output, entry_point
 from qc_controller.lqg import STATE_SOURCES
 from qc_model.conventions import CONVENTIONS
 from qc_model.ranges import (
@@ -172,9 +172,7 @@ def main(args=None):
     error = check_environment()
     if error:
         raise BadInput(error)
-    # SIGTERM as Ctrl-C: leave the checkpoint, stop the recorder (held, as SIGINT, until ready)
-    signal.signal(signal.SIGTERM, interrupts.on_signal)
-    init_rclpy(args)
+    init_signals(args)  # SIGTERM as Ctrl-C: leave the checkpoint, stop the recorder
     node = spinner = None
     options = {}
     try:

@@ -4,7 +4,7 @@ import time
 
 import yaml
 
-from qc_ros2cli.cli import CliError, nonnegative_float, nonnegative_int, positive_float
+from qc_ros2cli.cli import CliError, nonnegative_int, positive_float
 from qc_ros2cli.ros import (
     CliNode,
     add_node_arguments,
@@ -54,7 +54,7 @@ def add_parser(verbs):
         help='The maximum time in seconds to wait for matching subscriptions '
              '(default: wait forever)')
     parser.add_argument(
-        '--keep-alive', metavar='N', type=nonnegative_float, default=0.1,
+        '--keep-alive', metavar='N', type=positive_float, default=0.1,
         help='Keep publishing node alive for N seconds after the last msg (default: 0.1)')
     parser.add_argument('-n', '--node-name', help='Name of the created publishing node')
     add_qos_arguments(parser, 'publish', _DEFAULT_PROFILE)
