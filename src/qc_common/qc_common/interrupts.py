@@ -5,7 +5,9 @@ import of scipy (two seconds of a controller's start), or half way through the c
 rclpy executor, whose own clean-up then fails (``no attribute '_sigint_gc'``). So every
 executable's entry point (``lazy_main``, in each package's ``executables.py``) *holds* SIGINT
 before it imports anything heavy: a Ctrl-C is only remembered, and the program acts on it at a
-point where stopping is clean (``release``, e.g. just before a node starts spinning).
+point where stopping is clean: a node checks ``pending`` between callbacks for its whole life
+(``qc_common.spin``); programs that compute long without spinning ``release`` it once they are
+built, so that a Ctrl-C is a ``KeyboardInterrupt`` again.
 
 Standard library only: importing this module must itself be quick.
 """

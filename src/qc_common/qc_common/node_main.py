@@ -54,7 +54,8 @@ def program_name() -> str:
 
 def init_signals(args) -> None:
     """``rclpy.init`` without rclpy's signal handlers: SIGINT and SIGTERM are this program's
-    (``qc_common.interrupts.on_signal``: held while it starts, then a KeyboardInterrupt). rclpy's
+    (``qc_common.interrupts.on_signal``: held while it starts; a node holds them for life and
+    its spinner stops between callbacks, the tuner releases them: a KeyboardInterrupt). rclpy's
     own would shut the context down the moment a signal came, and every log line after that
     (the node's "ready" while it is still being built, what it says as it closes) would print
     "Failed to publish log message to rosout" besides. The spinners wait 50 ms at most, so the
@@ -118,9 +119,9 @@ def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
     type, refused by the node's checks), exit with status 2 and one line on stderr, not a
     traceback (``qc_common.startup``).
 
-    Ctrl-C and SIGTERM at any moment of the start stop it quietly: SIGINT stays held
-    (``qc_common.interrupts``) until the node is built and about to spin, and what fails because
-    a signal shut the context down while it was being built is not an error.
+    Ctrl-C and SIGTERM at any moment stop it quietly: both stay held (``qc_common.interrupts``)
+    for the node's whole life, the spinner stops between two callbacks once one came, and what
+    fails because a signal came while the node was being built is not an error.
     """
     return entry_point(program_name(), hold=True)(_run_node)(node_class, args, poll_sec)
 
@@ -143,8 +144,7 @@ def _run_node(node_class, args, poll_sec):
             return 0
         quiet_half_built_executors()
         spinner = spinner_for(node, hot_group, poll_sec, alarm)
-        interrupts.release()
-        spinner.spin()
+        spinner.spin()  # SIGINT and SIGTERM stay held: the spinner stops between callbacks
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

@@ -29,7 +29,7 @@ import weakref
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from qc_common import rclpy_private
+from qc_common import interrupts, rclpy_private
 
 __all__ = ['ExecutorSpinner', 'LockstepSpinner', 'make_hot_group', 'single_threaded_blas',
            'spinner_for']
@@ -82,6 +82,18 @@ class _Spinner:
         self._alarm = alarm
         self._context = node.context
 
+    def _check_stop(self):
+        """Raise what stops the spinning: a shut-down context, or a signal a node holds.
+
+        A node keeps SIGINT and SIGTERM held while it runs (``qc_common.interrupts``) and stops
+        here, between callbacks: a KeyboardInterrupt raised by the signal handler could land
+        anywhere, e.g. in an rclpy ``__del__``, where Python swallows it and the node runs on.
+        """
+        if interrupts.pending():
+            raise KeyboardInterrupt
+        if not self._context.ok():
+            raise ExternalShutdownException()
+
     def _alarm_wait(self, timeout_sec):
         """Fire the alarm if it is due and return None; else the time to wait at most [s]."""
         due = self._alarm.next_alarm() if self._alarm is not None else None
@@ -131,8 +143,7 @@ class ExecutorSpinner(_Spinner):
 
     def spin_some(self, timeout_sec: float) -> None:
         """Handle what is ready, waiting up to timeout_sec for something to be."""
-        if not self._context.ok():
-            raise ExternalShutdownException()
+        self._check_stop()
         timeout_sec = self._alarm_wait(timeout_sec)
         if timeout_sec is not None:
             self.executor.spin_once(timeout_sec=timeout_sec)
@@ -214,11 +225,12 @@ class LockstepSpinner(_Spinner):
 
         Raises
         ------
+        KeyboardInterrupt
+            If a SIGINT or SIGTERM came while held (``qc_common.interrupts``).
         ExternalShutdownException
-            If the context was shut down (e.g. by SIGINT).
+            If the context was shut down.
         """
-        if not self._context.ok():
-            raise ExternalShutdownException()
+        self._check_stop()
         timeout_sec = self._alarm_wait(timeout_sec)
         if timeout_sec is None:
             return
