@@ -596,3 +596,27 @@ def test_the_readme_way_to_start_an_episode_by_hand_starts_it(start_set, ros_nod
         assert proc.returncode == 0, proc.stderr
         assert spinner.spin_until(lambda n=name: client.episode_finished(n) is not None, 30.0), \
             f'{command} started no episode {name!r}'
+
+
+# A node started by a script as `plant &` (a non-interactive shell starts it with SIGINT
+# ignored) ran on after `kill -INT`, where an rclpy node of the stock handlers stops.
+def test_a_node_started_with_sigint_ignored_still_stops_on_sigint(ros_env, ros_node, tmp_path):
+    import signal
+    import subprocess
+
+    log = tmp_path / 'road.log'
+    with open(log, 'w') as out:
+        # the shell ignores SIGINT itself, so that it stays to tell the node's exit status
+        road = subprocess.Popen(['bash', '-c', 'trap "" INT; ros2 run qc_road road & wait $!; '
+                                 'echo "road exited $?"'], stdout=out,
+                                stderr=subprocess.STDOUT, env=ros_env, start_new_session=True)
+    try:
+        node, spinner = ros_node
+        assert spinner.spin_until(lambda: 'road' in node.get_node_names(), 20.0), log.read_text()
+        os.killpg(road.pid, signal.SIGINT)
+        assert road.wait(timeout=20) == 0, log.read_text()[-2000:]
+        assert 'road exited 0' in log.read_text() and 'Traceback' not in log.read_text()
+    finally:
+        if road.poll() is None:
+            os.killpg(road.pid, signal.SIGKILL)
+            road.wait()

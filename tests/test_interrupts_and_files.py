@@ -56,13 +56,15 @@ def test_a_ctrl_c_during_the_import_of_an_entry_module_ends_it_quietly(tmp_path)
     assert (proc.returncode, proc.stdout, proc.stderr) == (130, '', '')
 
 
-def test_an_ignored_sigint_stays_ignored():
+def test_a_sigint_ignored_at_start_is_taken_as_rclpy_takes_it():
+    # a non-interactive shell starts `node &` with SIGINT ignored; `kill -INT` must stop it
     proc = run_python('''
-        import signal
+        import os, signal
         from qc_common import interrupts
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         interrupts.hold()
-        print(signal.getsignal(signal.SIGINT) is signal.SIG_IGN)
+        os.kill(os.getpid(), signal.SIGINT)
+        print(interrupts.pending())
     ''')
     assert proc.stdout.strip() == 'True', proc.stderr
 

@@ -15,7 +15,10 @@ import xml.etree.ElementTree as ET
 import pytest
 
 SRC = Path(__file__).resolve().parent.parent / 'src'
-PACKAGES = sorted(p.parent.name for p in SRC.glob('*/package.xml'))
+# the workspace's packages, and the examples of a user's own the same colcon build builds
+FOLDERS = {p.parent.name: p.parent for folder in (SRC, SRC.parent / 'examples')
+           for p in folder.glob('*/package.xml')}
+PACKAGES = sorted(FOLDERS)
 
 # import name -> rosdep key, for what is not a workspace package
 ROSDEP_KEYS = {
@@ -31,7 +34,7 @@ WITHOUT_ROSDEP_KEY = {'control', 'mcap', 'mcap_ros2', 'foxglove', 'threadpoolctl
 
 
 def _sources(package):
-    root = SRC / package
+    root = FOLDERS[package]
     return [p for p in root.rglob('*.py') if p.name != 'setup.py']
 
 
@@ -71,7 +74,7 @@ def _used(package):
 
 
 def _declared(package):
-    root = ET.parse(SRC / package / 'package.xml').getroot()
+    root = ET.parse(FOLDERS[package] / 'package.xml').getroot()
     tags = ('depend', 'exec_depend', 'build_depend')
     names = {e.text.strip() for tag in tags for e in root.findall(tag)}
     return {n for n in names if n in PACKAGES}, {n for n in names if n not in PACKAGES}
@@ -115,7 +118,7 @@ def test_the_model_is_at_the_bottom_and_ros_free():
 
 
 def _entry_points(package):
-    text = (SRC / package / 'setup.py').read_text()
+    text = (FOLDERS[package] / 'setup.py').read_text()
     return set(re.findall(r"'(\w+) = " + package + r"\.", text))
 
 
@@ -141,7 +144,8 @@ def _started(path):
 
 def test_every_executable_started_by_name_exists():
     root = SRC.parent
-    files = [p for p in root.glob('src/*/**/*.py')] + list(root.glob('tests/**/*.py')) \
+    files = [p for p in root.glob('src/*/**/*.py')] + list(root.glob('examples/*/**/*.py')) \
+        + list(root.glob('tests/**/*.py')) \
         + list(root.glob('bench/*.py')) + list(root.glob('tools/ros2cli/**/*.py'))
     started = {(pair, path.relative_to(root)) for path in files for pair in _started(path)}
     assert len({pair for pair, _ in started}) >= 8, 'the scan finds what the tree starts'

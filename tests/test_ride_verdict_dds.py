@@ -5,13 +5,13 @@ bag with ``rosbags`` (not the project's reader), their Wk RMS recomputed with th
 actuator (clipping and lag) and Wk filter, against the figures and the verdict of the result;
 and bad validation and baseline settings refused with exit code 2 and one line."""
 
-import json
 import math
 import re
 import subprocess
 
 import numpy as np
 import pytest
+from support.bags import bag_episodes, episode_arrays
 from support.reference_model import TABLE1
 from support.ride import body_acceleration, wk_rms
 
@@ -37,64 +37,6 @@ DT = 0.004  # the tuner's default sample time
 # the default skyhook_bounds: 50 times the body's critical damping, but a gain margin of 2 below
 # the sampled loop's edge c = 2 M1 / dt
 SKYHOOK_BOUNDS = (100.0, min(100.0 * math.sqrt(TABLE1['k1'] * TABLE1['m1']), TABLE1['m1'] / DT))
-
-
-def bag_episodes(bag, namespace):
-    """``{episode name: {'status': [...], 'state': {stamp_ns: msg}, 'force': {stamp_ns:
-    [effort[0], ...]}, 'applied': {stamp_ns: effort[0]}}}`` of the plant's bag, read with
-    rosbags in log-time order: each ``started`` status opens the episode it names, and what
-    follows it, until the next, is that episode's."""
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    topics = {f'{namespace}/{name}': name for name in (
-        'episode_status', 'state', 'actuator_force', 'actuator_applied')}
-    typestore = get_typestore(Stores.EMPTY)
-    episodes, current = {}, None
-    with Reader(bag) as reader:
-        for conn in reader.connections:
-            typestore.register(get_types_from_msg(conn.msgdef.data, conn.msgtype))
-        wanted = [c for c in reader.connections if c.topic in topics]
-        for conn, _, raw in reader.messages(connections=wanted):
-            msg = typestore.deserialize_cdr(raw, conn.msgtype)
-            topic = topics[conn.topic]
-            if topic == 'episode_status':
-                status = json.loads(msg.data)
-                if status['event'] == 'started':
-                    assert status['episode'] not in episodes, f'{status} twice'
-                    current = episodes[status['episode']] = {
-                        'status': [], 'state': {}, 'force': {}, 'applied': {}}
-                assert current is not None and status['episode'] in episodes, status
-                episodes[status['episode']]['status'].append(status)
-                continue
-            assert current is not None, f'{conn.topic} before any episode started'
-            stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
-            if topic == 'state':  # a state sent again (step 0, unanswered) is the same
-                first = current['state'].setdefault(stamp, msg)
-                np.testing.assert_array_equal(first.position, msg.position)
-            elif topic == 'actuator_force':
-                current['force'].setdefault(stamp, []).append(float(msg.effort[0]))
-            else:
-                current['applied'][stamp] = float(msg.effort[0])
-    return episodes
-
-
-def episode_arrays(episode, steps, dt_ns):
-    """time, positions (n, 3), velocities (n, 3), commanded force (n,) and the plant's
-    reported applied force (n,) of one episode that ran its whole length."""
-    finished = [s for s in episode['status'] if s['event'] == 'finished']
-    assert len(finished) == 1 and finished[0]['outcome'] == 'done', episode['status']
-    stamps = sorted(episode['state'])
-    assert stamps == [k * dt_ns for k in range(steps + 1)], (len(stamps), stamps[:3])
-    for stamp in stamps:  # one answer to each state (any repeat of it the same)
-        answers = episode['force'].get(stamp)
-        assert answers and len(set(answers)) == 1, (stamp, answers)
-    assert sorted(episode['applied']) == stamps
-    return (np.array(stamps) * 1e-9,
-            np.array([episode['state'][s].position for s in stamps], dtype=float),
-            np.array([episode['state'][s].velocity for s in stamps], dtype=float),
-            np.array([episode['force'][s][0] for s in stamps]),
-            np.array([episode['applied'][s] for s in stamps]))
 
 
 def applied_force(command, dt, limit=FORCE_LIMIT, tau=TAU):

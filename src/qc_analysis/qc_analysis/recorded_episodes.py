@@ -141,6 +141,17 @@ class RecordedEpisode:
         return None if gains is None else np.asarray(gains, dtype=float)
 
     @property
+    def external_controller(self):
+        """``(node name, its double parameters)`` of a controller of the user's own that ran
+        the episode (the main job's ``--controllers external:NODE``), or None."""
+        name = (self.settings.extra or {}).get('external_controller') if self.settings else None
+        if not name:
+            return None
+        values = {key: value for key, value in self.node_parameters(name).items()
+                  if isinstance(value, float) and not isinstance(value, bool)}
+        return name, values
+
+    @property
     def state_convention(self) -> StateConvention:
         name = self.node_parameters('controller').get('state_convention', 'absolute')
         return parse_convention(name)

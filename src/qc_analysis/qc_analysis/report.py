@@ -117,6 +117,11 @@ def _markdown(analyses, labels, bags, plots):
         gains = e.gains
         controller = ('not recorded' if gains is None else
                       f'{e.state_convention.value}, K = [{", ".join(f"{k:.4g}" for k in gains)}]')
+        if e.external_controller is not None:
+            node, values = e.external_controller
+            controller = f'yours: {e.namespace.rstrip("/")}/{node}' + (
+                ' (' + ', '.join(f'{k} {v:.4g}' for k, v in sorted(values.items())) + ')'
+                if values else '')
         outcome = e.finished.outcome.value if e.finished else '—'
         states = str(e.time.size)
         if e.finished and e.finished.states != e.time.size:  # the recorder missed some

@@ -1,17 +1,19 @@
 """``ros2 run qc_bringup sil``: the main job.
 
 Starts road, plant and controller as three ``ros2 run`` processes talking over DDS; tunes the
-gains on them with ``ros2 run qc_tuner tuner`` (``--tune short``, the default: LQR weights on the
-deflection state, seeded with the plain LQR, ITSE under the largest peak force the plain LQR
+gains on them with ``ros2 run qc_tuner tuner`` (``--tune short``, the default: LQR weights on
+the deflection state, seeded with the plain LQR, ITSE under the largest peak force the plain LQR
 designs use, about a minute; ``--tune paper``: the paper's box and 20 particles x 50
-iterations); then, recording, runs the paper's three roads (pothole, speed bump, rough) with each
-controller (open loop, LQR on the absolute state, LQR on the deflection state, and the tuned
-gains); then writes the report of the recording and prints its tables and the paths of its
-plots. The plant writes the bag itself (its ``record_bag`` parameter) unless ``--recorder
-external`` asks for ``ros2 run qc_bag record``. Roads and gains are switched between
-episodes through the nodes' parameter services, exactly as a user or the tuner would, and every
-node's parameters are published on ``episode_settings`` before each episode, so the bag
-(``recordings/<run name>/``) alone says how each episode was made.
+iterations); then, recording, runs the paper's three roads (pothole, speed bump, rough) with
+each controller (open loop, LQR on the absolute state, LQR on the deflection state, and the
+tuned gains; or, with ``--controllers external:NODE``, a controller of the user's own that the
+user started in the set's namespace: qc_controller is then not started); then writes the report
+of the recording and prints its tables and the paths of its plots. The plant writes the bag
+itself (its ``record_bag`` parameter) unless ``--recorder external`` asks for ``ros2 run qc_bag
+record``. Roads and gains are switched between episodes through the nodes' parameter services,
+exactly as a user or the tuner would, and every node's parameters are published on
+``episode_settings`` before each episode, so the bag (``recordings/<run name>/``) alone says how
+each episode was made.
 """
 
 import argparse
@@ -72,7 +74,9 @@ def _parse_args(argv):
                         help=f'comma-separated roads (default: all of {", ".join(ROADS)})')
     parser.add_argument('--controllers', default=None,
                         help='comma-separated controllers (default: all of '
-                             f'{", ".join(CONTROLLERS)}, and {TUNED} unless --tune none)')
+                             f'{", ".join(CONTROLLERS)}, and {TUNED} unless --tune none), or '
+                             f'{EXTERNAL}NODE alone: your controller node, started by you in '
+                             'the namespace (qc_controller is then not started)')
     parser.add_argument('--tune', default='short', choices=[*TUNING, 'none'],
                         help='tuning step first: short (ITSE under the plain LQR\'s peak force, '
                              "12 x 15, default), paper (the paper's box and 20 x 50), ride "
@@ -115,6 +119,7 @@ def _parse_args(argv):
     args.namespace = _namespace(parser, args.namespace)
     if args.controllers is None:
         args.controllers = ','.join([*CONTROLLERS] + ([TUNED] if args.tune != 'none' else []))
+    args.external = _external(parser, args.controllers)
     if args.tune == 'none' and TUNED in args.controllers.split(','):
         parser.error(f'--controllers {TUNED} needs a tuning step: drop --tune none')
     if args.live_port is not None and not args.live:
@@ -123,8 +128,9 @@ def _parse_args(argv):
     if args.live and not _port_free(args.live_port):
         parser.error(f'--live-port {args.live_port}: the port is in use on 127.0.0.1; choose '
                      'another, or 0 for a free one')
+    controllers = [*CONTROLLERS, TUNED, *([args.controllers] if args.external else [])]
     for option, chosen, allowed in (('--roads', args.roads, ROADS),
-                                    ('--controllers', args.controllers, [*CONTROLLERS, TUNED])):
+                                    ('--controllers', args.controllers, controllers)):
         unknown = [name for name in chosen.split(',') if name not in allowed]
         if unknown:
             parser.error(f'{option}: unknown {", ".join(unknown)}; allowed: '
@@ -135,6 +141,30 @@ def _parse_args(argv):
     if not (math.isfinite(args.dt) and low <= args.dt <= high):
         parser.error(f'--dt {args.dt} must be within [{low}, {high}] s')
     return args
+
+
+EXTERNAL = 'external:'
+"""``--controllers external:NODE``: the user's own controller node ``NODE`` of the set."""
+
+
+def _external(parser, controllers: str) -> str:
+    """The node name of an ``external:NODE`` controller ('' if none), or a usage error: it
+    must come alone, since two controllers in one set would both answer the plant."""
+    import re
+
+    chosen = controllers.split(',')
+    external = [name for name in chosen if name.startswith(EXTERNAL)]
+    if not external:
+        return ''
+    if len(chosen) > 1:
+        parser.error(f'--controllers {controllers}: {EXTERNAL}NODE runs alone (two '
+                     'controllers in one set would both answer the plant); run the others '
+                     'in another run')
+    node = external[0][len(EXTERNAL):]
+    if not re.fullmatch(r'[A-Za-z_][A-Za-z0-9_]{0,254}', node):
+        parser.error(f'--controllers {external[0]!r}: NODE must be a ROS node name (letters, '
+                     'digits and _, not starting with a digit)')
+    return node
 
 
 def _namespace(parser, namespace: str) -> str:
@@ -328,7 +358,8 @@ def main(argv=None):
     started = time.monotonic()
     command_line = shlex.join(['ros2', 'run', 'qc_bringup', 'sil', *argv])
     plant = {'autostart': False, 'duration': args.duration, 'dt': args.dt}
-    nodes = SetProcesses(args.namespace, plant=plant, log_dir=log_dir, config_dir=config_dir())
+    nodes = SetProcesses(args.namespace, plant=plant, log_dir=log_dir, config_dir=config_dir(),
+                         with_controller=not args.external)
     recorder = client = spinner = node = live = None
     try:
         interrupts.release()
@@ -336,9 +367,13 @@ def main(argv=None):
         node = rclpy.create_node('sil_runner')
         spinner = spinner_for(node, make_hot_group())
         client = SilClient(node, spinner, args.namespace, collect=False)
+        controller_node = args.external or 'controller'
         try:
-            client.wait_until_connected(args.connect_timeout)
+            client.wait_until_connected(args.connect_timeout, ('road', 'plant', controller_node))
         except SilError as exc:
+            if args.external:
+                exc = (f'{exc} (start your controller in the namespace: ros2 run PKG EXE '
+                       f'--ros-args -r __ns:={args.namespace} -r __node:={args.external})')
             print(f'sil: {exc}; node output is in {log_dir} '
                   f'(exited: {nodes.exited() or "none"})', file=sys.stderr)
             return 1
@@ -366,12 +401,15 @@ def main(argv=None):
                 print(f'sil: {_recorder_failure(recorder, args.connect_timeout)}',
                       file=sys.stderr)
                 return 1
-        print(f'quarter-car SIL: road, plant, controller in {args.namespace} over DDS; '
+        print(f'quarter-car SIL: road, plant, {controller_node} in {args.namespace} over DDS; '
               f'dt {args.dt} s, {args.duration} s episodes; recording to {bag}; node logs in '
               f'{log_dir}\n')
         for road_name in args.roads.split(','):
             client.set_parameters('road', ROADS[road_name].parameters)
             for controller_name in args.controllers.split(','):
+                if args.external:
+                    _run_external(client, args, road_name, command_line)
+                    continue
                 case = controllers[controller_name]
                 client.set_parameters('plant', case.plant_parameters())
                 client.set_parameters('controller', case.parameters)
@@ -424,6 +462,23 @@ def main(argv=None):
             live.stop()
         nodes.stop()
         release_run(bag)
+
+
+def _run_external(client, args, road_name, command_line) -> None:
+    """One episode of the user's controller on the ideal car; its parameters recorded with
+    the others'."""
+    from qc_bringup.scenarios import PLANT_IDEAL
+
+    client.set_parameters('plant', PLANT_IDEAL)
+    settings = client.node_settings(nodes=('road', 'plant', args.external))
+    name = f'{road_name}_external_{args.external}'
+    client.announce_settings(name, settings, command_line=command_line, road_case=road_name,
+                             controller_case=f'{EXTERNAL}{args.external}',
+                             external_controller=args.external)
+    status = client.run_episode(name).status
+    print(f'{name}: {status.outcome.value}, {status.steps} steps in {status.wall_time:.2f} s '
+          f'({status.steps / max(status.wall_time, 1e-9):.0f} steps/s), your controller '
+          f'{args.namespace.rstrip("/")}/{args.external}', flush=True)
 
 
 def _recorder_failure(recorder, timeout) -> str:

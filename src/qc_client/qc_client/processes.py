@@ -84,10 +84,11 @@ def start_node(package: str, executable: str, args=(), log_path=os.devnull, env=
 class SetProcesses:
     """The road, plant and controller of one namespace, as three ``ros2 run`` processes; with
     ``config_dir``, each with ``--params-file <config_dir>/<node>.yaml`` (``-p`` values given here
-    still win)."""
+    still win); without ``with_controller``, road and plant only (the user runs a controller of
+    their own)."""
 
     def __init__(self, namespace='', road=None, plant=None, controller=None, log_dir='.',
-                 env=None, config_dir=None):
+                 env=None, config_dir=None, with_controller=True):
         tag = namespace.strip('/').replace('/', '_') or 'root'
         self.namespace = namespace
         files = {exe: [os.path.join(config_dir, f'{exe}.yaml')] if config_dir else []
@@ -96,7 +97,8 @@ class SetProcesses:
             start_node(pkg, exe, ros_args(namespace, params, files[exe]),
                        os.path.join(log_dir, f'{tag}_{exe}.log'), env, exe)
             for pkg, exe, params in (('qc_road', 'road', road), ('qc_plant', 'plant', plant),
-                                     ('qc_controller', 'controller', controller))]
+                                     ('qc_controller', 'controller', controller))
+            if with_controller or exe != 'controller']
 
     def exited(self):
         """Nodes that are no longer running, with their exit codes."""

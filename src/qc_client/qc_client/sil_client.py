@@ -110,8 +110,17 @@ class SilClient:
                                                EPISODE_QOS)
         self._settings_pub = node.create_publisher(String, prefix + topics.EPISODE_SETTINGS,
                                                    SETTINGS_QOS)
-        self._params = {name: AsyncParameterClient(node, prefix + name) for name in NODE_NAMES}
+        self._params = {}  # node name -> its AsyncParameterClient, made when first used
         self._names = (f'{node.get_name()}_{i}' for i in itertools.count(1))
+
+    def _parameters(self, node_name):
+        """The parameter client of node ``node_name`` of the set (any node: a user's
+        controller too)."""
+        client = self._params.get(node_name)
+        if client is None:
+            client = self._params[node_name] = AsyncParameterClient(
+                self.node, f'{self.namespace}/{node_name}')
+        return client
 
     def _on_state(self, data):
         try:
@@ -155,20 +164,20 @@ class SilClient:
         """Wait until ``nodes`` (default all three) answer parameter requests and all topics
         are matched (a test playing one node leaves it out)."""
         def connected():
-            return (all(self._params[name].services_are_ready() for name in nodes)
+            return (all(self._parameters(name).services_are_ready() for name in nodes)
                     and all(sub.get_publisher_count() >= 1 for sub in self._data_subs
                             + [self._trajectory_sub] if sub is not None)
                     and self._status_sub.get_publisher_count() >= 1
                     and self._start_pub.get_subscription_count() >= 1
                     and self._stop_pub.get_subscription_count() >= 1)
-        self._spin_until(connected, timeout_sec, 'road, plant and controller not all connected')
+        self._spin_until(connected, timeout_sec, f'{", ".join(nodes)} not all connected')
         for name in nodes:  # a service's reply path can match later than its requests
             self.get_parameters(name, ['use_sim_time'], timeout_sec)
 
     def _call(self, node_name, request, timeout_sec, attempts=5):
         """Call a parameter service, again if no reply came (requests here are idempotent)."""
         for _ in range(attempts):
-            future = request(self._params[node_name])
+            future = request(self._parameters(node_name))
             if self.spinner.spin_until(future.done, timeout_sec / attempts):
                 return future.result()
             future.cancel()
@@ -184,7 +193,7 @@ class SilClient:
     def request_parameters(self, node_name: str, values: dict):
         """Ask one node of the set to take ``values`` (all or none) without waiting; returns the
         future, for ``check_set`` once it is done."""
-        return self._params[node_name].set_parameters_atomically(
+        return self._parameters(node_name).set_parameters_atomically(
             [Parameter(name, value=value) for name, value in values.items()])
 
     def check_set(self, node_name: str, values: dict, response) -> None:
@@ -200,10 +209,27 @@ class SilClient:
         return {name: Parameter.from_parameter_msg(ParameterMsg(name=name, value=value)).value
                 for name, value in zip(names, values)}
 
-    def node_settings(self, timeout_sec: float = 10.0) -> dict:
-        """Every parameter of road, plant and controller now: ``{node: {name: value}}``."""
+    def parameter_kinds(self, node_name: str, names, timeout_sec: float = 10.0) -> dict:
+        """``{name: (type, value)}`` of ``names`` on one node of the set, the type
+        ``double``, ``double_array``, ``string``...; None for a parameter it does not have."""
+        listed = set(self._call(node_name, lambda c: c.list_parameters(),
+                                timeout_sec).result.names)
+        kinds = dict.fromkeys(names)
+        names = [name for name in names if name in listed]
+        values = self._call(node_name, lambda c: c.get_parameters(names),
+                            timeout_sec).values if names else []
+        for name, value in zip(names, values):
+            kind = Parameter.Type(value.type)
+            kinds[name] = None if kind is Parameter.Type.NOT_SET else (
+                kind.name.lower(), Parameter.from_parameter_msg(
+                    ParameterMsg(name=name, value=value)).value)
+        return kinds
+
+    def node_settings(self, timeout_sec: float = 10.0, nodes=NODE_NAMES) -> dict:
+        """Every parameter of ``nodes`` (road, plant and controller) now: ``{node: {name:
+        value}}``."""
         settings = {}
-        for node_name in NODE_NAMES:
+        for node_name in nodes:
             listed = self._call(node_name, lambda c: c.list_parameters(), timeout_sec)
             settings[node_name] = self.get_parameters(node_name, sorted(listed.result.names),
                                                       timeout_sec)

@@ -33,10 +33,11 @@ def on_signal(signum, frame):
 
 
 def hold() -> None:
-    """From now on a SIGINT is only remembered (``pending``) until ``release``. A SIGINT the
-    process ignores (a background job's) stays ignored."""
-    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-        signal.signal(signal.SIGINT, on_signal)
+    """From now on a SIGINT is only remembered (``pending``) until ``release``. One the
+    process was started ignoring (``node &`` in a script: a non-interactive shell ignores
+    SIGINT for it) is taken too, as rclpy's own handler takes it, so that ``kill -INT`` stops
+    a node however it was started."""
+    signal.signal(signal.SIGINT, on_signal)
     _state['held'] = True
 
 

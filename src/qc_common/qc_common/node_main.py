@@ -62,8 +62,7 @@ def init_signals(args) -> None:
     interrupt is taken as quickly."""
     from rclpy.signals import SignalHandlerOptions
 
-    if signal.getsignal(signal.SIGTERM) is not signal.SIG_IGN:
-        signal.signal(signal.SIGTERM, interrupts.on_signal)
+    signal.signal(signal.SIGTERM, interrupts.on_signal)  # as rclpy's, even if ignored at start
     init_rclpy(args, signal_handler_options=SignalHandlerOptions.NO)
 
 

@@ -16,7 +16,8 @@ from qc_controller.lqr import lqr_gains
 from qc_model.conventions import StateConvention
 from qc_tuner.tuning import DESIGN_Q, DESIGN_R
 
-__all__ = ['BASELINES', 'DESIGN_PARAMETERS', 'LQR_BASELINES', 'baseline_designs', 'compare',
+__all__ = ['BASELINES', 'DESIGN_PARAMETERS', 'LQR_BASELINES', 'baseline_designs', 'change_percent',
+           'compare',
            'format_change', 'verdict_lines']
 
 BASELINES = ('passive', 'lqr_absolute', 'lqr_deflection', 'skyhook', 'comfort_lqr')
@@ -38,7 +39,7 @@ def baseline_designs(vehicle, fitted: dict = None) -> dict:
     return designs
 
 
-def _change(tuned, base):
+def change_percent(tuned, base):
     """The tuned cost against ``base`` in % (negative: the tuned gains do better)."""
     if not (math.isfinite(tuned) and math.isfinite(base)) or base == 0:
         return None
@@ -97,11 +98,17 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict,
             'within_limits': {name: not broken[name] for name in controllers},
             'broken_limits': broken,
             'best_lqr': best_lqr, 'best_baseline': best_baseline,
-            'vs_passive_percent': _change(cost['tuned'], cost['passive']),
-            'vs_best_lqr_percent': _change(cost['tuned'], cost[best_lqr]),
-            'vs_best_baseline_percent': _change(cost['tuned'], cost[best_baseline]),
+            'vs_passive_percent': change_percent(cost['tuned'], cost['passive']),
+            'vs_best_lqr_percent': change_percent(cost['tuned'], cost[best_lqr]),
+            'vs_best_baseline_percent': change_percent(cost['tuned'], cost[best_baseline]),
             'force_peak': {name: max(m['force_peak'] for m in by_road.values())
                            for name, by_road in controllers.items()}}
+
+
+def _numbers(value) -> str:
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(f'{v:.6g}' for v in value) + ']'
+    return f'{value:.6g}'
 
 
 def verdict_lines(result) -> list:
@@ -111,10 +118,13 @@ def verdict_lines(result) -> list:
     on = comparison.get('on', 'training')
     best, change = comparison['best_baseline'], comparison['vs_best_baseline_percent']
     lines = []
+    parameters = result.get('best_parameters')
     if change is not None and change > 0:
-        lines.append(f'the tuned gains LOSE to {best} on the {on} roads by '
-                     f'{format_change(change)}')
-    lines.append(f'tuned K = {result["best_gains"]} (cost {result["best_cost"]:.6g}); on the '
+        lines.append(f'the tuned {"gains" if parameters is None else "parameters"} LOSE to '
+                     f'{best} on the {on} roads by {format_change(change)}')
+    point = f'K = {_numbers(result["best_gains"])}' if parameters is None else ', '.join(
+        f'{name} = {_numbers(value)}' for name, value in parameters.items())
+    lines.append(f'tuned {point} (cost {result["best_cost"]:.6g}); on the '
                  f'{on} roads {format_change(change)} against the best baseline ({best}), '
                  f'{format_change(comparison["vs_passive_percent"])} against passive')
     training = comparison.get('training')

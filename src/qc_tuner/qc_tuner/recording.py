@@ -29,9 +29,11 @@ def recording_validation(pool, options):
     pool.log(f'validation episodes recorded to {bag}')
 
 
-def record_best(spinner, pool, specs, passive, options, result, tuned) -> dict:
+def record_best(spinner, pool, specs, passive, options, result, tuned, run=None) -> dict:
     """Re-run the best gains on each road on the first worker left while ``record`` records
-    its topics; fills ``tuned`` ({road: metrics}); returns the result's ``best_episode``."""
+    its topics; fills ``tuned`` ({road: metrics}); returns the result's ``best_episode``.
+    ``run(name, spec, announce)``: how the best is run (default: ``pool.measure`` of
+    ``best_gains``), returning its metrics."""
     from qc_bag.record import RECORDER_READY
     from qc_client.processes import start_node
 
@@ -59,16 +61,17 @@ def record_best(spinner, pool, specs, passive, options, result, tuned) -> dict:
             name = f'tuned_best_{road}'
 
             def announce(client, name=name):
-                client.announce_settings(name, client.node_settings(options['answer_timeout']),
+                client.announce_settings(name, client.node_settings(options['answer_timeout'],
+                                                                     pool.nodes),
                                          tuner_best_cost=result['best_cost'],
                                          seed=result['seed'])
             pool.use_road(spec, passive[road])
-            tuned[road] = pool.measure(name, result['best_gains'], spec.state_convention,
-                                       announce)
+            tuned[road] = run(name, spec, announce) if run is not None else pool.measure(
+                name, result['best_gains'], spec.state_convention, announce)
             episodes.append({'name': name, 'road': road, 'itse': tuned[road]['itse']})
     finally:
         recorder.stop()
-    pool.log(f'best gains re-run on {namespace or "/"} on {len(specs)} road(s), recorded to '
-             f'{bag}')
+    pool.log(f'best {"gains" if run is None else "parameters"} re-run on {namespace or "/"} on '
+             f'{len(specs)} road(s), recorded to {bag}')
     return {'bag': bag, 'worker': namespace or '/', 'episodes': episodes,
             'itse': episodes[0]['itse'], 'outcome': 'done'}

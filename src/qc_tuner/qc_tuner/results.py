@@ -45,8 +45,9 @@ def read_result(path: str) -> dict:
     try:
         with open(path, encoding='utf-8') as f:
             result = yaml.safe_load(f)
-        if not isinstance(result, dict) or len(result['best_gains']) != 4:
-            raise ValueError('no best_gains')
+        if not isinstance(result, dict) or (len(result['best_gains'] or ()) != 4
+                                            and not result.get('best_parameters')):
+            raise ValueError('no best_gains or best_parameters')
     except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
         raise ValueError(f'{path!r} is not a tuner result: {exc}') from None
     return result

@@ -14,6 +14,7 @@ result (YAML) to ``output``, and re-runs the best gains on a worker while ``reco
 import os
 import sys
 
+from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -48,6 +49,7 @@ from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS
 from qc_road.road_parameters import declare_road_parameters
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import OBJECTIVES
+from qc_tuner.parameter_run import resumed_settings, tune_parameters
 from qc_tuner.pso import BOUNDARIES, VARIANTS
 from qc_tuner.search_space import SEARCH_SPACES
 from qc_tuner.tuner_run import tune
@@ -86,6 +88,15 @@ class TunerNode(Node):
         for side in ('lower', 'upper'):
             self.declare_parameter(f'{side}_bounds', Parameter.Type.DOUBLE_ARRAY)
         self.declare_parameter('seed_designs', Parameter.Type.STRING_ARRAY)
+        self.declare_parameter('tune', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description='instead of gains, any double parameters of any node of each worker '
+            'set: NODE:PARAM[INDEX]:LOW:HIGH[:log], e.g. /controller:lqr_r:1e-10:1e-2:log'))
+        self.declare_parameter('seed_parameters', Parameter.Type.DOUBLE_ARRAY,
+                               ParameterDescriptor(description='with tune: one value per '
+                                                   'entry, where one particle starts'))
+        d('controller', 'controller', "the node of each worker set that answers state: "
+          'controller (qc_controller, set up by the tuner) or one of yours (then tuned '
+          'through tune only)')
         self.declare_parameter('skyhook_bounds', Parameter.Type.DOUBLE_ARRAY)
         # the objective
         d('objective', 'itse', 'itse: the paper; ride: ISO 2631-1 Wk RMS body acceleration '
@@ -184,13 +195,15 @@ def main(args=None):
         check_outputs(options)
         if options['resume'] and os.path.lexists(options['checkpoint']):
             try:  # checked before any work, as every input is
-                read_checkpoint(options['checkpoint'], settings)
+                read_checkpoint(options['checkpoint'],
+                                resumed_settings(settings, options['checkpoint']))
             except ValueError as exc:
                 raise BadInput(str(exc)) from None
         quiet_half_built_executors()
         spinner = spinner_for(node, make_hot_group())
         interrupts.release()
-        return tune(node, spinner, settings, options)
+        run = tune if settings.parameter_space is None else tune_parameters
+        return run(node, spinner, settings, options)
     except TunerError as exc:
         print(f'tuner: {exc}', file=sys.stderr)
         return 1

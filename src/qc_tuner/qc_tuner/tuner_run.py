@@ -31,7 +31,8 @@ from qc_tuner.verdict import (
 )
 from qc_tuner.workers import TunerError, WorkerPool
 
-__all__ = ['CONFIRMED', 'tune']
+__all__ = ['CONFIRMED', 'describe_objective', 'designs_to_beat', 'fit_baselines', 'start_tuning',
+           'tune']
 
 CONFIRMED = 8
 """Candidates of an offline-first search measured over DDS, the best personal bests."""
@@ -57,8 +58,8 @@ def tune(node, spinner, settings, options) -> int:
     search = evaluator(None, specs, objective, passive) if options['offline_first'] \
         else evaluate
     measure = measurer(pool)
-    fits = _fit(settings, options, specs, passive, measure, log)
-    tuning = _start(settings, options, search, fits, log)
+    fits = fit_baselines(settings, options, specs, passive, measure, log)
+    tuning = start_tuning(settings, options, search, fits, log)
     _announce(settings, options, log)
     result = tuning.run()
     tunings = [tuning]
@@ -81,7 +82,7 @@ def tune(node, spinner, settings, options) -> int:
     if not within_limits(result['best_cost'], len(specs)):
         write_result(options['output'], result)
         raise TunerError(_infeasible(objective, specs, result, options['output']))
-    designs = _designs(settings, fits)
+    designs = designs_to_beat(settings, fits)
     result.update(_measure(spinner, pool, settings, options, result, passive, designs, fits,
                            measure))
     if options['validation_seeds']:
@@ -97,7 +98,7 @@ def tune(node, spinner, settings, options) -> int:
     return 0
 
 
-def _fit(settings, options, specs, passive, measure, log) -> dict:
+def fit_baselines(settings, options, specs, passive, measure, log) -> dict:
     """The FITTED designs the tuning needs: its seeds, and for ``ride`` its baselines."""
     names = set(settings.fitted_seeds)
     if settings.objective.name == 'ride':
@@ -128,7 +129,7 @@ def _measured_design_cost(specs, objective, passive, measure):
     return design_cost
 
 
-def _start(settings, options, evaluate, fits, log) -> Tuning:
+def start_tuning(settings, options, evaluate, fits, log) -> Tuning:
     checkpoint = options['checkpoint']
     if options['resume'] and os.path.exists(checkpoint):
         try:
@@ -149,7 +150,7 @@ def _announce(settings, options, log) -> None:
         f'{settings.pso.iterations} iterations x {settings.pso.population} particles = {total} '
         f'candidates x {len(specs)} road(s) ({", ".join(s.road.profile for s in specs)}), '
         f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s), objective '
-        f'{_describe(settings.objective, spec)}, car: '
+        f'{describe_objective(settings.objective, spec)}, car: '
         f'{spec.realistic.actuator.describe() or "ideal actuator and tyre"}, seed '
         f'{settings.pso.seed}'
         + (f', seeded with {", ".join(settings.seed_designs)}' if settings.seed_designs else '')
@@ -195,7 +196,7 @@ def _confirm(tunings, evaluate, result, log) -> dict:
                           'largest_relative_difference': float(largest)}}
 
 
-def _designs(settings, fits) -> dict:
+def designs_to_beat(settings, fits) -> dict:
     """``{name: (gains, convention)}`` of the baselines to measure."""
     designs = baseline_designs(settings.episode.vehicle, fits)
     if settings.episode.realistic.state_source == 'estimator':
@@ -288,7 +289,7 @@ def _expected(settings, designs, result, options) -> dict:
             'linear_plot': options['linear_plot']}
 
 
-def _describe(objective, spec) -> str:
+def describe_objective(objective, spec) -> str:
     text = (f'ITSE of e = {spec.itse_signal}' if objective.name == 'itse' else
             'Wk RMS / passive' + (f' + {objective.road_holding_weight:g} x tyre load RMS / '
                                   'passive' if objective.road_holding_weight else ''))

@@ -12,10 +12,11 @@ from qc_tuner.baselines import skyhook_upper
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import Objective
 from qc_tuner.offline import modelled_offline
+from qc_tuner.parameter_space import ParameterSpace
 from qc_tuner.pareto import weightings
 from qc_tuner.pso import PsoSettings
 from qc_tuner.search_space import default_bounds
-from qc_tuner.tuning import TuningSettings
+from qc_tuner.tuning import TUNE, TuningSettings
 from qc_tuner.validation import check_validation_seeds
 
 __all__ = ['BACKENDS', 'SCORE_SOURCES', 'read_settings']
@@ -45,9 +46,13 @@ def read_settings(v: dict):
     if v['offline_first'] and not modelled_offline(spec):
         raise ValueError('offline_first = true needs a car the offline backend models (no '
                          'sensor noise, controller.state_source state)')
-    lower, upper = default_bounds(v['search_space'], vehicle, v['objective'])
-    lower = v['lower_bounds'] if v['lower_bounds'] is not None else lower
-    upper = v['upper_bounds'] if v['upper_bounds'] is not None else upper
+    space = _parameter_space(v)
+    if space is not None:
+        lower, upper = space.bounds()
+    else:
+        lower, upper = default_bounds(v['search_space'], vehicle, v['objective'])
+        lower = v['lower_bounds'] if v['lower_bounds'] is not None else lower
+        upper = v['upper_bounds'] if v['upper_bounds'] is not None else upper
     seed = v['seed'] if v['seed'] >= 0 else int.from_bytes(os.urandom(3), 'little')
     pso = PsoSettings(v['population'], v['iterations'], v['variant'],
                       None if v['c1'] < 0 else v['c1'], None if v['c2'] < 0 else v['c2'],
@@ -59,8 +64,9 @@ def read_settings(v: dict):
         if road not in PROFILES:
             raise ValueError(f'roads: {road!r} is not allowed; allowed: '
                              + ', '.join(map(repr, PROFILES)))
-    settings = TuningSettings(spec, pso, v['runs'], v['search_space'], objective,
-                              tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()))
+    settings = TuningSettings(spec, pso, v['runs'], TUNE if space else v['search_space'],
+                              objective, tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()),
+                              space, tuple(v['seed_parameters'] or ()))
     if v['pareto_points']:
         weightings(v['pareto_points'])  # names a bad count
         if objective.name != 'ride':
@@ -85,6 +91,10 @@ def read_settings(v: dict):
             or skyhook[0] >= skyhook[1]:
         raise ValueError(f'skyhook_bounds = {skyhook} must be [lower, upper] damping in '
                          'N s/m with 0 < lower < upper')
+    controller = v['controller'].strip('/')
+    if not controller or '/' in controller:
+        raise ValueError(f"controller = {v['controller']!r} must name one node of each worker "
+                         'set')
     output = v['output']
     if not output:
         raise ValueError("output = '' must name the result file")
@@ -102,5 +112,31 @@ def read_settings(v: dict):
         'pareto_points': v['pareto_points'], 'pareto_plot': f'{stem}_pareto.png',
         'linear_plot': f'{stem}_linear.png' if 'iso8608' in [
             r.road.profile for r in settings.road_specs()] else '',
-        'best_episode_bag': v['best_episode_bag'] or f'{stem}_best'}
+        'best_episode_bag': v['best_episode_bag'] or f'{stem}_best', 'controller': controller}
     return settings, options
+
+
+def _parameter_space(v):
+    """The ``tune`` entries as a ParameterSpace (None without them), checked against the
+    settings a tune search cannot take."""
+    controller = v['controller'].strip('/')
+    if not v['tune']:
+        if controller != 'controller':
+            raise ValueError(f'controller = {controller!r} is a controller of yours: the tuner '
+                             "sets gains on qc_controller only; name what to tune with tune")
+        if v['seed_parameters']:
+            raise ValueError('seed_parameters start a particle of a tune search; name what '
+                             'to tune with tune')
+        return None
+    if v['search_space'] != 'gains':
+        raise ValueError(f"tune and search_space are exclusive: search_space = "
+                         f"{v['search_space']!r} (tune names what is searched)")
+    refused = [name for name in ('lower_bounds', 'upper_bounds', 'seed_designs')
+               if v[name]] + [name for name in ('offline_first', 'refine_iterations',
+                                                'pareto_points') if v[name]]
+    if v['backend'] != 'middleware':
+        refused.append('backend offline')
+    if refused:
+        raise ValueError(f'tune cannot go with {", ".join(refused)}: its entries carry their '
+                         'bounds, and its nodes are measured over DDS only')
+    return ParameterSpace.parse(v['tune'])

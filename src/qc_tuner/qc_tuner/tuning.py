@@ -4,9 +4,10 @@ a checkpoint after each, a progress line, and the result (ROS-free; the backend 
     tuning = Tuning(TuningSettings(...), evaluate, log=print, checkpoint='tune.ckpt.json')
     result = tuning.run()          # or Tuning.resume('tune.ckpt.json', evaluate)
 
-``evaluate(jobs)`` takes a list of ``Job`` (a name and 4 gains) and returns their costs in the
-same order (+inf for an unstable or diverged one): the objective's cost (``objectives.py``),
-the mean over the tuning's roads. The runs advance together, so one iteration's
+``evaluate(jobs)`` takes a list of ``Job`` (a name and 4 gains, or with ``tune`` the
+parameters to set on each node) and returns their costs in the same order (+inf for an
+unstable or diverged one): the objective's cost (``objectives.py``), the mean over the
+tuning's roads. The runs advance together, so one iteration's
 batch holds every run's swarm: the offline backend vectorises over it, the middleware backend
 spreads it over its workers. Each run's seed is ``seed + run``; the episodes of a swarm are
 deterministic, so a resumed tuning gives the identical result.
@@ -28,11 +29,15 @@ from qc_road.profiles import PROFILES
 from qc_tuner.baselines import FITTED
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
+from qc_tuner.parameter_space import ParameterSpace
 from qc_tuner.pso import ParticleSwarm, PsoSettings
 from qc_tuner.search_space import DIMENSIONS, SEARCH_SPACES, gains_of, lqr_design_position
 
-__all__ = ['CHECKPOINT_FORMAT', 'DESIGN_Q', 'DESIGN_R', 'Job', 'SEED_DESIGNS', 'Tuning',
+__all__ = ['CHECKPOINT_FORMAT', 'DESIGN_Q', 'DESIGN_R', 'Job', 'SEED_DESIGNS', 'TUNE', 'Tuning',
            'TuningSettings', 'read_checkpoint']
+
+TUNE = 'tune'
+"""The ``search_space`` of a tuning of node parameters (the tuner's ``tune``)."""
 
 CHECKPOINT_FORMAT = 'qc_tuner checkpoint 2'
 MAX_CHECKPOINT_BYTES = 256 * 2 ** 20
@@ -50,10 +55,13 @@ DESIGN_Q, DESIGN_R = 1000.0, 1e-4
 
 @dataclass(frozen=True)
 class Job:
-    """One episode to score: its name (``r<run>_i<iteration>_p<particle>``) and gains."""
+    """One episode to score: its name (``r<run>_i<iteration>_p<particle>``) and gains, or,
+    when the tuning tunes node parameters (``tune``), no gains but ``parameters``: ``{node:
+    {parameter: value}}`` (``ParameterSpace.requests``)."""
 
     name: str
     gains: tuple
+    parameters: dict = None
 
 
 @dataclass(frozen=True)
@@ -67,6 +75,8 @@ class TuningSettings:
     objective: Objective = field(default_factory=Objective)
     roads: tuple = ()           # profile names, each with the episode road's settings
     seed_designs: tuple = ()    # SEED_DESIGNS
+    parameter_space: ParameterSpace = None  # ``tune``: node parameters instead of gains
+    seed_parameters: tuple = ()  # with ``tune``: one value per entry, one particle's start
 
     def __post_init__(self):
         object.__setattr__(self, 'roads', tuple(self.roads))
@@ -96,6 +106,12 @@ class TuningSettings:
             raise ValueError(f'runs = {self.runs!r} must be a whole number >= 1')
         if self.pso.seed is None:
             raise ValueError('a tuning needs a seed (so its result can be reproduced)')
+        if self.parameter_space is not None:
+            self._check_parameter_space()
+            return
+        if self.seed_parameters:
+            raise ValueError('seed_parameters start a particle of a tune search; without tune '
+                             'seed the swarm with seed_designs')
         if self.search_space not in DIMENSIONS:
             raise ValueError(not_allowed('search_space', self.search_space, SEARCH_SPACES))
         expected = DIMENSIONS[self.search_space]
@@ -103,14 +119,30 @@ class TuningSettings:
             raise ValueError(f'search_space {self.search_space!r} has {expected} dimensions; '
                              f'the bounds have {self.pso.dimensions}')
 
+    def _check_parameter_space(self):
+        space = self.parameter_space
+        if self.search_space != TUNE:
+            raise ValueError(f'tune and search_space are exclusive: search_space is '
+                             f'{self.search_space!r}')
+        if self.seed_designs:
+            raise ValueError(f'seed_designs = {list(self.seed_designs)} are gains; a tune '
+                             'search starts from seed_parameters')
+        if self.pso.dimensions != space.dimensions:
+            raise ValueError(f'tune has {space.dimensions} entries; the bounds have '
+                             f'{self.pso.dimensions}')
+        if self.seed_parameters:
+            space.position_of(self.seed_parameters)  # names a bad value
+
     def to_dict(self) -> dict:
         """Every setting, as plain values (the result's and checkpoint's ``settings``)."""
         pso = asdict(self.pso)
         pso['lower'], pso['upper'] = list(pso['lower']), list(pso['upper'])
+        tuned = {} if self.parameter_space is None else {
+            **self.parameter_space.to_dict(), 'seed_parameters': list(self.seed_parameters)}
         return {**self.episode.to_dict(), **pso, 'runs': self.runs,
                 'search_space': self.search_space, **self.objective.to_dict(),
                 'roads': [spec.road.profile for spec in self.road_specs()],
-                'seed_designs': list(self.seed_designs)}
+                'seed_designs': list(self.seed_designs), **tuned}
 
     def road_specs(self) -> list:
         """One EpisodeSpec per road the cost is the mean over (the episode's own road if
@@ -125,7 +157,10 @@ class TuningSettings:
 
     def initial_positions(self, fitted: dict = None) -> list:
         """The positions of ``seed_designs`` in the search space; ``fitted``: the fits of
-        ``fitted_seeds`` (``{name: fit}``)."""
+        ``fitted_seeds`` (``{name: fit}``); with ``tune``, that of ``seed_parameters``."""
+        if self.parameter_space is not None:
+            return [self.parameter_space.position_of(self.seed_parameters)] \
+                if self.seed_parameters else []
         positions = []
         for design in self.seed_designs:
             if design in FITTED:
@@ -200,13 +235,15 @@ def _checkpoint_error(saved, settings) -> str:
     if len(saved['swarms']) != settings.runs or not all(isinstance(s, dict)
                                                         for s in saved['swarms']):
         return f'it holds {len(saved["swarms"])} swarm states, not one per run ({settings.runs})'
+    point, size = ('gains', 4) if settings.parameter_space is None else (
+        'values', settings.parameter_space.dimensions)
     for i, episode in enumerate(saved['episodes']):
         if not (isinstance(episode, dict) and isinstance(episode.get('name'), str)
-                and isinstance(episode.get('gains'), list) and len(episode['gains']) == 4
-                and all(isinstance(k, (int, float)) for k in episode['gains'])
+                and isinstance(episode.get(point), list) and len(episode[point]) == size
+                and all(isinstance(k, (int, float)) for k in episode[point])
                 and any(isinstance(episode.get(key), (int, float)) for key in ('itse', 'cost'))):
-            return (f'episodes[{i}] = {episode!r:.80} is not a scored candidate (name, 4 gains, '
-                    'itse or cost)')
+            return (f'episodes[{i}] = {episode!r:.80} is not a scored candidate (name, '
+                    f'{size} {point}, itse or cost)')
     return ''
 
 
@@ -257,12 +294,12 @@ class Tuning:
         started = time.monotonic()
         iteration = self.iteration
         positions = [swarm.ask() for swarm in self.swarms]
-        jobs, costs, dispatched = [], {}, []
+        jobs, costs, dispatched, points = [], {}, [], []
         for run, swarm_positions in enumerate(positions):
-            gains = gains_of(self.settings.search_space, swarm_positions, self.settings.episode)
-            for particle, row in enumerate(gains):
-                job = Job(f'r{run}_i{iteration}_p{particle}', tuple(float(k) for k in row))
+            for particle, (job, point) in enumerate(self._jobs(swarm_positions)):
+                job = replace(job, name=f'r{run}_i{iteration}_p{particle}')
                 jobs.append(job)
+                points.append(point)
                 if all(math.isfinite(k) for k in job.gains):
                     dispatched.append(job)
                 else:  # no stabilising design: nothing to run
@@ -273,8 +310,9 @@ class Tuning:
         for run, swarm in enumerate(self.swarms):
             swarm.tell([costs[job.name] for job in jobs[run * population:(run + 1) * population]])
         key = 'itse' if self.settings.objective.name == 'itse' else 'cost'
-        self.episodes.extend({'name': job.name, 'gains': list(job.gains),
-                              key: float(costs[job.name])} for job in jobs)
+        point = 'gains' if self.settings.parameter_space is None else 'values'
+        self.episodes.extend({'name': job.name, point: list(values),
+                              key: float(costs[job.name])} for job, values in zip(jobs, points))
         seconds = time.monotonic() - started
         self._elapsed += seconds
         if self.checkpoint:
@@ -282,14 +320,30 @@ class Tuning:
         self.log(self._progress_line(len(dispatched) * len(self.settings.road_specs()),
                                      seconds))
 
+    def _jobs(self, positions) -> list:
+        """``(Job, its point for the record)`` of each of one swarm's ``positions``, unnamed:
+        gains (NaN where no design stabilises), or with ``tune`` the parameters to set."""
+        space = self.settings.parameter_space
+        if space is not None:
+            return [(Job('', (), space.requests(row)), space.values_of(row))
+                    for row in positions]
+        gains = gains_of(self.settings.search_space, positions, self.settings.episode)
+        return [(Job('', tuple(float(k) for k in row)), [float(k) for k in row])
+                for row in gains]
+
     def _progress_line(self, episodes: int, seconds: float) -> str:
         total = self.settings.pso.iterations
         best = self._best_run()
         rate = episodes / max(seconds, 1e-9)
         eta = (total - self.iteration) * self._elapsed / max(self.iteration, 1)
         what = 'ITSE' if self.settings.objective.name == 'itse' else 'cost'
+        space = self.settings.parameter_space
+        point = (f'K = [{", ".join(f"{k:.6g}" for k in self._best_gains(best))}]'
+                 if space is None else ', '.join(
+                     f'{entry.key} = {value:.6g}' for entry, value in
+                     zip(space.entries, space.values_of(best.best_position))))
         return (f'iteration {self.iteration}/{total}: best {what} {best.best_cost:.6g} '
-                f'K = [{", ".join(f"{k:.6g}" for k in self._best_gains(best))}] | '
+                f'{point} | '
                 f'{episodes} episodes in {seconds:.1f} s ({rate:.2f} episodes/s), '
                 f'ETA {_duration(eta)}')
 
@@ -297,6 +351,8 @@ class Tuning:
         return min(self.swarms, key=lambda swarm: swarm.best_cost)
 
     def _best_gains(self, swarm) -> list:
+        if self.settings.parameter_space is not None:
+            return None  # the tuned nodes' parameters, not gains (``best_parameters``)
         return [float(k) for k in gains_of(self.settings.search_space,
                                            swarm.best_position[None, :],
                                            self.settings.episode)[0]]
@@ -328,6 +384,11 @@ class Tuning:
         """Best gains and ITSE over all runs, the convergence history (best ITSE after each
         iteration, over all runs), each run's own, every setting and every scored episode."""
         best = self._best_run()
+        space = self.settings.parameter_space
+        tuned = {} if space is None else {
+            'best_parameters': space.described(best.best_position),
+            'best_values': space.values_of(best.best_position),
+            'start_values': space.base_values()}
         runs = [{'run': run, 'seed': swarm.settings.seed,
                  'best_gains': self._best_gains(swarm), 'best_position':
                  [float(v) for v in swarm.best_position], 'best_itse': float(swarm.best_cost),
@@ -341,7 +402,8 @@ class Tuning:
                 'best_run': self.swarms.index(best), 'history': [float(c) for c in history],
                 'seed': self.settings.pso.seed, 'settings': self.settings.to_dict(),
                 'runs': runs, 'episodes_scored': len(self.episodes),
-                'tuning_wall_time': round(self._elapsed, 3), 'episodes': self.episodes}
+                'tuning_wall_time': round(self._elapsed, 3), 'episodes': self.episodes,
+                **tuned}
 
 
 def _duration(seconds: float) -> str:

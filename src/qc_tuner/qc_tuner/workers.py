@@ -2,13 +2,15 @@
 
 Each worker is a road + plant + controller set in its own namespace, on this host or another of
 the same ROS domain. For each episode the pool sets the controller's ``gains`` through its
-parameter service, starts the episode on ``start_episode``, takes the plant's
-``episode_trajectory`` after its end (every state and the force taken for it; or, with
-``score_from`` state, every ``state`` and ``actuator_force`` as they pass) and scores the
-objective from them (``objectives.episode_metrics``). An episode is scored only if it ended
-``done`` with every state and force received (``diverged`` scores +inf); any other end (an
-input timeout, a lost state, a preemption) puts it back in the queue. A worker that does not
-answer (its parameter service or its plant) is dropped, and its episode goes to another.
+parameter service (with ``tune``: the tuned parameters of each tuned node, one request per
+node, any node, a user's controller too; a refusal costs the candidate +inf), starts the
+episode on ``start_episode``, takes the plant's ``episode_trajectory`` after its end (every
+state and the force taken for it; or, with ``score_from`` state, every ``state`` and
+``actuator_force`` as they pass) and scores the objective from them
+(``objectives.episode_metrics``). An episode is scored only if it ended ``done`` with every
+state and force received (``diverged`` scores +inf); any other end (an input timeout, a lost
+state, a preemption) puts it back in the queue. A worker that does not answer (its parameter
+service or its plant) is dropped, and its episode goes to another.
 """
 
 import collections
@@ -20,8 +22,10 @@ import uuid
 from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
 from qc_common.spin import single_threaded_blas
+from qc_common.startup import BadInput
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import METRICS, Objective, episode_metrics
+from qc_tuner.parameter_space import parameter_problem
 
 __all__ = ['TunerError', 'WorkerPool', 'received_metrics']
 
@@ -51,7 +55,7 @@ class _Worker:
     job: object = None
     attempt: int = 0
     phase: str = 'idle'          # idle -> setting (gains) -> running (episode)
-    future: object = None
+    futures: dict = None         # node name -> its answer to the job's parameters
     sent: float = 0.0            # when the parameter request went out
     deadline: float = 0.0
     failures: int = 0
@@ -82,11 +86,18 @@ class WorkerPool:
     score_from : str
         ``trajectory``: each episode scored from the plant's ``episode_trajectory``;
         ``state``: from the ``state`` (and ``actuator_force``) streams as they pass.
+    controller : str
+        The node of each set that answers ``state``: ``controller`` (qc_controller, which the
+        pool sets up for the episode), or a user's, which is set only through ``space``.
+    space : ParameterSpace
+        With ``tune``: what is tuned (its nodes must answer; its parameters are left alone
+        when a set is set up).
     """
 
     def __init__(self, node, spinner, namespaces, spec: EpisodeSpec, log=print,
                  answer_timeout: float = 5.0, episode_timeout: float = 60.0,
-                 objective: Objective = None, score_from: str = 'trajectory'):
+                 objective: Objective = None, score_from: str = 'trajectory',
+                 controller: str = 'controller', space=None):
         if not namespaces:
             raise TunerError('workers is empty: name at least one node set namespace')
         if len(set(namespaces)) != len(namespaces):
@@ -110,6 +121,10 @@ class WorkerPool:
         self.workers = [_Worker(ns, SilClient(node, spinner, ns, forces=self._forces,
                                               trajectory=self._trajectory))
                         for ns in namespaces]
+        self.controller, self.space = controller, space
+        self.start_values = {}  # with ``space``: its parameters' values once connected
+        self.nodes = ('road', 'plant', controller)  # answer before a set counts as connected
+        self._refusals = set()  # reasons of refused candidates, each logged once
         self.dropped = []
         self.reruns = 0
         self.assignments = {}  # episode name -> namespace that scored it
@@ -128,17 +143,65 @@ class WorkerPool:
         deadline = time.monotonic() + timeout_sec
         for worker in list(self.workers):
             try:
-                worker.client.wait_until_connected(max(1.0, deadline - time.monotonic()))
-                for node_name, values in self.spec.node_parameters().items():
+                worker.client.wait_until_connected(max(1.0, deadline - time.monotonic()),
+                                                   self.nodes)
+                for node_name, values in self._set_up().items():
                     worker.client.set_parameters(node_name, values, self.answer_timeout)
             except SilError as exc:
                 self._drop(worker, str(exc))
         if not self.workers:
             raise TunerError(f'no worker set answered within {timeout_sec} s: '
                              + '; '.join(self.dropped))
+        if self.space is not None:
+            self.start_values = self._tuned_values(max(1.0, deadline - time.monotonic()))
         self.log(f'{len(self.workers)} worker set(s) ready: '
                  + ', '.join(w.namespace or '/' for w in self.workers))
-        return self.workers[0].client.node_settings(self.answer_timeout)
+        return self.workers[0].client.node_settings(self.answer_timeout, self.nodes)
+
+    def _set_up(self) -> dict:
+        """The parameters that set a worker up for the episode: a user's controller gets
+        none, and what ``tune`` tunes is left as the set has it (so is ``lqr_r``, 0 for given
+        gains, when the controller's LQR weights are tuned)."""
+        wanted = self.spec.node_parameters()
+        if self.controller != 'controller':
+            del wanted['controller']
+        for entry in self.space.entries if self.space is not None else ():
+            values = wanted.get(entry.node, {})
+            values.pop(entry.parameter, None)
+            if entry.node == 'controller' and entry.parameter.startswith('lqr_'):
+                values.pop('lqr_r', None)
+        return wanted
+
+    def _tuned_values(self, timeout_sec: float) -> dict:
+        """The tuned parameters' values on the first worker (``{(node, parameter): value}``:
+        the pool's ``start_values``), each checked on every worker: its node answers, it
+        exists, it is a double or an entry of a double array. BadInput naming the first entry
+        that cannot be tuned."""
+        base = {}
+        for worker in self.workers:
+            client, where = worker.client, worker.namespace or '/'
+            for node_name in self.space.nodes:
+                try:
+                    client.wait_until_connected(timeout_sec, (node_name,))
+                except SilError:
+                    raise BadInput(f'tune names node /{node_name}, which did not answer in '
+                                   f'worker set {where} within {timeout_sec} s (nodes there: '
+                                   f'{self._node_names(worker.namespace)})') from None
+                entries = [e for e in self.space.entries if e.node == node_name]
+                kinds = client.parameter_kinds(node_name, {e.parameter for e in entries},
+                                               self.answer_timeout)
+                for entry in entries:
+                    problem = parameter_problem(entry, kinds[entry.parameter])
+                    if problem:
+                        raise BadInput(f'{problem} (worker set {where})')
+                    base.setdefault((node_name, entry.parameter), kinds[entry.parameter][1])
+        return base
+
+    def _node_names(self, namespace) -> str:
+        prefix = namespace.rstrip('/') or ''
+        names = sorted(name for name, ns in self._node.get_node_names_and_namespaces()
+                       if ns.rstrip('/') == prefix)
+        return ', '.join(names) or 'none'
 
     # ---- evaluation -------------------------------------------------------------------------
 
@@ -176,28 +239,25 @@ class WorkerPool:
         client, now = worker.client, time.monotonic()
         if worker.phase == 'idle' and queue:
             worker.job, worker.attempt = queue.popleft()
-            self._request_gains(worker, now)
+            self._request(worker, now)
             worker.phase, worker.deadline = 'setting', now + self.answer_timeout
         elif worker.phase == 'setting':
-            if worker.future.done():
-                try:
-                    client.check_set('controller', {'gains': list(worker.job.gains)},
-                                     worker.future.result())
-                except SilError as exc:
-                    raise TunerError(str(exc)) from None  # bounds let through bad gains
+            if all(future.done() for future in worker.futures.values()):
+                if not self._taken(worker, costs):
+                    return
                 worker.episode = f'{worker.job.name}~{self._token}.{worker.attempt}'
                 client.start_episode(worker.episode)
                 worker.phase, worker.deadline = 'running', now + self.episode_timeout
             elif now > worker.deadline:
-                worker.future.cancel()
+                self._cancel(worker)
                 self._requeue(worker, queue)
                 self._drop(worker, f'its controller did not answer within '
                                    f'{self.answer_timeout} s')
             elif now - worker.sent > RESEND_SEC:
-                worker.future.cancel()
+                self._cancel(worker)
                 self.log(f'worker {worker.namespace or "/"}: its controller did not answer the '
                          f'gains request within {RESEND_SEC} s; asking again')
-                self._request_gains(worker, now)
+                self._request(worker, now)
         elif worker.phase == 'running':
             try:
                 result = client.poll_episode(worker.episode)
@@ -213,11 +273,40 @@ class WorkerPool:
                 self._drop(worker, f'its plant did not end episode {name!r} within '
                                    f'{self.episode_timeout} s')
 
-    @staticmethod
-    def _request_gains(worker, now):
-        worker.future = worker.client.request_parameters('controller',
-                                                         {'gains': list(worker.job.gains)})
+    def _requests(self, job) -> dict:
+        """``{node: {parameter: value}}`` that set ``job`` on a worker."""
+        return job.parameters if job.parameters is not None else {
+            self.controller: {'gains': list(job.gains)}}
+
+    def _request(self, worker, now):
+        worker.futures = {node_name: worker.client.request_parameters(node_name, values)
+                          for node_name, values in self._requests(worker.job).items()}
         worker.sent = now
+
+    @staticmethod
+    def _cancel(worker):
+        for future in worker.futures.values():
+            future.cancel()
+
+    def _taken(self, worker, costs) -> bool:
+        """Whether every node took the job's parameters. A refused tune candidate costs +inf
+        (the reason logged once); refused gains end the tuning (its bounds let them through)."""
+        requests = self._requests(worker.job)
+        try:
+            for node_name, future in worker.futures.items():
+                worker.client.check_set(node_name, requests[node_name], future.result())
+        except SilError as exc:
+            if worker.job.parameters is None:
+                raise TunerError(str(exc)) from None
+            reason = str(exc).split(': ', 1)[-1]
+            if reason not in self._refusals:
+                self._refusals.add(reason)
+                self.log(f'a candidate was refused, it costs +inf: {exc}')
+            costs[worker.job.name] = math.inf
+            self.assignments[worker.job.name] = worker.namespace or '/'
+            worker.phase, worker.job = 'idle', None
+            return False
+        return True
 
     def _score(self, worker, queue, costs, result):
         outcome = result.outcome
@@ -277,6 +366,22 @@ class WorkerPool:
                                                  self.spec.state_convention},
                                   self.answer_timeout)
         if result.outcome is Outcome.DIVERGED:  # a design that is unstable on this car
+            return {**{metric: math.inf for metric in METRICS}, 'outcome': 'diverged'}
+        if result.outcome is not Outcome.DONE:
+            raise SilError(f'episode {name!r} ended {result.outcome.value} '
+                           f'({result.status.reason or "no reason given"})')
+        return {**received_metrics(self.spec, result), 'outcome': result.outcome.value}
+
+    def measure_parameters(self, name: str, requests: dict, announce=None) -> dict:
+        """``measure`` of a tune candidate: ``requests`` (``{node: {parameter: value}}``) set
+        on the first worker left, then one episode ``name``."""
+        client = self._measuring_client()
+        for node_name, values in requests.items():
+            client.set_parameters(node_name, values, self.answer_timeout)
+        if announce is not None:
+            announce(client)
+        result = client.run_episode(name, self.episode_timeout)
+        if result.outcome is Outcome.DIVERGED:
             return {**{metric: math.inf for metric in METRICS}, 'outcome': 'diverged'}
         if result.outcome is not Outcome.DONE:
             raise SilError(f'episode {name!r} ended {result.outcome.value} '
