@@ -3,6 +3,7 @@
 value judged from the plant's bag with the tests' own Wk filter; qc_controller's LQR weights
 tuned through ``tune`` scoring as ``search_space: lqr_weights``; bad entries refused."""
 
+import math
 import re
 import subprocess
 
@@ -176,3 +177,35 @@ def test_an_external_controller_runs_alone(ros_env, tmp_path):
                           timeout=60)
     assert_one_line_refusal(proc, 'external:NODE runs alone', 'lqr_absolute')
     assert not (tmp_path / 'r').exists()
+
+
+def test_a_candidate_a_node_refuses_costs_inf_and_is_logged_once(start_set, start_node,
+                                                                  tmp_path):
+    # lqr_r below 0 is outside the controller's declared range: about half the candidates
+    start_set(NAMESPACE, plant={'autostart': False},
+              controller={'lqr_q_diag': [1000.0] * 4, 'lqr_r': 1e-4})
+    output = tmp_path / 'refusals.yaml'
+    log = finish(start_node('qc_tuner', 'tuner', ros_args('', {
+        'workers': [NAMESPACE], 'tune': quoted(['/controller:lqr_r:-1e-2:1e-2']),
+        'population': 6, 'iterations': 2, 'duration': 1.0, 'record_best': False,
+        'validation_seeds': [], 'output': str(output)})))
+    result = read_result(str(output))
+    refused = [e for e in result['episodes'] if e['values'][0] < 0]
+    assert refused and all(e['itse'] == float('inf') for e in refused), result['episodes']
+    assert all(math.isfinite(e['itse']) for e in result['episodes'] if e['values'][0] > 0)
+    assert result['refused_candidates'] == {'controller': len(refused)}
+    assert log.count('refused a candidate, which costs +inf') == 1, log[-3000:]
+    assert result['best_parameters']['/controller:lqr_r'] > 0
+
+
+def test_a_tuning_whose_every_candidate_is_refused_says_so(start_set, start_node, tmp_path):
+    start_set(NAMESPACE, plant={'autostart': False})  # lqr_r 0: no Q > 0 is a design
+    output = tmp_path / 'none.yaml'
+    tuner = start_node('qc_tuner', 'tuner', ros_args('', {
+        'workers': [NAMESPACE], 'tune': quoted(['/controller:lqr_q_diag[0]:1:10']),
+        'population': 3, 'iterations': 1, 'duration': 1.0, 'output': str(output)}))
+    assert tuner.process.wait(240) == 1, tuner.log()[-3000:]
+    lines = [line for line in tuner.log().splitlines() if line.startswith('tuner: ')]
+    assert lines == [f'tuner: no candidate had a finite cost (/controller refused 3): widen or '
+                     f'move the tune bounds; the tuning is in {output}'], tuner.log()[-3000:]
+    assert 'Traceback' not in tuner.log() and output.exists()

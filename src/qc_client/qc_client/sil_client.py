@@ -200,7 +200,9 @@ class SilClient:
         """SilError with the node's reason if its answer to setting ``values`` is a refusal."""
         result = getattr(response, 'result', response)
         if not result.successful:
-            raise SilError(f'{self.namespace}/{node_name} refused {values}: {result.reason}')
+            error = SilError(f'{self.namespace}/{node_name} refused {values}: {result.reason}')
+            error.reason = result.reason  # the node's own words
+            raise error
 
     def get_parameters(self, node_name: str, names, timeout_sec: float = 10.0) -> dict:
         """Current values of ``names`` on one node of the set."""

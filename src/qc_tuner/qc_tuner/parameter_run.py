@@ -12,6 +12,7 @@ saw. Called by ``qc_tuner.tuner_node`` with its node, spinner and checked settin
 from dataclasses import replace
 import itertools
 import json
+import math
 import os
 import time
 
@@ -24,7 +25,7 @@ from qc_tuner.tuner_run import describe_objective, designs_to_beat, fit_baseline
 from qc_tuner.tuning import Job
 from qc_tuner.validation import validation_roads
 from qc_tuner.verdict import measure_designs, passive_metrics, validate
-from qc_tuner.workers import WorkerPool
+from qc_tuner.workers import TunerError, WorkerPool
 
 __all__ = ['TUNED', 'resumed_settings', 'tune_parameters']
 
@@ -50,11 +51,17 @@ def tune_parameters(node, spinner, settings, options) -> int:
     tuning = start_tuning(settings, options, evaluate, {}, log)
     _announce(settings, options, log)
     result = tuning.run()
+    if not math.isfinite(result['best_cost']):
+        write_result(options['output'], result)
+        refused = ', '.join(f'/{n} refused {c}' for n, c in sorted(pool.refusals.items()))
+        raise TunerError(f'no candidate had a finite cost ({refused or "every episode diverged"}'
+                         f'): widen or move the tune bounds; the tuning is in '
+                         f'{options["output"]}')
     start_cost = float(evaluate([Job('start_values', (), space.requests_of(
         space.base_values()))])[0])
     result.update({'backend': 'middleware', 'search_backend': 'middleware',
                    'score_from': options['score_from'], 'controller': options['controller'],
-                   'start_cost': start_cost,
+                   'start_cost': start_cost, 'refused_candidates': dict(pool.refusals),
                    'vs_start_percent': change_percent(result['best_cost'], start_cost),
                    'versions': software_versions()})
     result.update(_measure(spinner, pool, settings, options, result, passive, log))

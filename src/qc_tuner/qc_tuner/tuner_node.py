@@ -21,6 +21,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from qc_analysis.itse import ITSE_SIGNALS
+from qc_client.sil_client import SilError
 from qc_common import interrupts
 from qc_common.atomic_file import WriteFailed
 from qc_common.node_main import (
@@ -204,7 +205,7 @@ def main(args=None):
         interrupts.release()
         run = tune if settings.parameter_space is None else tune_parameters
         return run(node, spinner, settings, options)
-    except TunerError as exc:
+    except (TunerError, SilError) as exc:  # a set that stopped answering, no feasible candidate
         print(f'tuner: {exc}', file=sys.stderr)
         return 1
     except WriteFailed as exc:  # a full disk: the last checkpoint written is whole

@@ -124,7 +124,7 @@ class WorkerPool:
         self.controller, self.space = controller, space
         self.start_values = {}  # with ``space``: its parameters' values once connected
         self.nodes = ('road', 'plant', controller)  # answer before a set counts as connected
-        self._refusals = set()  # reasons of refused candidates, each logged once
+        self.refusals = collections.Counter()  # node -> tune candidates it refused
         self.dropped = []
         self.reruns = 0
         self.assignments = {}  # episode name -> namespace that scored it
@@ -255,8 +255,8 @@ class WorkerPool:
                                    f'{self.answer_timeout} s')
             elif now - worker.sent > RESEND_SEC:
                 self._cancel(worker)
-                self.log(f'worker {worker.namespace or "/"}: its controller did not answer the '
-                         f'gains request within {RESEND_SEC} s; asking again')
+                self.log(f'worker {worker.namespace or "/"}: {", ".join(worker.futures)} did not '
+                         f'answer the parameter request within {RESEND_SEC} s; asking again')
                 self._request(worker, now)
         elif worker.phase == 'running':
             try:
@@ -290,23 +290,29 @@ class WorkerPool:
 
     def _taken(self, worker, costs) -> bool:
         """Whether every node took the job's parameters. A refused tune candidate costs +inf
-        (the reason logged once); refused gains end the tuning (its bounds let them through)."""
+        (each node's first refusal logged, with its reason; ``refusals`` counts them all);
+        refused gains end the tuning (its bounds let them through)."""
         requests = self._requests(worker.job)
-        try:
-            for node_name, future in worker.futures.items():
+        refusal = None
+        for node_name, future in worker.futures.items():
+            try:
                 worker.client.check_set(node_name, requests[node_name], future.result())
-        except SilError as exc:
-            if worker.job.parameters is None:
-                raise TunerError(str(exc)) from None
-            reason = str(exc).split(': ', 1)[-1]
-            if reason not in self._refusals:
-                self._refusals.add(reason)
-                self.log(f'a candidate was refused, it costs +inf: {exc}')
-            costs[worker.job.name] = math.inf
-            self.assignments[worker.job.name] = worker.namespace or '/'
-            worker.phase, worker.job = 'idle', None
-            return False
-        return True
+            except SilError as exc:
+                if worker.job.parameters is None:
+                    raise TunerError(str(exc)) from None
+                refusal = (node_name, exc.reason)
+                break
+        if refusal is None:
+            return True
+        node_name, reason = refusal
+        self.refusals[node_name] += 1
+        if self.refusals[node_name] == 1:
+            self.log(f'/{node_name} refused a candidate, which costs +inf: {reason} (its '
+                     'further refusals are counted in the result, not logged)')
+        costs[worker.job.name] = math.inf
+        self.assignments[worker.job.name] = worker.namespace or '/'
+        worker.phase, worker.job = 'idle', None
+        return False
 
     def _score(self, worker, queue, costs, result):
         outcome = result.outcome
