@@ -181,11 +181,10 @@ def _namespace(parser, namespace: str) -> str:
     return absolute
 
 
-def _episode_line(name, result, gains) -> str:
+def _episode_line(name, result, controller: str) -> str:
     status = result.status
     return (f'{name}: {status.outcome.value}, {status.steps} steps in {status.wall_time:.2f} s '
-            f'({status.steps / max(status.wall_time, 1e-9):.0f} steps/s), '
-            f'K = [{", ".join(f"{k:.5g}" for k in gains)}]')
+            f'({status.steps / max(status.wall_time, 1e-9):.0f} steps/s), {controller}')
 
 
 def _start_recorder(args, bag, log_dir, command_line):
@@ -418,7 +417,9 @@ def main(argv=None):
                 client.announce_settings(name, settings, command_line=command_line,
                                          road_case=road_name, controller_case=controller_name)
                 result = client.run_episode(name)
-                print(_episode_line(name, result, settings['controller']['gains']), flush=True)
+                gains = settings['controller']['gains']
+                print(_episode_line(name, result, f'K = [{", ".join(f"{k:.5g}" for k in gains)}]'),
+                      flush=True)
         # the recorder takes what is still queued, then closes the bag
         if recorder.stop() != 0:
             print(f'sil: the recorder failed; its output is in {recorder.log_path}',
@@ -475,10 +476,8 @@ def _run_external(client, args, road_name, command_line) -> None:
     client.announce_settings(name, settings, command_line=command_line, road_case=road_name,
                              controller_case=f'{EXTERNAL}{args.external}',
                              external_controller=args.external)
-    status = client.run_episode(name).status
-    print(f'{name}: {status.outcome.value}, {status.steps} steps in {status.wall_time:.2f} s '
-          f'({status.steps / max(status.wall_time, 1e-9):.0f} steps/s), your controller '
-          f'{args.namespace.rstrip("/")}/{args.external}', flush=True)
+    print(_episode_line(name, client.run_episode(name), 'your controller '
+                        f'{args.namespace.rstrip("/")}/{args.external}'), flush=True)
 
 
 def _recorder_failure(recorder, timeout) -> str:

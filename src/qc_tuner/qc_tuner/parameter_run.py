@@ -10,7 +10,6 @@ saw. Called by ``qc_tuner.tuner_node`` with its node, spinner and checked settin
 """
 
 from dataclasses import replace
-import itertools
 import json
 import math
 import os
@@ -127,13 +126,7 @@ def _measure(spinner, pool, settings, options, result, passive, log) -> dict:
     """The best re-run on every training road (recorded with ``record_best``), the gains it
     gave qc_controller, and the comparison with the baselines where they can be measured."""
     specs = settings.road_specs()
-    requests = settings.parameter_space.requests_of(result['best_values'])
-    counter = itertools.count()
-
-    def run(name, spec, announce=None):
-        if pool.spec is not spec:
-            pool.use_road(spec, None)
-        return pool.measure_parameters(f'{name}#{next(counter)}', requests, announce)
+    run = measurer(pool, settings.parameter_space.requests_of(result['best_values']))
 
     tuned, out = {}, {}
     if options['record_best']:

@@ -32,8 +32,8 @@ def recording_validation(pool, options):
 def record_best(spinner, pool, specs, passive, options, result, tuned, run=None) -> dict:
     """Re-run the best gains on each road on the first worker left while ``record`` records
     its topics; fills ``tuned`` ({road: metrics}); returns the result's ``best_episode``.
-    ``run(name, spec, announce)``: how the best is run (default: ``pool.measure`` of
-    ``best_gains``), returning its metrics."""
+    ``run(name, spec, announce=...)``: how the best is run (default: ``pool.measure`` of
+    ``best_gains``; a ``runners.measurer``), returning its metrics."""
     from qc_bag.record import RECORDER_READY
     from qc_client.processes import start_node
 
@@ -66,7 +66,7 @@ def record_best(spinner, pool, specs, passive, options, result, tuned, run=None)
                                          tuner_best_cost=result['best_cost'],
                                          seed=result['seed'])
             pool.use_road(spec, passive[road])
-            tuned[road] = run(name, spec, announce) if run is not None else pool.measure(
+            tuned[road] = run(name, spec, announce=announce) if run is not None else pool.measure(
                 name, result['best_gains'], spec.state_convention, announce)
             episodes.append({'name': name, 'road': road, 'itse': tuned[road]['itse']})
     finally:

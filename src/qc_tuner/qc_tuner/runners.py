@@ -37,20 +37,24 @@ def evaluator(pool, specs, objective, passive):
     return evaluate
 
 
-def measurer(pool):
-    """``measure(name, spec, gains, convention)``: one episode's metrics, on the pool's first
-    worker, or offline without a pool."""
+def measurer(pool, requests=None):
+    """``measure(name, spec, gains, convention, announce=None)``: one episode's metrics, on
+    the pool's first worker, or offline without a pool; with ``requests`` (a ``tune``
+    candidate's ``{node: {parameter: value}}``), those parameters set instead of gains."""
     if pool is None:
         def measure(name, spec, gains, convention):
             return first(offline_metrics(replace(spec, state_convention=convention), [gains]))
         return measure
     counter = itertools.count()
 
-    def measure(name, spec, gains, convention):
+    def measure(name, spec, gains=None, convention=None, announce=None):
         if pool.spec is not spec:
             pool.use_road(spec, None)  # no evaluation scores against it: measure only
         # a name used once (the plant keeps the last status of each on a latched topic)
-        return pool.measure(f'{name}#{next(counter)}', gains, convention)
+        name = f'{name}#{next(counter)}'
+        if requests is not None:
+            return pool.measure_parameters(name, requests, announce)
+        return pool.measure(name, gains, convention, announce)
     return measure
 
 

@@ -364,19 +364,11 @@ class WorkerPool:
                                              'state_convention': state_convention},
                               self.answer_timeout)
         try:
-            if announce is not None:
-                announce(client)
-            result = client.run_episode(name, self.episode_timeout)
+            return self._run_measured(client, name, announce)
         finally:
             client.set_parameters('controller', {'state_convention':
                                                  self.spec.state_convention},
                                   self.answer_timeout)
-        if result.outcome is Outcome.DIVERGED:  # a design that is unstable on this car
-            return {**{metric: math.inf for metric in METRICS}, 'outcome': 'diverged'}
-        if result.outcome is not Outcome.DONE:
-            raise SilError(f'episode {name!r} ended {result.outcome.value} '
-                           f'({result.status.reason or "no reason given"})')
-        return {**received_metrics(self.spec, result), 'outcome': result.outcome.value}
 
     def measure_parameters(self, name: str, requests: dict, announce=None) -> dict:
         """``measure`` of a tune candidate: ``requests`` (``{node: {parameter: value}}``) set
@@ -384,10 +376,15 @@ class WorkerPool:
         client = self._measuring_client()
         for node_name, values in requests.items():
             client.set_parameters(node_name, values, self.answer_timeout)
+        return self._run_measured(client, name, announce)
+
+    def _run_measured(self, client, name, announce) -> dict:
+        """One episode ``name`` on ``client``'s set as it is set up, ``announce(client)`` just
+        before its start; its metrics with ``outcome`` (+inf if it diverged)."""
         if announce is not None:
             announce(client)
         result = client.run_episode(name, self.episode_timeout)
-        if result.outcome is Outcome.DIVERGED:
+        if result.outcome is Outcome.DIVERGED:  # a design that is unstable on this car
             return {**{metric: math.inf for metric in METRICS}, 'outcome': 'diverged'}
         if result.outcome is not Outcome.DONE:
             raise SilError(f'episode {name!r} ended {result.outcome.value} '
