@@ -110,20 +110,25 @@ def test_lqr_weights_tuned_through_tune_score_as_the_lqr_weights_search_space(
     assert len(q) == 4 and tune['best_parameters']['/controller:lqr_r'] > 0
 
 
-@pytest.mark.parametrize('entry, words', [
-    ('/controller:gains[4]:0:1', ['index 4 is out of range', '[0] .. [3]']),
-    ('/controller:no_such:0:1', ['node /controller has no parameter', "'no_such'"]),
-    ('/controller:state_convention:0:1', ['string parameter']),
-    ('/controller:gains:0:1', ['array of 4 doubles']),
-    ('/nobody:c:0:1', ['tune names node /nobody', 'did not answer', 'controller']),
+# connect_timeout: a set up in time ends the wait at once; the absent node is waited for that
+# long, so its case waits for the set's plant to be up first (discovery here takes up to ~5 s)
+@pytest.mark.parametrize('entry, words, connect_timeout', [
+    ('/controller:gains[4]:0:1', ['index 4 is out of range', '[0] .. [3]'], 60.0),
+    ('/controller:no_such:0:1', ['node /controller has no parameter', "'no_such'"], 60.0),
+    ('/controller:state_convention:0:1', ['string parameter'], 60.0),
+    ('/controller:gains:0:1', ['array of 4 doubles'], 60.0),
+    ('/nobody:c:0:1', ['tune names node /nobody', 'did not answer', 'controller'], 10.0),
 ])
 def test_an_entry_a_node_of_the_set_cannot_take_is_refused(start_set, ros_env, tmp_path,
-                                                            entry, words):
-    start_set(NAMESPACE, plant={'autostart': False})
+                                                            entry, words, connect_timeout):
+    sil_set = start_set(NAMESPACE, plant={'autostart': False})
+    plant = next(node for node in sil_set.nodes if node.name == 'plant')
+    assert plant.wait_for_output('plant ready', 30.0), plant.log()
     output = tmp_path / 'out' / 'refused.yaml'
     proc = subprocess.run(['ros2', 'run', 'qc_tuner', 'tuner', *ros_args('', {
         'workers': [NAMESPACE], 'tune': quoted([entry]), 'output': str(output),
-        'connect_timeout': 3.0})], env=ros_env, capture_output=True, text=True, timeout=120)
+        'connect_timeout': connect_timeout})], env=ros_env, capture_output=True, text=True,
+        timeout=180)
     line = assert_one_line_refusal(proc, *words)
     assert line.startswith('tuner: error: tune'), line
     assert not output.parent.exists()  # refused before anything is made

@@ -10,7 +10,6 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-from scipy import signal
 
 __all__ = ['RideMetrics', 'acting_force', 'body_acceleration', 'dynamic_tire_load',
            'peak_force', 'ride_metrics', 'static_tire_load', 'vibration_dose_value',
@@ -40,11 +39,19 @@ def wk_transfer_function():
     return num, den
 
 
+def _scipy_signal():
+    # imported when first used: it costs 0.3 s of CPU, paid by every tuner start, most of
+    # which never score a ride or refuse their parameters before any work
+    from scipy import signal
+    return signal
+
+
 def wk_weighted(acceleration, dt: float, axis: int = 0) -> np.ndarray:
     """The Wk-weighted acceleration [m/s^2] of ``acceleration`` sampled every ``dt`` [s] along
     ``axis`` (time), filtered from rest."""
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f'dt = {dt!r} s must be a finite number > 0')
+    signal = _scipy_signal()
     num, den = wk_transfer_function()
     num_d, den_d, _ = signal.cont2discrete((num, den), dt, method='foh')
     return signal.lfilter(np.ravel(num_d), den_d, np.asarray(acceleration, dtype=float),
@@ -95,7 +102,8 @@ def acting_force(command, dt: float, options=None) -> np.ndarray:
         return clipped
     decay = math.exp(-dt / options.actuator_time_constant)
     # f_k = decay f_{k-1} + (1 - decay) c_{k-1}: a one-pole filter of the command, delayed
-    return signal.lfilter([0.0, 1.0 - decay], [1.0, -decay], np.nan_to_num(clipped), axis=0)
+    return _scipy_signal().lfilter([0.0, 1.0 - decay], [1.0, -decay], np.nan_to_num(clipped),
+                                   axis=0)
 
 
 def peak_force(force) -> float:

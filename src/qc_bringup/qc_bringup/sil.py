@@ -26,7 +26,6 @@ import signal
 import sys
 import time
 
-from qc_analysis.report import build_report
 from qc_bag.record import RECORDER_READY
 from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run, release_run
 from qc_bringup.scenarios import CONTROLLERS, ROADS, TUNED, tuned_controller
@@ -435,6 +434,8 @@ def main(argv=None):
                 if tuning.get(key):
                     shutil.copy(tuning[key], os.path.join(bag, name))
                     print(f'{what}: {os.path.join(bag, name)}')
+        from qc_analysis.report import build_report  # matplotlib: not for a refused start
+
         report = build_report([bag], os.path.join(bag, 'report'))
         print('\n' + report.markdown)
         print('plots:\n' + '\n'.join(f'  {path}' for path in report.plots))

@@ -24,7 +24,6 @@ import shlex
 import sys
 import time
 
-from qc_analysis import paper_study as ps
 from qc_analysis.study_files import check_study_outputs
 from qc_bag.record import RECORDER_READY
 from qc_bringup.run_setup import RunSetupError, config_dir, prepare_run
@@ -94,6 +93,7 @@ class _Runner:
 
 
 def paper_runs(study, duration):
+    from qc_analysis import paper_study as ps
     plant = {'vehicle': 'paper_as_published', 'road_input': 'force', 'dt': 0.01,
              'duration': duration}
     return [(case.name, {
@@ -109,6 +109,7 @@ def _fixed(gains) -> dict:
 
 
 def physical_controllers(tuned_gains):
+    from qc_analysis import paper_study as ps
     return {'passive': _fixed([0.0] * 4), 'paper_gbest': _fixed(ps.PRINTED_GBEST),
             'abdussalam': _fixed(ps.ABDUSSALAM_K), 'pso_tuned': _fixed(tuned_gains),
             'lqr_deflection': LQR_DEFLECTION}
@@ -149,6 +150,9 @@ def main(argv=None):
     except RunSetupError as exc:
         raise BadInput(str(exc)) from None
     started = time.monotonic()  # root: made, empty, by prepare_run
+    # the study's numerics (scipy.signal, matplotlib), imported once its options passed: bad
+    # options are refused without that second of start-up
+    from qc_analysis import paper_study as ps
     interrupts.release()  # the offline tuning below takes a while: Ctrl-C must stop it
     study = ps.as_published()
     tuning = tune_offline(args.reduced)

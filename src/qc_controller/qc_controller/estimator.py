@@ -61,10 +61,10 @@ detectable and there is no steady-state filter.
 from dataclasses import dataclass
 import math
 
-import control
 import numpy as np
 from scipy.linalg import expm
 
+from qc_controller.lqr import python_control
 from qc_model.conventions import SENSOR_NAMES, deflection_coordinates
 from qc_model.model import StateSpace, quarter_car
 from qc_model.ranges import check_channels
@@ -233,6 +233,7 @@ def design_estimator(vehicle: VehicleParameters, dt: float, process_noise: float
     g_a = np.concatenate([gamma_s / dt, [1.0 / dt, 1.0]]).reshape(_AUGMENTED, 1)
     C, D = _sensors(model)
     R = np.diag(noise ** 2)
+    control = python_control()
     try:
         _, P, _ = control.dlqe(phi_a, g_a, C, np.array([[q]]), R)
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument,

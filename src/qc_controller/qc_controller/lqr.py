@@ -4,7 +4,6 @@ import math
 import numbers
 import warnings
 
-import control
 import numpy as np
 
 from qc_model.conventions import StateConvention, design_model
@@ -13,6 +12,14 @@ from qc_model.vehicle import VehicleParameters
 
 __all__ = ['check_design_request', 'check_weights', 'comfort_lqr_gains', 'lqr_gains',
            'skyhook_gains']
+
+
+def python_control():
+    """python-control, imported at the first design: importing it (and matplotlib with it)
+    costs about 0.7 s of CPU, which every controller and tuner start paid, most of them
+    never designing (gains given as K)."""
+    import control
+    return control
 
 
 def check_weights(q_diag, r) -> str:
@@ -66,6 +73,7 @@ def lqr_gains(vehicle: VehicleParameters, q_diag, r: float,
     reason = check_weights(q_diag, r)
     if reason:
         raise ValueError(reason)
+    control = python_control()
     model = design_model(quarter_car(vehicle), convention)
     try:
         with warnings.catch_warnings():  # weights at the ends of the doubles' range overflow
@@ -115,6 +123,7 @@ def comfort_lqr_gains(vehicle: VehicleParameters, travel_weight: float, tyre_wei
     a, b = model.A[1:2, :], model.B[1:2, :]
     Q = a.T @ a + np.diag([travel_weight, 0.0, tyre_weight, 0.0])
     R = b.T @ b + force_weight
+    control = python_control()
     try:
         K, _, _ = control.lqr(model.A, model.B, Q, R, a.T @ b)
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:

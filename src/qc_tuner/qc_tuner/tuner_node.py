@@ -50,10 +50,8 @@ from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS
 from qc_road.road_parameters import declare_road_parameters
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import OBJECTIVES
-from qc_tuner.parameter_run import resumed_settings, tune_parameters
 from qc_tuner.pso import BOUNDARIES, VARIANTS
 from qc_tuner.search_space import SEARCH_SPACES
-from qc_tuner.tuner_run import tune
 from qc_tuner.tuner_settings import BACKENDS, SCORE_SOURCES, read_settings
 from qc_tuner.tuning import read_checkpoint
 from qc_tuner.validation import (
@@ -194,6 +192,11 @@ def main(args=None):
         except (ValueError, TypeError) as exc:
             raise BadInput(f'bad parameter: {exc}') from None
         check_outputs(options)
+        # what runs the tuning, imported once its parameters passed (python-control, the
+        # baselines): bad input is refused without that second of start-up
+        from qc_tuner.parameter_run import resumed_settings, tune_parameters
+        from qc_tuner.tuner_run import tune
+
         if options['resume'] and os.path.lexists(options['checkpoint']):
             try:  # checked before any work, as every input is
                 read_checkpoint(options['checkpoint'],
