@@ -16,6 +16,8 @@ node and the client; and each node's resident memory after every round.
 Each round starts with episodes of COLD_STEPS steps back to back, as a tuner runs them: their
 rate over the long episode's right after them is what an episode's start costs (its first steps
 after the idle gap between episodes, and the start itself; target >= 0.85).
+The wait-set and spinner ping-pongs run again after the episodes: the ratios are over the median
+of the runs before and after, since the ceilings drift by tens of percent within minutes.
 Prints the figures, the ratio SIL steps/s / wait-set round trips/s (target >= 0.7) and the cost
 of each recorder and of the live view: 1 - the median over the rounds of its episode's rate over
 the one just before it (target <= 10 %).
@@ -286,9 +288,10 @@ def main():
     log_dir, env = bench_environment('qc_bench_', '42')
 
     print(f'machine: {os.cpu_count()} cores; ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]}; logs {log_dir}')
-    ping = {}
+    ping, ping_runs = {}, {}
     for style in ('waitset', 'spinner', 'events', 'executor'):
-        runs = [pingpong(style, args.round_trips, env) for _ in range(args.repeats)]
+        runs = ping_runs[style] = [pingpong(style, args.round_trips, env)
+                                   for _ in range(args.repeats)]
         ping[style] = statistics.median(runs)
         print(f'ping-pong {style:9s}: {ping[style]:7.0f} round trips/s '
               f'(median of {args.repeats}: {", ".join(f"{r:.0f}" for r in runs)})')
@@ -296,6 +299,15 @@ def main():
     rates, ratios, memory, dropped, written, recorder_cpu, viewed, live_cpu, cold = sil_rate(
         args.steps, args.episodes, env, log_dir, args.cold_episodes)
     sil = statistics.median(rates['off'])
+    # the ceilings drift by tens of percent within minutes here: measured again after the
+    # episodes, and the ratios are over the median of the runs before and after them
+    for style in ('waitset', 'spinner'):
+        after = [pingpong(style, args.round_trips, env) for _ in range(args.repeats)]
+        runs = ping_runs[style] + after
+        ping[style] = statistics.median(runs)
+        print(f'ping-pong {style:9s} after the episodes: '
+              f'{", ".join(f"{r:.0f}" for r in after)}; median of all {len(runs)}: '
+              f'{ping[style]:.0f} round trips/s')
     for mode, label in MODES:
         runs = rates[mode]
         print(f'{label}: {statistics.median(runs):7.0f} steps/s (median of {len(runs)} episodes '

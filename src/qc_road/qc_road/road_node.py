@@ -10,7 +10,7 @@ the next episode).
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from qc_common import topics
+from qc_common import rclpy_private, topics
 from qc_common.episode import parse_road_request
 from qc_common.node_main import run_node
 from qc_common.params import accept, parameter_values, refuse
@@ -37,8 +37,10 @@ class RoadNode(Node):
         self._episode_road = None
         self._dt_ns = 0
         self._next_step = 0       # the step of the next sample to send
-        self._pub = self.create_publisher(topics.JOINT_STATE_TYPE, topics.ROAD_PROFILE,
-                                          STREAM_PUBLISHER_QOS)
+        # a burst of samples per request, written on the two cores plant and controller poll
+        # on: without the publisher's Python layer, as the plant writes its state
+        self._publish = rclpy_private.raw_publish(self.create_publisher(
+            topics.JOINT_STATE_TYPE, topics.ROAD_PROFILE, STREAM_PUBLISHER_QOS))
         self.create_subscription(String, topics.ROAD_REQUEST, self._on_request, EPISODE_QOS)
 
     def _profile(self, changes=()) -> RoadProfile:
@@ -76,8 +78,9 @@ class RoadNode(Node):
             return
         stamps = [k * self._dt_ns for k in steps]
         heights, rates = self._episode_road.sample([stamp * 1e-9 for stamp in stamps])
+        publish, encode = self._publish, self._layout.encode
         for stamp, height, rate in zip(stamps, heights.tolist(), rates.tolist()):
-            self._pub.publish(self._layout.encode(stamp, (height,), (rate,)))
+            publish(encode(stamp, (height,), (rate,)))
         self._next_step = until + 1
 
 

@@ -226,7 +226,13 @@ class WorkerPool:
         costs = {}
         while len(costs) < len(jobs):
             for worker in list(self.workers):
-                self._advance(worker, queue, costs)
+                # until it waits for news: a worker whose episode was just scored asks for its
+                # next job now, not after the wait below (up to WAKE_SEC per episode, measured
+                # at a third of an episode's time on a fast day)
+                phase = None
+                while worker.phase != phase and worker in self.workers:
+                    phase = worker.phase
+                    self._advance(worker, queue, costs)
             if not self.workers:
                 raise TunerError('every worker set stopped answering: ' + '; '.join(self.dropped))
             # blocks until a status, trajectory or parameter answer comes in: polling here
