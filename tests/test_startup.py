@@ -100,3 +100,24 @@ def test_entry_point_turns_bad_input_and_rcl_errors_into_one_line(capsys):
         err = capsys.readouterr().err
         assert err.startswith(expected) and err.count('\n') == 1, err
         assert '/project/src' not in err
+
+
+# What each executable's module imports before it reads its input: python-control (matplotlib
+# with it), scipy.signal and the study's numerics cost 0.3-2 s of CPU at every start, and are
+# imported only when the work needs them, so bad input is refused at once.
+@pytest.mark.parametrize('module, not_yet', [
+    ('qc_controller.controller_node', ['control', 'matplotlib']),
+    ('qc_tuner.tuner_node', ['control', 'matplotlib', 'scipy.signal', 'qc_tuner.tuner_run']),
+    ('qc_bringup.study', ['qc_analysis.paper_study', 'matplotlib', 'scipy.signal']),
+    ('qc_bringup.sil', ['qc_analysis.report', 'matplotlib']),
+])
+def test_an_executable_imports_its_numerics_only_when_its_work_needs_them(module, not_yet):
+    import subprocess
+    import sys
+
+    code = (f'import sys, {module}; '
+            f'print(",".join(m for m in {not_yet!r} if m in sys.modules))')
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == '', f'{module} imports {done.stdout.strip()} at start'
