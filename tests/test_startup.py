@@ -2,6 +2,8 @@
 
 import argparse
 import os
+import subprocess
+import sys
 
 import pytest
 
@@ -112,9 +114,6 @@ def test_entry_point_turns_bad_input_and_rcl_errors_into_one_line(capsys):
     ('qc_bringup.sil', ['qc_analysis.report', 'matplotlib']),
 ])
 def test_an_executable_imports_its_numerics_only_when_its_work_needs_them(module, not_yet):
-    import subprocess
-    import sys
-
     code = (f'import sys, {module}; '
             f'print(",".join(m for m in {not_yet!r} if m in sys.modules))')
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
