@@ -76,6 +76,26 @@ def collect(subs, player, timeout=60.0):
     return received
 
 
+def subscribe_to_player(ros_node, player, topics):
+    """Raw subscriptions ({topic: subscription}) to ``topics`` ({topic: (type, qos)}), made
+    once this node's graph holds the player's publishers of them.
+
+    The player starts when it sees a subscriber of every topic, which is its side of the match
+    only. A reader made before it knows the player's writers matches them later, and takes the
+    first messages in one burst when it does (270 ms of them in one CI run). A reader made after
+    it knows them matches them at once, so both sides have matched before the first message.
+    """
+    node, spinner = ros_node
+
+    def player_seen():  # by its node's name: the recorded set's writers may linger a while
+        return all(any(info.node_name == 'rosbag2_player'
+                       for info in node.get_publishers_info_by_topic(name)) for name in topics)
+
+    assert spinner.spin_until(player_seen, 20.0), player.log()
+    return {name: node.create_subscription(msg_type, name, lambda _: None, qos, raw=True)
+            for name, (msg_type, qos) in topics.items()}
+
+
 def parse_info(text):
     fields, topics = {}, {}
     for line in text.splitlines():
@@ -145,13 +165,11 @@ def test_info_and_replay_of_a_recorded_run(start_set, start_node, ros_node, ros_
     check_info(bag, ros_env, messages)
 
     # (b) replay into a fresh raw subscriber
-    node, _ = ros_node
-    subs = {name: node.create_subscription(
-        String if name == '/episode_status' else JointState, name, lambda _: None,
-        EPISODE_QOS if name == '/episode_status' else STREAM_QOS, raw=True)
-        for name in TOPICS}
     player = start_node('qc_bag', 'replay', [str(bag), '--rate', '1',
                                                  '--wait-for-subscribers', '20'])
+    subs = subscribe_to_player(ros_node, player, {
+        name: (String, EPISODE_QOS) if name == '/episode_status' else (JointState, STREAM_QOS)
+        for name in TOPICS})
     received = collect(subs, player)
     player.process.wait(timeout=30)
     assert player.process.returncode == 0, player.log()
@@ -207,13 +225,13 @@ def test_replay_rate_and_topic_selection(start_set, start_node, ros_node, tmp_pa
     first = min(lt for _, _, lt, _ in messages) + int(offset * 1e9)
     expected = [d for lt, d in road if lt >= first]
     assert 0 < len(expected) < len(road)
-    sub = node.create_subscription(JointState, '/road_profile', lambda _: None, STREAM_QOS,
-                                   raw=True)
     other = node.create_subscription(JointState, '/state', lambda _: None, STREAM_QOS,
                                      raw=True)
     player = start_node('qc_bag', 'replay', [
         str(bag), '--rate', '2', '--topics', 'road_profile', '--start-offset', str(offset),
         '--wait-for-subscribers', '20'])
+    sub = subscribe_to_player(ros_node, player,
+                              {'/road_profile': (JointState, STREAM_QOS)})['/road_profile']
     got = [(r[0], r[2]) for r in collect({'/road_profile': sub}, player)]
     assert player.process.wait(timeout=30) == 0, player.log()
     assert [d for _, d in got] == expected
