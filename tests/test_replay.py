@@ -15,6 +15,7 @@ from support.bags import (
     DATA_TOPICS,
     JOINT_STATE,
     load_metadata,
+    on_every_topic,
     wait_recorder_subscribed,
     wait_until_recorded,
 )
@@ -86,12 +87,8 @@ def subscribe_to_player(ros_node, player, topics):
     it knows them matches them at once, so both sides have matched before the first message.
     """
     node, spinner = ros_node
-
-    def player_seen():  # by its node's name: the recorded set's writers may linger a while
-        return all(any(info.node_name == 'rosbag2_player'
-                       for info in node.get_publishers_info_by_topic(name)) for name in topics)
-
-    assert spinner.spin_until(player_seen, 20.0), player.log()
+    assert spinner.spin_until(
+        lambda: on_every_topic(node, 'rosbag2_player', topics, 'publishers'), 20.0), player.log()
     return {name: node.create_subscription(msg_type, name, lambda _: None, qos, raw=True)
             for name, (msg_type, qos) in topics.items()}
 

@@ -12,13 +12,21 @@ DATA_TOPICS = ('/road_profile', '/state', '/actuator_force')
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 
 
+def on_every_topic(node, node_name, topics, endpoints):
+    """True if ``node``'s graph shows the node ``node_name`` among the ``endpoints``
+    ('publishers' or 'subscriptions') of every topic in ``topics``; by name, because writers
+    and readers of a stopped node may linger in the graph a while."""
+    info_by_topic = getattr(node, f'get_{endpoints}_info_by_topic')
+    return all(any(info.node_name == node_name for info in info_by_topic(topic))
+               for topic in topics)
+
+
 def wait_recorder_subscribed(spinner, node, topics, recorder, timeout=20.0):
     """Spin until the recorder node subscribes to every topic in ``topics`` and says (in its
     log) that each subscription is matched with a publisher, so it misses no message."""
     def subscribed():
-        return all(any(info.node_name == 'rosbag2_recorder'
-                       for info in node.get_subscriptions_info_by_topic(topic))
-                   for topic in topics) and RECORDER_READY in recorder.log()
+        return (on_every_topic(node, 'rosbag2_recorder', topics, 'subscriptions')
+                and RECORDER_READY in recorder.log())
     assert spinner.spin_until(subscribed, timeout), 'recorder did not subscribe to ' + str(topics)
 
 
