@@ -64,7 +64,7 @@ def variants_against_the_box_optimum(spec, seeds=5):
     from scipy.optimize import differential_evolution
 
     from qc_tuner.offline import offline_itse
-    from qc_tuner.pso import PAPER_LOWER, PAPER_UPPER, VARIANTS, ParticleSwarm, PsoSettings
+    from qc_tuner.samplers.pso import PAPER_LOWER, PAPER_UPPER, VARIANTS, ParticleSwarm, PsoSettings
 
     reached = {}
     for variant in VARIANTS:

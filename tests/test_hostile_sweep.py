@@ -224,7 +224,7 @@ def _drop(name):
 
 
 def _set_swarm(name, value):
-    return lambda saved: saved['swarms'][0].__setitem__(name, value)
+    return lambda saved: saved['samplers'][0].__setitem__(name, value)
 
 
 EDITS = {
@@ -235,12 +235,13 @@ EDITS = {
     'elapsed_negative': lambda saved: saved.__setitem__('elapsed', -1.0),
     'a_list_not_an_object': lambda saved: saved.clear() or saved.__setitem__('_list', True),
     'iteration_negative': _set_swarm('iteration', -5),
-    'pbest_costs_too_short': lambda saved: saved['swarms'][0]['pbest_costs'].pop(),
-    'positions_ragged': lambda saved: saved['swarms'][0]['positions'][0].pop(),
+    'pbest_costs_too_short': lambda saved: saved['samplers'][0]['pbest_costs'].pop(),
+    'positions_ragged': lambda saved: saved['samplers'][0]['positions'][0].pop(),
     'velocities_not_numbers': _set_swarm('velocities', 'fast'),
     'rng_not_a_state': _set_swarm('rng', 5),
-    'a_cost_nan': lambda saved: saved['swarms'][0]['pbest_costs'].__setitem__(0, float('nan')),
-    'swarm_settings_edited': lambda saved: saved['swarms'][0]['settings'].__setitem__('c1', 9.0),
+    'a_cost_nan': lambda saved: saved['samplers'][0]['pbest_costs'].__setitem__(0, float('nan')),
+    'swarm_settings_edited':
+        lambda saved: saved['samplers'][0]['settings'].__setitem__('c1', 9.0),
 }
 
 

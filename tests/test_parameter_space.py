@@ -6,8 +6,8 @@ import math
 import pytest
 
 from qc_tuner.parameter_space import ParameterSpace, TuneEntry, parameter_problem
-from qc_tuner.pso import PsoSettings
-from qc_tuner.tuning import TUNE, TuningSettings
+from qc_tuner.samplers.pso import PsoSettings
+from qc_tuner.study import TUNE, TuningSettings
 
 
 def test_an_entry_names_node_parameter_index_bounds_and_scale():

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from qc_tuner.pso import ParticleSwarm, PsoSettings, constriction_factor
+from qc_tuner.samplers.pso import ParticleSwarm, PsoSettings, constriction_factor
 
 
 def sphere(x):

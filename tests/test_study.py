@@ -16,9 +16,9 @@ from qc_road.profiles import RoadProfile
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
 from qc_tuner.offline import offline_costs, offline_itse
-from qc_tuner.pso import ParticleSwarm, PsoSettings
+from qc_tuner.samplers.pso import ParticleSwarm, PsoSettings
 from qc_tuner.search_space import car_gain_bounds, gains_of
-from qc_tuner.tuning import Tuning, TuningSettings
+from qc_tuner.study import Study, TuningSettings
 from qc_tuner.verdict import passive_metrics
 
 
@@ -57,7 +57,7 @@ def test_the_pso_study_is_the_hand_driven_swarm_bit_for_bit(variant):
     spec = EpisodeSpec(duration=1.0)
     settings = TuningSettings(spec, PsoSettings(population=5, iterations=4, variant=variant,
                                                 seed=3), runs=2)
-    result = Tuning(settings, itse_evaluator(spec), lambda _: None).run()
+    result = Study(settings, itse_evaluator(spec), lambda _: None).run()
     swarms = hand_driven_swarms(settings, lambda gains: offline_itse(spec, gains))
     assert_same_as_by_hand(result, swarms)
     assert result['episodes_scored'] == 2 * 5 * 4
@@ -69,7 +69,7 @@ def test_the_pso_study_in_lqr_weights_is_the_hand_driven_swarm_bit_for_bit():
                                                 lower=(-2, -2, -2, -2, -10),
                                                 upper=(8, 8, 8, 8, -2)),
                               search_space='lqr_weights', seed_designs=('lqr',))
-    result = Tuning(settings, itse_evaluator(spec), lambda _: None).run()
+    result = Study(settings, itse_evaluator(spec), lambda _: None).run()
     swarms = hand_driven_swarms(settings, lambda gains: offline_itse(spec, gains),
                                 settings.initial_positions())
     assert_same_as_by_hand(result, swarms)
@@ -90,7 +90,7 @@ def test_the_pso_study_of_a_ride_tuning_is_the_hand_driven_swarm_bit_for_bit():
     def cost_of_gains(gains):
         return np.mean([offline_costs(s, objective, gains, passive[s.road.profile])
                         for s in settings.road_specs()], axis=0)
-    result = Tuning(settings, lambda jobs: cost_of_gains([job.gains for job in jobs]),
+    result = Study(settings, lambda jobs: cost_of_gains([job.gains for job in jobs]),
                     lambda _: None).run()
     assert_same_as_by_hand(result, hand_driven_swarms(settings, cost_of_gains,
                                                       settings.initial_positions()))

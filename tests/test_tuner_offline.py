@@ -17,9 +17,9 @@ from qc_analysis.itse import ITSE_SIGNALS, error_signal, itse
 from qc_road.profiles import RoadProfile
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.offline import CHUNK, offline_itse, simulate
-from qc_tuner.pso import PsoSettings
+from qc_tuner.samplers.pso import PsoSettings
 from qc_tuner.search_space import default_bounds, gains_of
-from qc_tuner.tuning import Tuning, TuningSettings
+from qc_tuner.study import Study, TuningSettings
 
 LQR_ABSOLUTE = [291.6, 2918.8, -21633.0, -1884.8]
 TUNED = [940.1, 2655.8, -863.9, -1000.0]
@@ -130,7 +130,7 @@ def small_settings(**pso):
 def test_a_tuning_finds_better_gains_and_logs_every_iteration():
     settings = small_settings()
     lines = []
-    result = Tuning(settings, offline_evaluator(settings.episode), lines.append).run()
+    result = Study(settings, offline_evaluator(settings.episode), lines.append).run()
     assert len(lines) == 4 and all('best ITSE' in line and 'episodes/s' in line
                                    and 'ETA' in line for line in lines)
     assert result['history'] == sorted(result['history'], reverse=True)
@@ -147,14 +147,14 @@ def test_a_tuning_finds_better_gains_and_logs_every_iteration():
 def test_a_resumed_tuning_gives_the_identical_result(tmp_path):
     settings = small_settings()
     checkpoint = str(tmp_path / 'tune.checkpoint.json')
-    whole = Tuning(settings, offline_evaluator(settings.episode), lambda _: None).run()
-    interrupted = Tuning(settings, offline_evaluator(settings.episode), lambda _: None,
+    whole = Study(settings, offline_evaluator(settings.episode), lambda _: None).run()
+    interrupted = Study(settings, offline_evaluator(settings.episode), lambda _: None,
                          checkpoint)
     interrupted.step()
     interrupted.step()
     del interrupted  # "killed" after iteration 2: only the checkpoint is left
     calls = []
-    resumed = Tuning.resume(checkpoint, settings, offline_evaluator(settings.episode, calls),
+    resumed = Study.resume(checkpoint, settings, offline_evaluator(settings.episode, calls),
                             lambda _: None)
     assert resumed.iteration == 2
     result = resumed.run()
@@ -166,14 +166,14 @@ def test_a_resumed_tuning_gives_the_identical_result(tmp_path):
 def test_resume_refuses_a_checkpoint_of_other_settings(tmp_path):
     settings = small_settings()
     checkpoint = str(tmp_path / 'tune.checkpoint.json')
-    tuning = Tuning(settings, offline_evaluator(settings.episode), lambda _: None, checkpoint)
+    tuning = Study(settings, offline_evaluator(settings.episode), lambda _: None, checkpoint)
     tuning.step()
     other = small_settings(c1=1.5)
     with pytest.raises(ValueError, match='c1 = 2.0, not 1.5'):
-        Tuning.resume(checkpoint, other, offline_evaluator(settings.episode))
+        Study.resume(checkpoint, other, offline_evaluator(settings.episode))
     (tmp_path / 'broken.json').write_text('{"format": "something else"}')
     with pytest.raises(ValueError, match='cannot resume'):
-        Tuning.resume(str(tmp_path / 'broken.json'), settings, None)
+        Study.resume(str(tmp_path / 'broken.json'), settings, None)
     json.loads((tmp_path / 'tune.checkpoint.json').read_text())  # plain JSON
 
 
@@ -184,7 +184,7 @@ def test_particles_without_a_design_cost_inf_and_are_not_run():
                                                 upper=(8, 8, 8, 8, -2)),
                               search_space='lqr_weights')
     calls = []
-    result = Tuning(settings, offline_evaluator(spec, calls), lambda _: None).run()
+    result = Study(settings, offline_evaluator(spec, calls), lambda _: None).run()
     assert len(calls) == 4 and math.isfinite(result['best_itse'])
     with pytest.raises(ValueError, match="search_space 'lqr_weights' has 5 dimensions"):
         TuningSettings(spec, PsoSettings(seed=1), search_space='lqr_weights')

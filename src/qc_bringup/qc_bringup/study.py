@@ -131,13 +131,13 @@ def tune_offline(reduced):
     """The paper's protocol on the physical car's pot-hole, by the tuner's offline backend."""
     from qc_tuner.episode_spec import EpisodeSpec
     from qc_tuner.offline import offline_itse
-    from qc_tuner.pso import PsoSettings
-    from qc_tuner.tuning import Tuning, TuningSettings
+    from qc_tuner.samplers.pso import PsoSettings
+    from qc_tuner.study import Study, TuningSettings
 
     spec = EpisodeSpec()
     size = {'population': 6, 'iterations': 3} if reduced else {}
     settings = TuningSettings(spec, PsoSettings(seed=1, **size))
-    result = Tuning(settings, lambda jobs: offline_itse(spec, [j.gains for j in jobs]),
+    result = Study(settings, lambda jobs: offline_itse(spec, [j.gains for j in jobs]),
                     lambda _: None).run()
     return result
 

@@ -20,8 +20,8 @@ from qc_tuner.offline import modelled_offline
 from qc_tuner.recording import record_best
 from qc_tuner.results import software_versions, write_result
 from qc_tuner.runners import evaluator, measurer
+from qc_tuner.study import Job
 from qc_tuner.tuner_run import describe_objective, designs_to_beat, fit_baselines, start_tuning
-from qc_tuner.tuning import Job
 from qc_tuner.validation import validation_roads
 from qc_tuner.verdict import measure_designs, passive_metrics, validate
 from qc_tuner.workers import TunerError, WorkerPool
@@ -113,10 +113,8 @@ def _with_start(settings, options, start: dict, log):
 
 def _announce(settings, options, log) -> None:
     spec, pso = settings.episode, settings.pso
-    total = settings.runs * pso.population * pso.iterations
-    log(f'tuning {", ".join(e.key for e in settings.parameter_space.entries)} by {pso.variant} '
-        f'PSO: {settings.runs} run(s) x {pso.iterations} iterations x {pso.population} '
-        f'particles = {total} candidates x {len(settings.road_specs())} road(s), episodes of '
+    log(f'tuning {", ".join(e.key for e in settings.parameter_space.entries)} by '
+        f'{settings.describe_search()} x {len(settings.road_specs())} road(s), episodes of '
         f'{spec.steps} steps, objective {describe_objective(settings.objective, spec)}, '
         f'controller /{options["controller"]}, seed {pso.seed}, values at start '
         f'{settings.parameter_space.base_values()}')

@@ -9,7 +9,7 @@ import numpy as np
 from qc_tuner.objectives import within_limits
 from qc_tuner.pareto import dominated_by, non_dominated, normalised_pair, plot_front, weightings
 from qc_tuner.runners import evaluator, measurer, refine
-from qc_tuner.tuning import Job, Tuning
+from qc_tuner.study import Job, Study
 from qc_tuner.validation import validation_roads
 from qc_tuner.verdict import measure_designs, passive_metrics
 
@@ -40,7 +40,7 @@ def sweep(pool, settings, options, passive, result, fits, log) -> dict:
         member = _best_member(families, evaluate, settings)
         if member is not None and len(initial) < settings.pso.population:
             initial.append(member)  # the front starts where the families' best is
-        tunings = [Tuning(weighted, evaluate, log, initial=initial)]
+        tunings = [Study(weighted, evaluate, log, initial=initial)]
         tunings[0].run()
         if options['refine_iterations']:
             tunings.append(refine(weighted, evaluate, tunings[0], options['refine_iterations'],

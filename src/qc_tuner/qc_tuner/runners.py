@@ -8,7 +8,7 @@ import itertools
 import numpy as np
 
 from qc_tuner.offline import offline_costs, offline_metrics
-from qc_tuner.tuning import Tuning
+from qc_tuner.study import Study
 
 __all__ = ['REFINE_SPAN', 'evaluator', 'first', 'measurer', 'refine']
 
@@ -58,11 +58,11 @@ def measurer(pool, requests=None):
     return measure
 
 
-def refine(settings, evaluate, tuning, iterations, log) -> Tuning:
-    """A second swarm in a box around the first one's best (``REFINE_SPAN``), seeded with it:
-    the first searches the whole space, this one the neighbourhood it found."""
-    best = tuning.swarms[0].best_position if settings.runs == 1 else min(
-        tuning.swarms, key=lambda swarm: swarm.best_cost).best_position
+def refine(settings, evaluate, tuning, iterations, log) -> Study:
+    """A second search (the same sampler) in a box around the first one's best
+    (``REFINE_SPAN``), seeded with it: the first searches the whole space, this one the
+    neighbourhood it found."""
+    best = min(tuning.samplers, key=lambda sampler: sampler.best_cost).best_position
     lower, upper = np.array(settings.pso.lower), np.array(settings.pso.upper)
     span = np.maximum(np.abs(best), REFINE_SPAN * (upper - lower))
     box = (tuple(np.maximum(lower, best - span)), tuple(np.minimum(upper, best + span)))
@@ -71,7 +71,7 @@ def refine(settings, evaluate, tuning, iterations, log) -> Tuning:
     log(f'refining around the best: {iterations} iterations in '
         f'[{", ".join(f"{v:.4g}" for v in box[0])}] .. '
         f'[{", ".join(f"{v:.4g}" for v in box[1])}]')
-    refinement = Tuning(refined, evaluate, log, initial=[list(best)])
+    refinement = Study(refined, evaluate, log, initial=[list(best)])
     refinement.run()
     return refinement
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from qc_model.choices import not_allowed
 from qc_tuner.episode_spec import EpisodeSpec
-from qc_tuner.pso import PAPER_LOWER, PAPER_UPPER
+from qc_tuner.samplers.pso import PAPER_LOWER, PAPER_UPPER
 
 __all__ = ['DIMENSIONS', 'SEARCH_SPACES', 'car_gain_bounds', 'default_bounds', 'gains_of',
            'lqr_design_position']

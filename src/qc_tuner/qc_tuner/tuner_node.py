@@ -50,10 +50,11 @@ from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS
 from qc_road.road_parameters import declare_road_parameters
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import OBJECTIVES
-from qc_tuner.pso import BOUNDARIES, VARIANTS
+from qc_tuner.samplers import SAMPLERS
+from qc_tuner.samplers.pso import BOUNDARIES, VARIANTS
 from qc_tuner.search_space import SEARCH_SPACES
+from qc_tuner.study import read_checkpoint
 from qc_tuner.tuner_settings import BACKENDS, SCORE_SOURCES, read_settings
-from qc_tuner.tuning import read_checkpoint
 from qc_tuner.validation import (
     DEFAULT_VALIDATION_SEEDS,
 )
@@ -67,9 +68,14 @@ class TunerNode(Node):
         super().__init__('tuner')
         def d(*args, **kwargs):
             declare(self, *args, **kwargs)
-        # the swarm (Table 2)
-        d('population', 20, 'particles per swarm', 1, 100000)
-        d('iterations', 50, 'swarm iterations per run', 1, 100000)
+        # the search (Table 2's swarm by default)
+        d('sampler', 'pso', 'what proposes the candidates: pso (variant below), cmaes '
+          '(CMA-ES, pycma) or random (quasi-random Sobol points, the floor)',
+          choices=tuple(SAMPLERS))
+        d('population', 20, 'candidates per iteration (particles, or CMA-ES\'s population)',
+          1, 100000)
+        d('iterations', 50, 'iterations per run (a batch of population candidates each)',
+          1, 100000)
         d('runs', 1, 'independent runs (seeds seed, seed+1, ...); the paper made 20', 1, 10000)
         d('variant', 'gbest_iwm', 'PSO variant', choices=VARIANTS)
         d('c1', -1.0, 'cognitive weight; negative: the variant\'s (2, constriction 2.05)',

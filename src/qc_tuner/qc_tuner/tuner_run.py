@@ -20,7 +20,7 @@ from qc_tuner.pareto_sweep import sweep
 from qc_tuner.recording import record_best, recording_validation
 from qc_tuner.results import software_versions, write_result
 from qc_tuner.runners import evaluator, first, measurer, refine
-from qc_tuner.tuning import Job, Tuning
+from qc_tuner.study import Job, Study
 from qc_tuner.validation import validation_roads
 from qc_tuner.verdict import (
     fit_designs,
@@ -129,26 +129,24 @@ def _measured_design_cost(specs, objective, passive, measure):
     return design_cost
 
 
-def start_tuning(settings, options, evaluate, fits, log) -> Tuning:
+def start_tuning(settings, options, evaluate, fits, log) -> Study:
     checkpoint = options['checkpoint']
     if options['resume'] and os.path.exists(checkpoint):
         try:
-            tuning = Tuning.resume(checkpoint, settings, evaluate, log)
+            tuning = Study.resume(checkpoint, settings, evaluate, log)
         except ValueError as exc:
             raise TunerError(str(exc)) from None
         log(f'resuming {checkpoint} after iteration {tuning.iteration}')
         return tuning
     if options['resume']:
         log(f'resume: no checkpoint {checkpoint} yet, starting afresh')
-    return Tuning(settings, evaluate, log, checkpoint, fits)
+    return Study(settings, evaluate, log, checkpoint, fits)
 
 
 def _announce(settings, options, log) -> None:
     spec, specs = settings.episode, settings.road_specs()
-    total = settings.runs * settings.pso.population * settings.pso.iterations
-    log(f'tuning {settings.search_space} by {settings.pso.variant} PSO: {settings.runs} run(s) x '
-        f'{settings.pso.iterations} iterations x {settings.pso.population} particles = {total} '
-        f'candidates x {len(specs)} road(s) ({", ".join(s.road.profile for s in specs)}), '
+    log(f'tuning {settings.search_space} by {settings.describe_search()} x {len(specs)} '
+        f'road(s) ({", ".join(s.road.profile for s in specs)}), '
         f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s), objective '
         f'{describe_objective(settings.objective, spec)}, car: '
         f'{spec.realistic.actuator.describe() or "ideal actuator and tyre"}, seed '

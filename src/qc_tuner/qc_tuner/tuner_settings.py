@@ -14,9 +14,9 @@ from qc_tuner.objectives import Objective
 from qc_tuner.offline import modelled_offline
 from qc_tuner.parameter_space import ParameterSpace
 from qc_tuner.pareto import weightings
-from qc_tuner.pso import PsoSettings
+from qc_tuner.samplers.pso import PsoSettings
 from qc_tuner.search_space import default_bounds
-from qc_tuner.tuning import TUNE, TuningSettings
+from qc_tuner.study import TUNE, TuningSettings
 from qc_tuner.validation import check_validation_seeds
 
 __all__ = ['BACKENDS', 'SCORE_SOURCES', 'read_settings']
@@ -66,7 +66,7 @@ def read_settings(v: dict):
                              + ', '.join(map(repr, PROFILES)))
     settings = TuningSettings(spec, pso, v['runs'], TUNE if space else v['search_space'],
                               objective, tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()),
-                              space, tuple(v['seed_parameters'] or ()))
+                              space, tuple(v['seed_parameters'] or ()), v['sampler'])
     if v['pareto_points']:
         weightings(v['pareto_points'])  # names a bad count
         if objective.name != 'ride':

@@ -220,7 +220,7 @@ class WorkerPool:
         self.spec, self.passive = spec, passive
 
     def evaluate(self, jobs) -> list:
-        """The objective's cost of each job (``qc_tuner.tuning.Job``) on the road in use, in
+        """The objective's cost of each job (``qc_tuner.study.Job``) on the road in use, in
         order; every job scored once."""
         queue = collections.deque((job, 1) for job in jobs)
         costs = {}

@@ -31,12 +31,13 @@ is put back by ``boundary``: ``clip`` (onto the bound, that velocity component z
 ``reflect`` (mirrored inside, that velocity component reversed). Initial velocities are 0.
 """
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 import math
 
 import numpy as np
 
 from qc_model.choices import not_allowed
+from qc_tuner.samplers import checked_initial, plain_cost, settings_from_dict
 
 __all__ = ['BOUNDARIES', 'PAPER_LOWER', 'PAPER_UPPER', 'ParticleSwarm', 'PsoSettings',
            'VARIANTS', 'constriction_factor']
@@ -143,15 +144,19 @@ class ParticleSwarm:
         if _state is None:
             n, d = settings.population, settings.dimensions
             positions = self._lower + self._rng.random((n, d)) * (self._upper - self._lower)
-            initial = np.asarray(initial, dtype=float).reshape(-1, d)
-            if len(initial) > n or not np.isfinite(initial).all():
-                raise ValueError(f'initial positions {initial.tolist()} must be at most '
-                                 f'{n} finite rows of {d}')
-            # known designs seed the first particles (clipped into the bounds)
-            positions[:len(initial)] = np.clip(initial, self._lower, self._upper)
+            initial = checked_initial(initial, settings)
+            positions[:len(initial)] = initial  # known designs seed the first particles
             _state = _State(0, positions, np.zeros((n, d)), positions.copy(),
                             np.full(n, np.inf), positions[0].copy(), math.inf)
         self._s = _state
+
+    @classmethod
+    def problem(cls, settings: PsoSettings) -> str:
+        return ''
+
+    @classmethod
+    def describe(cls, settings: PsoSettings) -> str:
+        return f'{settings.variant} PSO'
 
     # ---- the loop ----------------------------------------------------------------------------
 
@@ -246,7 +251,7 @@ class ParticleSwarm:
         return self._s.gbest_cost
 
     @property
-    def personal_bests(self) -> tuple:
+    def elite(self) -> tuple:
         """``(positions (population, d), costs (population,))``: each particle's best."""
         return self._s.pbest_positions.copy(), self._s.pbest_costs.copy()
 
@@ -267,17 +272,15 @@ class ParticleSwarm:
                 'iteration': s.iteration, 'evaluations': s.evaluations,
                 'positions': s.positions.tolist(), 'velocities': s.velocities.tolist(),
                 'pbest_positions': s.pbest_positions.tolist(),
-                'pbest_costs': [_plain(c) for c in s.pbest_costs],
-                'gbest_position': s.gbest_position.tolist(), 'gbest_cost': _plain(s.gbest_cost),
-                'history': [_plain(c) for c in s.history]}
+                'pbest_costs': [plain_cost(c) for c in s.pbest_costs],
+                'gbest_position': s.gbest_position.tolist(), 'gbest_cost': plain_cost(s.gbest_cost),
+                'history': [plain_cost(c) for c in s.history]}
 
     @classmethod
     def from_state_dict(cls, state: dict) -> 'ParticleSwarm':
         """The swarm ``state_dict`` saved; ValueError if it is not one."""
         try:
-            raw = dict(state['settings'])
-            raw['lower'], raw['upper'] = tuple(raw['lower']), tuple(raw['upper'])
-            settings = replace(PsoSettings(), **raw)
+            settings = settings_from_dict(state['settings'])
             rng = np.random.default_rng()
             rng.bit_generator.state = state['rng']
             swarm_state = _State(
@@ -330,7 +333,3 @@ def _ratio(gbest_cost, pbest_costs):
     with np.errstate(divide='ignore', invalid='ignore'):
         ratio = np.where(np.isinf(pbest_costs), 0.0, gbest_cost / pbest_costs)
     return np.where(pbest_costs == 0.0, 1.0, ratio)
-
-
-def _plain(value):
-    return float(value) if math.isfinite(value) else ('inf' if value > 0 else '-inf')

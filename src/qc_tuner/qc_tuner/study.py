@@ -1,16 +1,18 @@
-"""A tuning: ``runs`` independent swarms searching gains, one batch of episodes per iteration,
-a checkpoint after each, a progress line, and the result (ROS-free; the backend is a callable).
+"""The study: ``runs`` independent searches by one sampler (``qc_tuner.samplers``: the PSO,
+CMA-ES, quasi-random), one batch of episodes per iteration: ask a batch of every run's sampler,
+evaluate it, tell each its costs; a checkpoint after each (every sampler's state and the record),
+a progress line, and the result (ROS-free; the backend is a callable).
 
-    tuning = Tuning(TuningSettings(...), evaluate, log=print, checkpoint='tune.ckpt.json')
-    result = tuning.run()          # or Tuning.resume('tune.ckpt.json', evaluate)
+    study = Study(TuningSettings(...), evaluate, log=print, checkpoint='tune.ckpt.json')
+    result = study.run()           # or Study.resume('tune.ckpt.json', settings, evaluate)
 
 ``evaluate(jobs)`` takes a list of ``Job`` (a name and 4 gains, or with ``tune`` the
 parameters to set on each node) and returns their costs in the same order (+inf for an
 unstable or diverged one): the objective's cost (``objectives.py``), the mean over the
 tuning's roads. The runs advance together, so one iteration's
-batch holds every run's swarm: the offline backend vectorises over it, the middleware backend
-spreads it over its workers. Each run's seed is ``seed + run``; the episodes of a swarm are
-deterministic, so a resumed tuning gives the identical result.
+batch holds every run's: the offline backend vectorises over it, the middleware backend
+spreads it over its workers. Each run's seed is ``seed + run``; every sampler is deterministic
+given its seed and the costs told, so a resumed study gives the identical result.
 """
 
 from dataclasses import asdict, dataclass, field, replace
@@ -30,16 +32,17 @@ from qc_tuner.baselines import FITTED
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
 from qc_tuner.parameter_space import ParameterSpace
-from qc_tuner.pso import ParticleSwarm, PsoSettings
+from qc_tuner.samplers import SAMPLERS, sampler_class
+from qc_tuner.samplers.pso import PsoSettings
 from qc_tuner.search_space import DIMENSIONS, SEARCH_SPACES, gains_of, lqr_design_position
 
-__all__ = ['CHECKPOINT_FORMAT', 'DESIGN_Q', 'DESIGN_R', 'Job', 'SEED_DESIGNS', 'TUNE', 'Tuning',
+__all__ = ['CHECKPOINT_FORMAT', 'DESIGN_Q', 'DESIGN_R', 'Job', 'SEED_DESIGNS', 'TUNE', 'Study',
            'TuningSettings', 'read_checkpoint']
 
 TUNE = 'tune'
 """The ``search_space`` of a tuning of node parameters (the tuner's ``tune``)."""
 
-CHECKPOINT_FORMAT = 'qc_tuner checkpoint 2'
+CHECKPOINT_FORMAT = 'qc_tuner checkpoint 3'
 MAX_CHECKPOINT_BYTES = 256 * 2 ** 20
 """Largest checkpoint read (20 runs x 20 particles x 50 iterations write about 3 MB)."""
 SEED_DESIGNS = ('lqr', 'passive', 'skyhook', 'comfort_lqr')
@@ -77,8 +80,14 @@ class TuningSettings:
     seed_designs: tuple = ()    # SEED_DESIGNS
     parameter_space: ParameterSpace = None  # ``tune``: node parameters instead of gains
     seed_parameters: tuple = ()  # with ``tune``: one value per entry, one particle's start
+    sampler: str = 'pso'        # ``qc_tuner.samplers.SAMPLERS``; ``pso`` holds its coefficients
 
     def __post_init__(self):
+        if self.sampler not in SAMPLERS:
+            raise ValueError(not_allowed('sampler', self.sampler, tuple(SAMPLERS)))
+        reason = sampler_class(self.sampler).problem(self.pso)
+        if reason:
+            raise ValueError(reason)
         object.__setattr__(self, 'roads', tuple(self.roads))
         object.__setattr__(self, 'seed_designs', tuple(self.seed_designs))
         for road in self.roads:
@@ -139,7 +148,7 @@ class TuningSettings:
         pso['lower'], pso['upper'] = list(pso['lower']), list(pso['upper'])
         tuned = {} if self.parameter_space is None else {
             **self.parameter_space.to_dict(), 'seed_parameters': list(self.seed_parameters)}
-        return {**self.episode.to_dict(), **pso, 'runs': self.runs,
+        return {**self.episode.to_dict(), 'sampler': self.sampler, **pso, 'runs': self.runs,
                 'search_space': self.search_space, **self.objective.to_dict(),
                 'roads': [spec.road.profile for spec in self.road_specs()],
                 'seed_designs': list(self.seed_designs), **tuned}
@@ -149,6 +158,14 @@ class TuningSettings:
         ``roads`` is empty); each road takes the episode road's settings but its profile."""
         return [replace(self.episode, road=replace(self.episode.road, profile=name))
                 for name in self.roads] or [self.episode]
+
+    def describe_search(self) -> str:
+        """The sampler as the log names it, with the budget: '<sampler>: R run(s) x I
+        iterations x P candidates = N candidates'."""
+        pso = self.pso
+        return (f'{sampler_class(self.sampler).describe(pso)}: {self.runs} run(s) x '
+                f'{pso.iterations} iterations x {pso.population} candidates = '
+                f'{self.runs * pso.iterations * pso.population} candidates')
 
     @property
     def fitted_seeds(self) -> tuple:
@@ -181,7 +198,7 @@ class TuningSettings:
 
 
 def read_checkpoint(path: str, settings: TuningSettings):
-    """``(swarms, episodes, elapsed [s])`` of checkpoint ``path``, checked against its schema
+    """``(samplers, episodes, elapsed [s])`` of checkpoint ``path``, checked against its schema
     and against ``settings``; ValueError naming the first thing wrong (an unreadable file, a
     missing or mistyped field, a shape, a range, a setting that differs)."""
     try:
@@ -196,22 +213,23 @@ def read_checkpoint(path: str, settings: TuningSettings):
     if reason:
         raise ValueError(f'cannot resume from checkpoint {path!r}: {reason}')
     try:
-        swarms = [ParticleSwarm.from_state_dict(s) for s in saved['swarms']]
+        kind = sampler_class(settings.sampler)
+        samplers = [kind.from_state_dict(state) for state in saved['samplers']]
     except ValueError as exc:
         raise ValueError(f'cannot resume from checkpoint {path!r}: {exc}') from None
-    for run, swarm in enumerate(swarms):
-        if swarm.settings != replace(settings.pso, seed=settings.pso.seed + run):
-            raise ValueError(f'cannot resume from checkpoint {path!r}: run {run}\'s swarm was '
-                             'saved with other PSO settings than its tuning\'s')
-        if swarm.iteration != swarms[0].iteration:
+    for run, sampler in enumerate(samplers):
+        if sampler.settings != replace(settings.pso, seed=settings.pso.seed + run):
+            raise ValueError(f'cannot resume from checkpoint {path!r}: run {run}\'s sampler was '
+                             'saved with other search settings than its tuning\'s')
+        if sampler.iteration != samplers[0].iteration:
             raise ValueError(f'cannot resume from checkpoint {path!r}: its runs are at '
                              'different iterations')
-    done = settings.runs * settings.pso.population * swarms[0].iteration  # one per candidate
+    done = settings.runs * settings.pso.population * samplers[0].iteration  # one per candidate
     if len(saved['episodes']) != done:
         raise ValueError(f'cannot resume from checkpoint {path!r}: it lists '
                          f'{len(saved["episodes"])} scored candidates, not the {done} its '
-                         f'{swarms[0].iteration} iterations scored')
-    return swarms, saved['episodes'], float(saved['elapsed'])
+                         f'{samplers[0].iteration} iterations scored')
+    return samplers, saved['episodes'], float(saved['elapsed'])
 
 
 def _checkpoint_error(saved, settings) -> str:
@@ -220,7 +238,7 @@ def _checkpoint_error(saved, settings) -> str:
         return f'it holds a JSON {type(saved).__name__}, not an object'
     if saved.get('format') != CHECKPOINT_FORMAT:
         return f'format {saved.get("format")!r}, expected {CHECKPOINT_FORMAT!r}'
-    kinds = {'settings': dict, 'swarms': list, 'episodes': list, 'elapsed': (int, float)}
+    kinds = {'settings': dict, 'samplers': list, 'episodes': list, 'elapsed': (int, float)}
     for name, kind in kinds.items():
         if not isinstance(saved.get(name), kind) or isinstance(saved.get(name), bool):
             return f'{name} is {saved.get(name)!r:.60}, not a JSON {_kind_name(kind)}'
@@ -232,9 +250,10 @@ def _checkpoint_error(saved, settings) -> str:
             return (f'it was made with {name} = {saved["settings"].get(name)!r}, not '
                     f'{ours.get(name)!r}: resume with the same settings, or start afresh '
                     'without resume')
-    if len(saved['swarms']) != settings.runs or not all(isinstance(s, dict)
-                                                        for s in saved['swarms']):
-        return f'it holds {len(saved["swarms"])} swarm states, not one per run ({settings.runs})'
+    if len(saved['samplers']) != settings.runs or not all(isinstance(s, dict)
+                                                          for s in saved['samplers']):
+        return (f'it holds {len(saved["samplers"])} sampler states, not one per run '
+                f'({settings.runs})')
     point, size = ('gains', 4) if settings.parameter_space is None else (
         'values', settings.parameter_space.dimensions)
     for i, episode in enumerate(saved['episodes']):
@@ -251,52 +270,53 @@ def _kind_name(kind) -> str:
     return {dict: 'object', list: 'array'}.get(kind, 'number')
 
 
-class Tuning:
-    """Runs the swarms of ``settings`` with ``evaluate`` (see the module docstring)."""
+class Study:
+    """Runs the samplers of ``settings`` with ``evaluate`` (see the module docstring)."""
 
     def __init__(self, settings: TuningSettings, evaluate, log=print, checkpoint: str = '',
-                 fitted: dict = None, initial=None, _swarms=None, _episodes=None,
+                 fitted: dict = None, initial=None, _samplers=None, _episodes=None,
                  _elapsed=0.0):
         self.settings = settings
         self.evaluate = evaluate
         self.log = log
         self.checkpoint = checkpoint
-        self.swarms = _swarms or [
-            ParticleSwarm(replace(settings.pso, seed=settings.pso.seed + run),
-                          settings.initial_positions(fitted) if initial is None else initial)
+        kind = sampler_class(settings.sampler)
+        start = settings.initial_positions(fitted) if initial is None else initial
+        self.samplers = _samplers or [
+            kind(replace(settings.pso, seed=settings.pso.seed + run), start)
             for run in range(settings.runs)]
         self.episodes = _episodes if _episodes is not None else []  # scored, in order
         self._elapsed = _elapsed  # wall time of the iterations before a resume [s]
 
     @classmethod
-    def resume(cls, path: str, settings: TuningSettings, evaluate, log=print) -> 'Tuning':
+    def resume(cls, path: str, settings: TuningSettings, evaluate, log=print) -> 'Study':
         """The tuning saved in checkpoint ``path``; ValueError if it is not one of a tuning with
         these settings (``read_checkpoint``)."""
-        swarms, episodes, elapsed = read_checkpoint(path, settings)
-        return cls(settings, evaluate, log, path, None, None, swarms, episodes, elapsed)
+        samplers, episodes, elapsed = read_checkpoint(path, settings)
+        return cls(settings, evaluate, log, path, None, None, samplers, episodes, elapsed)
 
     @property
     def done(self) -> bool:
-        return all(swarm.done for swarm in self.swarms)
+        return all(sampler.done for sampler in self.samplers)
 
     @property
     def iteration(self) -> int:
-        return self.swarms[0].iteration
+        return self.samplers[0].iteration
 
     def run(self) -> dict:
-        """Iterate until every swarm is done; return the result (``result()``)."""
+        """Iterate until every sampler is done; return the result (``result()``)."""
         while not self.done:
             self.step()
         return self.result()
 
     def step(self) -> None:
-        """Evaluate one iteration of every swarm, move them, checkpoint, log a line."""
+        """Evaluate one iteration of every sampler, move them, checkpoint, log a line."""
         started = time.monotonic()
         iteration = self.iteration
-        positions = [swarm.ask() for swarm in self.swarms]
+        positions = [sampler.ask() for sampler in self.samplers]
         jobs, costs, dispatched, points = [], {}, [], []
-        for run, swarm_positions in enumerate(positions):
-            for particle, (job, point) in enumerate(self._jobs(swarm_positions)):
+        for run, batch in enumerate(positions):
+            for particle, (job, point) in enumerate(self._jobs(batch)):
                 job = replace(job, name=f'r{run}_i{iteration}_p{particle}')
                 jobs.append(job)
                 points.append(point)
@@ -306,9 +326,10 @@ class Tuning:
                     costs[job.name] = math.inf
         for job, cost in zip(dispatched, self.evaluate(dispatched)):
             costs[job.name] = float(cost)
-        population = self.settings.pso.population
-        for run, swarm in enumerate(self.swarms):
-            swarm.tell([costs[job.name] for job in jobs[run * population:(run + 1) * population]])
+        start = 0
+        for sampler, batch in zip(self.samplers, positions):
+            sampler.tell([costs[job.name] for job in jobs[start:start + len(batch)]])
+            start += len(batch)
         key = 'itse' if self.settings.objective.name == 'itse' else 'cost'
         point = 'gains' if self.settings.parameter_space is None else 'values'
         self.episodes.extend({'name': job.name, point: list(values),
@@ -321,7 +342,7 @@ class Tuning:
                                      seconds))
 
     def _jobs(self, positions) -> list:
-        """``(Job, its point for the record)`` of each of one swarm's ``positions``, unnamed:
+        """``(Job, its point for the record)`` of each of one sampler's ``positions``, unnamed:
         gains (NaN where no design stabilises), or with ``tune`` the parameters to set."""
         space = self.settings.parameter_space
         if space is not None:
@@ -347,22 +368,22 @@ class Tuning:
                 f'{episodes} episodes in {seconds:.1f} s ({rate:.2f} episodes/s), '
                 f'ETA {_duration(eta)}')
 
-    def _best_run(self) -> ParticleSwarm:
-        return min(self.swarms, key=lambda swarm: swarm.best_cost)
+    def _best_run(self):
+        return min(self.samplers, key=lambda sampler: sampler.best_cost)
 
-    def _best_gains(self, swarm) -> list:
+    def _best_gains(self, sampler) -> list:
         if self.settings.parameter_space is not None:
             return None  # the tuned nodes' parameters, not gains (``best_parameters``)
         return [float(k) for k in gains_of(self.settings.search_space,
-                                           swarm.best_position[None, :],
+                                           sampler.best_position[None, :],
                                            self.settings.episode)[0]]
 
     def best_candidates(self, count: int) -> list:
-        """Up to ``count`` distinct ``(gains, cost)`` of the lowest personal-best costs over
-        every run, lowest first (finite costs only)."""
+        """Up to ``count`` distinct ``(gains, cost)`` of the lowest costs of every run's
+        ``elite`` (the PSO's personal bests), lowest first (finite costs only)."""
         rows = []
-        for swarm in self.swarms:
-            positions, costs = swarm.personal_bests
+        for sampler in self.samplers:
+            positions, costs = sampler.elite
             gains = gains_of(self.settings.search_space, positions, self.settings.episode)
             rows.extend((tuple(float(k) for k in g), float(c)) for g, c in zip(gains, costs)
                         if math.isfinite(c) and all(math.isfinite(k) for k in g))
@@ -375,7 +396,7 @@ class Tuning:
         """Write the checkpoint atomically (a kill or a failed write leaves the previous one;
         ``WriteFailed`` names the failure)."""
         state = {'format': CHECKPOINT_FORMAT, 'settings': self.settings.to_dict(),
-                 'swarms': [swarm.state_dict() for swarm in self.swarms],
+                 'samplers': [sampler.state_dict() for sampler in self.samplers],
                  'episodes': self.episodes, 'elapsed': self._elapsed}
         with atomic_write(path) as f:
             json.dump(state, f)
@@ -389,17 +410,19 @@ class Tuning:
             'best_parameters': space.described(best.best_position),
             'best_values': space.values_of(best.best_position),
             'start_values': space.base_values()}
-        runs = [{'run': run, 'seed': swarm.settings.seed,
-                 'best_gains': self._best_gains(swarm), 'best_position':
-                 [float(v) for v in swarm.best_position], 'best_itse': float(swarm.best_cost),
-                 'history': [float(c) for c in swarm.history]}
-                for run, swarm in enumerate(self.swarms)]
-        history = np.min([swarm.history for swarm in self.swarms], axis=0)
+        runs = [{'run': run, 'seed': sampler.settings.seed,
+                 'best_gains': self._best_gains(sampler), 'best_position':
+                 [float(v) for v in sampler.best_position],
+                 'best_itse': float(sampler.best_cost),
+                 'history': [float(c) for c in sampler.history]}
+                for run, sampler in enumerate(self.samplers)]
+        history = np.min([sampler.history for sampler in self.samplers], axis=0)
         itse = self.settings.objective.name == 'itse'
         return {'best_gains': self._best_gains(best), 'objective': self.settings.objective.name,
+                'sampler': self.settings.sampler,
                 'best_cost': float(best.best_cost),
                 'best_itse': float(best.best_cost) if itse else None,
-                'best_run': self.swarms.index(best), 'history': [float(c) for c in history],
+                'best_run': self.samplers.index(best), 'history': [float(c) for c in history],
                 'seed': self.settings.pso.seed, 'settings': self.settings.to_dict(),
                 'runs': runs, 'episodes_scored': len(self.episodes),
                 'tuning_wall_time': round(self._elapsed, 3), 'episodes': self.episodes,
