@@ -119,8 +119,24 @@ def test_a_killed_tuning_resumes_to_the_identical_result(start_set, start_node, 
     assert math.isfinite(b['best_itse'])
 
 
+def test_a_cmaes_tuning_over_the_middleware_scores_as_offline_and_names_its_sampler(
+        start_set, start_node, tmp_path):
+    start_set('/w0', plant=IDLE_PLANT)
+    tuner, output = run_tuner(start_node, tmp_path, 'cmaes', workers=['/w0'], seed=4,
+                              sampler='cmaes', record_best=False)
+    log = finish(tuner).log()
+    result = read_result(output)
+    assert result['sampler'] == 'cmaes' and result['settings']['sampler'] == 'cmaes'
+    assert 'by CMA-ES (pycma): 1 run(s) x 3 iterations x 6 candidates' in log
+    assert_scored_once_and_as_offline(result, EpisodeSpec(), 18)
+    assert result['best_itse'] == min(e['itse'] for e in result['episodes'])
+
+
 def test_bad_tuner_parameters_are_refused_with_a_reason(start_node, tmp_path):
     for params, reason in (({'variant': 'swarm'}, "variant = 'swarm' is not allowed"),
+                           ({'sampler': 'tpe'}, "sampler = 'tpe' is not allowed; allowed: "
+                            "'pso', 'cmaes', 'random'"),
+                           ({'sampler': 'cmaes', 'population': 1}, 'population >= 2'),
                            ({'lower_bounds': [0.0, 0.0]}, 'lower'),
                            ({'itse_signal': 'z9'}, "itse_signal = 'z9'"),
                            ({'dt': 0.0012345678901}, 'whole number of nanoseconds')):

@@ -4,6 +4,7 @@
 # ride), and so is skyhook_bounds (100 N s/m .. min(100 sqrt(k1 M1), M1 / dt)).
 /**/tuner:
   ros__parameters:
+    sampler: pso                # pso, cmaes or random (docs/tuning.md, Samplers)
     population: 20
     iterations: 50
     runs: 1
