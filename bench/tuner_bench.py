@@ -44,7 +44,7 @@ from bench import bench_environment, rss_mib  # noqa: E402
 def offline_rate(batch: int, repeats: int = 3) -> float:
     from qc_tuner.episode_spec import EpisodeSpec
     from qc_tuner.offline import offline_itse
-    from qc_tuner.search_space import default_bounds
+    from qc_tuner.spaces import default_bounds
 
     spec = EpisodeSpec()
     gains = np.random.default_rng(0).uniform(*default_bounds('gains'), (batch, 4))

@@ -31,7 +31,7 @@ from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import METRICS, Objective
 from qc_tuner.offline import modelled_offline, offline_metrics, simulate
 from qc_tuner.samplers.pso import PAPER_LOWER, PAPER_UPPER, PsoSettings
-from qc_tuner.search_space import default_bounds, gains_of
+from qc_tuner.spaces import default_bounds, gains_of
 from qc_tuner.study import TuningSettings
 from qc_tuner.validation import check_validation_seeds, validation_roads
 from qc_tuner.verdict import offline_design_cost, passive_metrics

@@ -17,7 +17,8 @@ from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
 from qc_tuner.offline import offline_costs, offline_itse
 from qc_tuner.samplers.pso import ParticleSwarm, PsoSettings
-from qc_tuner.search_space import car_gain_bounds, gains_of
+from qc_tuner.spaces import gains_of
+from qc_tuner.spaces.gains import car_gain_bounds
 from qc_tuner.study import Study, TuningSettings
 from qc_tuner.verdict import passive_metrics
 

@@ -18,7 +18,7 @@ from qc_road.profiles import RoadProfile
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.offline import CHUNK, offline_itse, simulate
 from qc_tuner.samplers.pso import PsoSettings
-from qc_tuner.search_space import default_bounds, gains_of
+from qc_tuner.spaces import default_bounds, gains_of
 from qc_tuner.study import Study, TuningSettings
 
 LQR_ABSOLUTE = [291.6, 2918.8, -21633.0, -1884.8]

@@ -14,7 +14,7 @@ import numpy as np
 
 from qc_controller.lqr import lqr_gains
 from qc_model.conventions import StateConvention
-from qc_tuner.study import DESIGN_Q, DESIGN_R
+from qc_tuner.spaces.base import DESIGN_Q, DESIGN_R
 
 __all__ = ['BASELINES', 'DESIGN_PARAMETERS', 'LQR_BASELINES', 'baseline_designs', 'change_percent',
            'compare',

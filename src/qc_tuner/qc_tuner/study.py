@@ -24,9 +24,7 @@ import numpy as np
 
 from qc_common.atomic_file import atomic_write
 from qc_common.startup import input_file_problem
-from qc_controller.lqr import lqr_gains
 from qc_model.choices import not_allowed
-from qc_model.conventions import parse_convention
 from qc_road.profiles import PROFILES
 from qc_tuner.baselines import FITTED
 from qc_tuner.episode_spec import EpisodeSpec
@@ -34,9 +32,10 @@ from qc_tuner.objectives import Objective
 from qc_tuner.parameter_space import ParameterSpace
 from qc_tuner.samplers import SAMPLERS, sampler_class
 from qc_tuner.samplers.pso import PsoSettings
-from qc_tuner.search_space import DIMENSIONS, SEARCH_SPACES, gains_of, lqr_design_position
+from qc_tuner.spaces import SPACES, space_named
+from qc_tuner.spaces.tune import TuneSpace
 
-__all__ = ['CHECKPOINT_FORMAT', 'DESIGN_Q', 'DESIGN_R', 'Job', 'SEED_DESIGNS', 'TUNE', 'Study',
+__all__ = ['CHECKPOINT_FORMAT', 'Job', 'SEED_DESIGNS', 'TUNE', 'Study',
            'TuningSettings', 'read_checkpoint']
 
 TUNE = 'tune'
@@ -46,14 +45,11 @@ CHECKPOINT_FORMAT = 'qc_tuner checkpoint 3'
 MAX_CHECKPOINT_BYTES = 256 * 2 ** 20
 """Largest checkpoint read (20 runs x 20 particles x 50 iterations write about 3 MB)."""
 SEED_DESIGNS = ('lqr', 'passive', 'skyhook', 'comfort_lqr')
-"""Known designs that may seed the swarm's first particles: ``lqr`` (Q = DESIGN_Q I, R = DESIGN_R
-in the tuning's state convention, the plain LQR the tuning must beat), ``passive`` (K = 0, in
-the ``gains`` search space only), and the fitted ``skyhook`` (``gains`` only) and
-``comfort_lqr`` (``gains`` on the deflection state, or ``comfort_lqr``): fitted to the tuning's
-objective first (``qc_tuner.baselines``)."""
-_SPACES_OF = {'lqr': ('gains', 'lqr_weights'), 'passive': ('gains',), 'skyhook': ('gains',),
-              'comfort_lqr': ('gains', 'comfort_lqr')}
-DESIGN_Q, DESIGN_R = 1000.0, 1e-4
+"""Known designs that may seed the sampler's first candidates: ``lqr`` (Q = DESIGN_Q I,
+R = DESIGN_R of ``qc_tuner.spaces.base`` in the tuning's state convention, the plain LQR the
+tuning must beat), ``passive`` (K = 0), and the fitted ``skyhook`` and ``comfort_lqr``: fitted
+to the tuning's objective first (``qc_tuner.baselines``). Each space says which it holds
+(``SearchSpace.seeds``)."""
 
 
 @dataclass(frozen=True)
@@ -98,13 +94,10 @@ class TuningSettings:
         for design in self.seed_designs:
             if design not in SEED_DESIGNS:
                 raise ValueError(not_allowed('seed_designs', design, SEED_DESIGNS))
-        for design in self.seed_designs:
-            if self.search_space not in _SPACES_OF[design]:
-                raise ValueError(f'seed_designs {design!r} is not a point of search_space '
-                                 f'{self.search_space!r}; it is one of '
-                                 + ', '.join(map(repr, _SPACES_OF[design])))
+        if self.parameter_space is None:
+            self._check_gain_space()
         if self.episode.state_convention != 'deflection' and (
-                self.search_space == 'comfort_lqr' or 'comfort_lqr' in self.seed_designs):
+                self.space.needs_deflection or 'comfort_lqr' in self.seed_designs):
             raise ValueError("the comfort LQR feeds back the tyre deflection: search_space or "
                              "seed_designs 'comfort_lqr' needs state_convention 'deflection', "
                              f'not {self.episode.state_convention!r}')
@@ -121,12 +114,19 @@ class TuningSettings:
         if self.seed_parameters:
             raise ValueError('seed_parameters start a particle of a tune search; without tune '
                              'seed the swarm with seed_designs')
-        if self.search_space not in DIMENSIONS:
-            raise ValueError(not_allowed('search_space', self.search_space, SEARCH_SPACES))
-        expected = DIMENSIONS[self.search_space]
+        expected = self.space.dimensions
         if self.pso.dimensions != expected:
             raise ValueError(f'search_space {self.search_space!r} has {expected} dimensions; '
                              f'the bounds have {self.pso.dimensions}')
+
+    def _check_gain_space(self):
+        space = space_named(self.search_space)
+        for design in self.seed_designs:
+            if design not in space.seeds:
+                raise ValueError(f'seed_designs {design!r} is not a point of search_space '
+                                 f'{self.search_space!r}; it is one of ' + ', '.join(
+                                     repr(name) for name, other in SPACES.items()
+                                     if design in other.seeds))
 
     def _check_parameter_space(self):
         space = self.parameter_space
@@ -159,6 +159,13 @@ class TuningSettings:
         return [replace(self.episode, road=replace(self.episode.road, profile=name))
                 for name in self.roads] or [self.episode]
 
+    @property
+    def space(self):
+        """The ``SearchSpace`` searched (``qc_tuner.spaces``)."""
+        if self.parameter_space is not None:
+            return TuneSpace(self.parameter_space)
+        return space_named(self.search_space)
+
     def describe_search(self) -> str:
         """The sampler as the log names it, with the budget: '<sampler>: R run(s) x I
         iterations x P candidates = N candidates'."""
@@ -180,20 +187,10 @@ class TuningSettings:
                 if self.seed_parameters else []
         positions = []
         for design in self.seed_designs:
-            if design in FITTED:
-                fit = (fitted or {}).get(design)
-                if fit is None:
-                    raise ValueError(f'seed_designs {design!r} needs its fit')
-                positions.append(list(fit['gains']) if self.search_space == 'gains' else
-                                 [float(np.log10(v)) for v in fit['parameters'].values()])
-            elif design == 'passive':
-                positions.append([0.0] * 4)
-            elif self.search_space == 'lqr_weights':
-                positions.append(lqr_design_position(DESIGN_Q, DESIGN_R))
-            else:
-                positions.append(list(lqr_gains(self.episode.vehicle, [DESIGN_Q] * 4, DESIGN_R,
-                                                parse_convention(
-                                                    self.episode.state_convention))))
+            fit = (fitted or {}).get(design)
+            if design in FITTED and fit is None:
+                raise ValueError(f'seed_designs {design!r} needs its fit')
+            positions.append(self.space.seed_position(design, self.episode, fit))
         return positions
 
 
@@ -254,8 +251,8 @@ def _checkpoint_error(saved, settings) -> str:
                                                           for s in saved['samplers']):
         return (f'it holds {len(saved["samplers"])} sampler states, not one per run '
                 f'({settings.runs})')
-    point, size = ('gains', 4) if settings.parameter_space is None else (
-        'values', settings.parameter_space.dimensions)
+    point = settings.space.record_key
+    size = 4 if settings.parameter_space is None else settings.parameter_space.dimensions
     for i, episode in enumerate(saved['episodes']):
         if not (isinstance(episode, dict) and isinstance(episode.get('name'), str)
                 and isinstance(episode.get(point), list) and len(episode[point]) == size
@@ -277,6 +274,7 @@ class Study:
                  fitted: dict = None, initial=None, _samplers=None, _episodes=None,
                  _elapsed=0.0):
         self.settings = settings
+        self.space = settings.space
         self.evaluate = evaluate
         self.log = log
         self.checkpoint = checkpoint
@@ -331,7 +329,7 @@ class Study:
             sampler.tell([costs[job.name] for job in jobs[start:start + len(batch)]])
             start += len(batch)
         key = 'itse' if self.settings.objective.name == 'itse' else 'cost'
-        point = 'gains' if self.settings.parameter_space is None else 'values'
+        point = self.space.record_key
         self.episodes.extend({'name': job.name, point: list(values),
                               key: float(costs[job.name])} for job, values in zip(jobs, points))
         seconds = time.monotonic() - started
@@ -344,13 +342,8 @@ class Study:
     def _jobs(self, positions) -> list:
         """``(Job, its point for the record)`` of each of one sampler's ``positions``, unnamed:
         gains (NaN where no design stabilises), or with ``tune`` the parameters to set."""
-        space = self.settings.parameter_space
-        if space is not None:
-            return [(Job('', (), space.requests(row)), space.values_of(row))
-                    for row in positions]
-        gains = gains_of(self.settings.search_space, positions, self.settings.episode)
-        return [(Job('', tuple(float(k) for k in row)), [float(k) for k in row])
-                for row in gains]
+        return [(Job('', candidate.gains, candidate.parameters), candidate.point)
+                for candidate in self.space.candidates(positions, self.settings.episode)]
 
     def _progress_line(self, episodes: int, seconds: float) -> str:
         total = self.settings.pso.iterations
@@ -358,11 +351,7 @@ class Study:
         rate = episodes / max(seconds, 1e-9)
         eta = (total - self.iteration) * self._elapsed / max(self.iteration, 1)
         what = 'ITSE' if self.settings.objective.name == 'itse' else 'cost'
-        space = self.settings.parameter_space
-        point = (f'K = [{", ".join(f"{k:.6g}" for k in self._best_gains(best))}]'
-                 if space is None else ', '.join(
-                     f'{entry.key} = {value:.6g}' for entry, value in
-                     zip(space.entries, space.values_of(best.best_position))))
+        point = self.space.describe(best.best_position, self.settings.episode)
         return (f'iteration {self.iteration}/{total}: best {what} {best.best_cost:.6g} '
                 f'{point} | '
                 f'{episodes} episodes in {seconds:.1f} s ({rate:.2f} episodes/s), '
@@ -372,11 +361,7 @@ class Study:
         return min(self.samplers, key=lambda sampler: sampler.best_cost)
 
     def _best_gains(self, sampler) -> list:
-        if self.settings.parameter_space is not None:
-            return None  # the tuned nodes' parameters, not gains (``best_parameters``)
-        return [float(k) for k in gains_of(self.settings.search_space,
-                                           sampler.best_position[None, :],
-                                           self.settings.episode)[0]]
+        return self.space.best_gains(sampler.best_position, self.settings.episode)
 
     def best_candidates(self, count: int) -> list:
         """Up to ``count`` distinct ``(gains, cost)`` of the lowest costs of every run's
@@ -384,7 +369,7 @@ class Study:
         rows = []
         for sampler in self.samplers:
             positions, costs = sampler.elite
-            gains = gains_of(self.settings.search_space, positions, self.settings.episode)
+            gains = self.space.gains(positions, self.settings.episode)
             rows.extend((tuple(float(k) for k in g), float(c)) for g, c in zip(gains, costs)
                         if math.isfinite(c) and all(math.isfinite(k) for k in g))
         chosen = {}

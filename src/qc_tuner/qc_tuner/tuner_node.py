@@ -52,7 +52,7 @@ from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import OBJECTIVES
 from qc_tuner.samplers import SAMPLERS
 from qc_tuner.samplers.pso import BOUNDARIES, VARIANTS
-from qc_tuner.search_space import SEARCH_SPACES
+from qc_tuner.spaces import SEARCH_SPACES
 from qc_tuner.study import read_checkpoint
 from qc_tuner.tuner_settings import BACKENDS, SCORE_SOURCES, read_settings
 from qc_tuner.validation import (

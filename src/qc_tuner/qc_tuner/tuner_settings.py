@@ -15,7 +15,7 @@ from qc_tuner.offline import modelled_offline
 from qc_tuner.parameter_space import ParameterSpace
 from qc_tuner.pareto import weightings
 from qc_tuner.samplers.pso import PsoSettings
-from qc_tuner.search_space import default_bounds
+from qc_tuner.spaces import default_bounds
 from qc_tuner.study import TUNE, TuningSettings
 from qc_tuner.validation import check_validation_seeds
 

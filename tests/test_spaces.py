@@ -1,0 +1,91 @@
+"""Search spaces as a seam: every registered space maps its box to gains, every seed design it
+holds is a point of it, and a space of the user's own (one class, one registry line) is
+searched by the study like the built-in ones."""
+
+import math
+
+import numpy as np
+import pytest
+
+from qc_controller.lqr import skyhook_gains
+from qc_road.profiles import RoadProfile
+from qc_tuner.baselines import fit_skyhook
+from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.objectives import Objective
+from qc_tuner.offline import offline_costs
+from qc_tuner.samplers.pso import PsoSettings
+from qc_tuner.spaces import SEARCH_SPACES, SPACES, default_bounds, gains_of
+from qc_tuner.spaces.base import SearchSpace
+from qc_tuner.study import Study, TuningSettings
+from qc_tuner.verdict import passive_metrics
+
+SPEC = EpisodeSpec(state_convention='deflection', duration=1.0)
+
+
+@pytest.mark.parametrize('name', SEARCH_SPACES)
+def test_every_space_maps_its_box_to_gains_that_stabilise(name):
+    space = SPACES[name]
+    lower, upper = (np.asarray(b, float) for b in default_bounds(name, SPEC.vehicle, 'ride'))
+    assert len(lower) == len(upper) == space.dimensions
+    rows = lower + np.random.default_rng(2).random((6, space.dimensions)) * (upper - lower)
+    gains = gains_of(name, rows, SPEC)
+    assert gains.shape == (6, 4)
+    if name != 'gains':  # an LQR of any weights in its box stabilises the model
+        assert np.isfinite(gains).all()
+
+
+@pytest.mark.parametrize('name', SEARCH_SPACES)
+def test_every_seed_a_space_holds_is_a_position_of_it(name):
+    space = SPACES[name]
+    fits = {'skyhook': {'gains': list(skyhook_gains(1500.0)), 'parameters': {'damping': 1500.0}},
+            'comfort_lqr': {'gains': [1.0, 2.0, 3.0, 4.0], 'parameters': {
+                'travel_weight': 1e3, 'tyre_weight': 1e5, 'force_weight': 1e-6}}}
+    for design in space.seeds:
+        position = space.seed_position(design, SPEC, fits.get(design))
+        assert len(position) == space.dimensions and all(map(math.isfinite, position))
+    lower, upper = default_bounds(name, SPEC.vehicle, 'ride')
+    settings = TuningSettings(SPEC, PsoSettings(lower=lower, upper=upper,
+                                                population=len(space.seeds), seed=1),
+                              search_space=name, objective=Objective('ride'),
+                              seed_designs=space.seeds)
+    assert len(settings.initial_positions(fits)) == len(space.seeds)
+
+
+class SkyhookDampingSpace(SearchSpace):
+    """A space of the user's own: log10 of a skyhook damping [N s/m]."""
+
+    name = 'skyhook_damping'
+    dimensions = 1
+    needs_deflection = True
+
+    def default_bounds(self, vehicle=None, objective='itse'):
+        return (2.0,), (4.5,)
+
+    def gains(self, positions, spec):
+        return np.array([skyhook_gains(10.0 ** row[0])
+                         for row in np.asarray(positions, float).reshape(-1, 1)])
+
+
+def test_a_space_of_ones_own_is_one_class_and_one_registry_line(monkeypatch):
+    monkeypatch.setitem(SPACES, SkyhookDampingSpace.name, SkyhookDampingSpace())
+    spec = EpisodeSpec(state_convention='deflection', duration=2.0,
+                       road=RoadProfile(profile='rough'))
+    objective = Objective('ride')
+    passive = passive_metrics(spec)
+
+    def cost(gains):
+        return offline_costs(spec, objective, gains, passive)
+
+    settings = TuningSettings(spec, PsoSettings(lower=(2.0,), upper=(4.5,), population=8,
+                                                iterations=6, seed=4),
+                              search_space='skyhook_damping', objective=objective)
+    result = Study(settings, lambda jobs: cost([job.gains for job in jobs]), log=lambda _: None
+                   ).run()
+    damping = 10.0 ** result['runs'][result['best_run']]['best_position'][0]
+    np.testing.assert_allclose(result['best_gains'], skyhook_gains(damping), rtol=1e-12)
+    assert result['best_cost'] == pytest.approx(float(cost([skyhook_gains(damping)])[0]),
+                                                rel=1e-8)  # batched: 1e-10 apart
+    assert all(len(episode['gains']) == 4 for episode in result['episodes'])
+    # the swarm over the new space finds what the grid fit of the same skyhook finds
+    fit = fit_skyhook(lambda designs: cost([gains for gains, _ in designs]), 1e2, 10 ** 4.5)
+    assert result['best_cost'] <= fit['cost'] * 1.01
