@@ -25,7 +25,8 @@ from qc_model.exact_step import ActuatorTyreOptions, ExactStep
 from qc_model.model import quarter_car
 from qc_model.vehicle import vehicle_preset
 from qc_road.profiles import RoadProfile
-from qc_tuner.baselines import COMFORT_LQR_GRID, fit_comfort_lqr, fit_skyhook, skyhook_upper
+from qc_tuner.baselines.comfort_lqr import COMFORT_LQR_GRID, fit_comfort_lqr
+from qc_tuner.baselines.skyhook import fit_skyhook, skyhook_upper
 from qc_tuner.comparison import compare
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import METRICS, Objective

@@ -9,7 +9,7 @@ import pytest
 
 from qc_controller.lqr import skyhook_gains
 from qc_road.profiles import RoadProfile
-from qc_tuner.baselines import fit_skyhook
+from qc_tuner.baselines.skyhook import fit_skyhook
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
 from qc_tuner.offline import offline_costs

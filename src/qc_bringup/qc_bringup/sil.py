@@ -321,7 +321,7 @@ def _lqr_peak_force() -> float:
     import yaml
 
     from qc_road.road_parameters import road_from_parameters
-    from qc_tuner.comparison import LQR_BASELINES, baseline_designs
+    from qc_tuner.baselines import LQR_BASELINES, baseline_designs
     from qc_tuner.episode_spec import EpisodeSpec
     from qc_tuner.offline import offline_metrics
 

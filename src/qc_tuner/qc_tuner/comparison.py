@@ -1,42 +1,17 @@
 """The controllers a tuned one must beat, and by how much it does (ROS-free).
 
-The baselines are the passive car (K = 0) and the plain LQR, Q = 1000 I, R = 1e-4, designed by
-python-control on the paper's absolute state and on the deflection state; for the ride
-objective also the designs an engineer fits first, fitted to the tuning's objective
-(``qc_tuner.baselines``: skyhook and Hrovat's comfort LQR). The tuner measures each on every
-road of the tuning (and of its validation), the same way it measures the tuned gains, and
-scores them with the tuning's objective; ``compare`` says by how much the tuned gains win.
+The baselines (``qc_tuner.baselines``) are measured on every road of the tuning (and of its
+validation), the same way as the tuned gains, and scored with the tuning's objective;
+``compare`` says by how much the tuned gains win.
 """
 
 import math
 
 import numpy as np
 
-from qc_controller.lqr import lqr_gains
-from qc_model.conventions import StateConvention
-from qc_tuner.spaces.base import DESIGN_Q, DESIGN_R
+from qc_tuner.baselines import LQR_BASELINES
 
-__all__ = ['BASELINES', 'DESIGN_PARAMETERS', 'LQR_BASELINES', 'baseline_designs', 'change_percent',
-           'compare',
-           'format_change', 'verdict_lines']
-
-BASELINES = ('passive', 'lqr_absolute', 'lqr_deflection', 'skyhook', 'comfort_lqr')
-LQR_BASELINES = ('lqr_absolute', 'lqr_deflection')
-DESIGN_PARAMETERS = {'passive': {}, **{name: {'q_diag': DESIGN_Q, 'r': DESIGN_R}
-                                        for name in LQR_BASELINES}}
-"""What the fixed baselines are designed with (the fitted ones' parameters are fitted)."""
-
-
-def baseline_designs(vehicle, fitted: dict = None) -> dict:
-    """``{name: (gains (4,), state_convention)}`` of the fixed BASELINES for ``vehicle``, and
-    of the ``fitted`` ones (``{name: fit}``, ``qc_tuner.baselines``), if any."""
-    designs = {'passive': ([0.0] * 4, 'absolute')}
-    for convention in StateConvention:
-        gains = lqr_gains(vehicle, [DESIGN_Q] * 4, DESIGN_R, convention)
-        designs[f'lqr_{convention.value}'] = ([float(k) for k in gains], convention.value)
-    for name, fit in (fitted or {}).items():
-        designs[name] = (list(fit['gains']), fit['state_convention'])
-    return designs
+__all__ = ['change_percent', 'compare', 'format_change', 'verdict_lines']
 
 
 def change_percent(tuned, base):
@@ -62,7 +37,7 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict,
     tuned : dict
         ``{road: metrics}`` of the tuned gains (``objectives.episode_metrics``).
     baselines : dict
-        ``{baseline: {road: metrics}}`` of BASELINES (passive and at least one LQR).
+        ``{baseline: {road: metrics}}`` of the baselines (passive and at least one plain LQR).
     passive : dict
         ``{road: metrics}`` the ride objective normalises by.
     feasible_only : bool

@@ -12,8 +12,8 @@ import time
 import numpy as np
 
 from qc_analysis.linear_response import expected_ride, plot_linear_view
-from qc_tuner.baselines import FITTED
-from qc_tuner.comparison import DESIGN_PARAMETERS, baseline_designs, compare, verdict_lines
+from qc_tuner.baselines import FITTED, baseline_designs, design_parameters, fit_designs
+from qc_tuner.comparison import compare, verdict_lines
 from qc_tuner.objectives import within_limits
 from qc_tuner.offline import modelled_offline, offline_metrics
 from qc_tuner.pareto_sweep import sweep
@@ -23,7 +23,6 @@ from qc_tuner.runners import evaluator, first, measurer, refine
 from qc_tuner.study import Job, Study
 from qc_tuner.validation import validation_roads
 from qc_tuner.verdict import (
-    fit_designs,
     measure_designs,
     offline_design_cost,
     passive_metrics,
@@ -99,7 +98,7 @@ def tune(node, spinner, settings, options) -> int:
 
 
 def fit_baselines(settings, options, specs, passive, measure, log) -> dict:
-    """The FITTED designs the tuning needs: its seeds, and for ``ride`` its baselines."""
+    """The fitted designs the tuning needs: its seeds, and for ``ride`` every baseline."""
     names = set(settings.fitted_seeds)
     if settings.objective.name == 'ride':
         names |= set(FITTED)
@@ -235,8 +234,7 @@ def _described(designs, fits) -> dict:
     """``{name: {gains, state_convention, parameters}}`` of each measured baseline (the fitted
     ones' parameters as fitted)."""
     return {name: {'gains': [float(k) for k in gains], 'state_convention': convention,
-                   'parameters': dict(fits[name]['parameters']) if name in fits
-                   else dict(DESIGN_PARAMETERS.get(name, {}))}
+                   'parameters': design_parameters(name, fits)}
             for name, (gains, convention) in designs.items()}
 
 

@@ -8,7 +8,7 @@ from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.vehicle import vehicle_from_parameters
 from qc_road.profiles import PROFILES
 from qc_road.road_parameters import road_from_parameters
-from qc_tuner.baselines import skyhook_upper
+from qc_tuner.baselines.skyhook import skyhook_upper
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import Objective
 from qc_tuner.offline import modelled_offline

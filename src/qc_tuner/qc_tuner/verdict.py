@@ -12,12 +12,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from qc_tuner.baselines import FITTED, fit_comfort_lqr, fit_skyhook
 from qc_tuner.comparison import compare
 from qc_tuner.offline import offline_costs, offline_metrics
 from qc_tuner.runners import first
 
-__all__ = ['fit_designs', 'measure_designs', 'offline_design_cost', 'passive_metrics',
+__all__ = ['measure_designs', 'offline_design_cost', 'passive_metrics',
            'validate']
 
 
@@ -44,23 +43,6 @@ def offline_design_cost(specs, objective, passive: dict):
                                              objective, gains, passive[spec.road.profile])
         return total / len(specs)
     return design_cost
-
-
-def fit_designs(names, vehicle, design_cost, skyhook_bounds, log=print,
-                coarse: bool = False) -> dict:
-    """``{name: fit}`` of the FITTED designs in ``names`` (``qc_tuner.baselines``); ``coarse``:
-    fewer points (each over DDS costs an episode per road)."""
-    fits = {}
-    for name in FITTED:
-        if name not in names:
-            continue
-        if name == 'skyhook':
-            fits[name] = fit_skyhook(design_cost, *skyhook_bounds, points=8 if coarse else 16)
-        else:
-            fits[name] = fit_comfort_lqr(vehicle, design_cost, points=3 if coarse else 5)
-        parameters = ', '.join(f'{k} {v:.4g}' for k, v in fits[name]['parameters'].items())
-        log(f'fitted {name}: {parameters}; cost {fits[name]["cost"]:.6g}')
-    return fits
 
 
 def measure_designs(designs: dict, roads: dict, measure, prefix: str) -> dict:

@@ -1,0 +1,61 @@
+"""The designs a tuned one must beat (ROS-free): one module a baseline, each a ``Baseline``
+(``qc_tuner.baselines.base``), fixed (passive, the plain LQRs) or fitted to the tuning's own
+objective, on its roads, limits and car (skyhook, Hrovat's comfort LQR). The tuner measures
+every one of ``BASELINES`` on the training and validation roads as it measures the tuned
+design.
+
+    fits = fit_designs(FITTED, vehicle, design_cost, skyhook_bounds)
+    designs = baseline_designs(vehicle, fits)    # {name: (gains, state_convention)}
+
+A new baseline is one module with a ``Baseline`` subclass and one line in ``BASELINES``.
+"""
+
+from qc_tuner.baselines.base import Baseline
+from qc_tuner.baselines.comfort_lqr import ComfortLqr
+from qc_tuner.baselines.passive import Passive
+from qc_tuner.baselines.plain_lqr import PlainLqr
+from qc_tuner.baselines.skyhook import Skyhook
+
+__all__ = ['BASELINES', 'FITTED', 'LQR_BASELINES', 'Baseline', 'baseline_designs',
+           'design_parameters', 'fit_designs']
+
+BASELINES = {baseline.name: baseline for baseline in (
+    Passive(), PlainLqr('absolute'), PlainLqr('deflection'), Skyhook(), ComfortLqr())}
+FITTED = tuple(name for name, baseline in BASELINES.items() if baseline.fitted)
+"""The fitted baselines (the seed designs among them are fitted before a tuning that they
+seed)."""
+LQR_BASELINES = tuple(name for name, baseline in BASELINES.items()
+                      if isinstance(baseline, PlainLqr))
+"""The plain LQRs: ``compare`` names the better one (``best_lqr``)."""
+
+
+def baseline_designs(vehicle, fitted: dict = None) -> dict:
+    """``{name: (gains (4,), state_convention)}`` of the fixed BASELINES for ``vehicle``, and
+    of the ``fitted`` ones (``{name: fit}``, ``fit_designs``), if any."""
+    designs = {name: (baseline.design(vehicle), baseline.state_convention)
+               for name, baseline in BASELINES.items() if not baseline.fitted}
+    for name, fit in (fitted or {}).items():
+        designs[name] = (list(fit['gains']), fit['state_convention'])
+    return designs
+
+
+def design_parameters(name: str, fitted: dict = None) -> dict:
+    """What baseline ``name`` is designed with: its fit's parameters, or a fixed design's."""
+    if name in (fitted or {}):
+        return dict(fitted[name]['parameters'])
+    return dict(BASELINES[name].parameters) if name in BASELINES else {}
+
+
+def fit_designs(names, vehicle, design_cost, skyhook_bounds, log=print,
+                coarse: bool = False) -> dict:
+    """``{name: fit}`` of the fitted baselines in ``names``, each fitted with
+    ``design_cost(designs)``; ``coarse``: fewer points (each over DDS costs an episode per
+    road)."""
+    fits = {}
+    for name, baseline in BASELINES.items():
+        if not baseline.fitted or name not in names:
+            continue
+        fits[name] = baseline.fit(vehicle, design_cost, skyhook_bounds, coarse)
+        parameters = ', '.join(f'{k} {v:.4g}' for k, v in fits[name]['parameters'].items())
+        log(f'fitted {name}: {parameters}; cost {fits[name]["cost"]:.6g}')
+    return fits

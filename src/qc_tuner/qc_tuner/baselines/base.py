@@ -1,0 +1,36 @@
+"""What every baseline is: a design a suspension engineer would try first, fixed or fitted to
+the tuning's objective, that the tuned one must beat (ROS-free)."""
+
+import numpy as np
+
+__all__ = ['Baseline', 'least_cost']
+
+
+class Baseline:
+    """A design: ``name``, the ``state_convention`` its gains multiply, ``space`` (the search
+    space its parameters are a point of, ``qc_tuner.spaces``; '' for none) and either
+    ``design(vehicle)`` (fixed: its gains, with ``parameters``) or ``fit(vehicle, design_cost,
+    skyhook_bounds, coarse)`` (fitted: ``{'gains', 'state_convention', 'parameters', 'cost'}``,
+    ``design_cost(designs)`` being the tuning's cost of each ``(gains, convention)``: the mean
+    over its roads, limits included, on its car)."""
+
+    name = ''
+    state_convention = 'deflection'
+    space = ''
+    fitted = False
+    parameters = {}  # a fixed design's (a fitted one's are its fit's)
+
+    def design(self, vehicle) -> list:
+        raise NotImplementedError(f'{self.name} is fitted: call fit')
+
+    def fit(self, vehicle, design_cost, skyhook_bounds, coarse: bool = False) -> dict:
+        raise NotImplementedError(f'{self.name} is a fixed design: call design')
+
+
+def least_cost(cost, candidates, design):
+    """The candidate of the least ``cost`` of its ``design`` and that cost (the first of equal
+    ones; NaN costs count as +inf)."""
+    candidates = list(candidates)
+    costs = np.asarray(cost([design(c) for c in candidates]), dtype=float)
+    index = int(np.argmin(np.where(np.isnan(costs), np.inf, costs)))
+    return candidates[index], float(costs[index])

@@ -1,0 +1,77 @@
+"""Baselines as a seam: the registry gives every design the tuner measures, fixed ones
+designed for the car, fitted ones fitted to the tuning's cost; a baseline of one's own is one
+class and one registry line."""
+
+import numpy as np
+import pytest
+
+from qc_controller.lqr import lqr_gains, skyhook_gains
+from qc_model.conventions import parse_convention
+from qc_model.vehicle import vehicle_preset
+from qc_road.profiles import RoadProfile
+from qc_tuner.baselines import BASELINES, FITTED, baseline_designs, design_parameters, fit_designs
+from qc_tuner.baselines.base import Baseline, least_cost
+from qc_tuner.comparison import compare
+from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.objectives import Objective
+from qc_tuner.offline import offline_metrics
+from qc_tuner.runners import first
+from qc_tuner.verdict import offline_design_cost, passive_metrics
+
+CAR = vehicle_preset('table1')
+
+
+def test_the_fixed_baselines_are_designed_for_the_car_by_python_control():
+    designs = baseline_designs(CAR)
+    assert list(designs) == ['passive', 'lqr_absolute', 'lqr_deflection']
+    assert designs['passive'] == ([0.0] * 4, 'absolute')
+    for convention in ('absolute', 'deflection'):
+        gains, used = designs[f'lqr_{convention}']
+        q, r = design_parameters(f'lqr_{convention}')['q_diag'], \
+            design_parameters(f'lqr_{convention}')['r']
+        np.testing.assert_allclose(gains, lqr_gains(CAR, [q] * 4, r,
+                                                    parse_convention(convention)), rtol=1e-12)
+        assert used == convention
+    assert set(FITTED) == {'skyhook', 'comfort_lqr'}
+    assert all(BASELINES[name].space for name in BASELINES)
+
+
+class Groundhook(Baseline):
+    """A baseline of one's own: the groundhook damper u = c z2' on the wheel's rate."""
+
+    name = 'groundhook'
+    fitted = True
+    space = 'gains'
+
+    def fit(self, vehicle, design_cost, skyhook_bounds, coarse=False):
+        def design(c):
+            return [0.0, 0.0, 0.0, float(c)], 'deflection'
+        best, cost = least_cost(design_cost, np.linspace(-4000.0, 4000.0, 9), design)
+        return {'gains': design(best)[0], 'state_convention': 'deflection',
+                'parameters': {'damping': float(best)}, 'cost': cost}
+
+
+def test_a_baseline_of_ones_own_is_one_class_and_one_registry_line(monkeypatch):
+    monkeypatch.setitem(BASELINES, 'groundhook', Groundhook())
+    spec = EpisodeSpec(state_convention='deflection', duration=2.0,
+                       road=RoadProfile(profile='bump'))
+    objective = Objective('ride')
+    passive = {spec.road.profile: passive_metrics(spec)}
+    cost = offline_design_cost([spec], objective, passive)
+    fits = fit_designs({'groundhook', 'skyhook'}, CAR, cost, (100.0, 1e4), log=lambda _: None)
+    assert set(fits) == {'groundhook', 'skyhook'}
+    gains = fits['groundhook']['gains']
+    assert fits['groundhook']['cost'] == pytest.approx(float(cost([(gains, 'deflection')])[0]),
+                                                       rel=1e-8)  # batched: 1e-10 apart
+    assert fits['groundhook']['cost'] <= float(cost([([0.0] * 4, 'deflection')])[0])
+    designs = baseline_designs(CAR, fits)
+    assert designs['groundhook'] == (gains, 'deflection')
+    assert design_parameters('groundhook', fits) == fits['groundhook']['parameters']
+    assert designs['skyhook'][0] == list(skyhook_gains(fits['skyhook']['parameters']['damping']))
+    # judged with the others: on this road the fitted skyhook rides better than passive
+    measured = {name: {'bump': first(offline_metrics(spec, [g])) if c == 'deflection' else
+                       first(offline_metrics(EpisodeSpec(duration=2.0, road=spec.road), [g]))}
+                for name, (g, c) in designs.items()}
+    comparison = compare(objective, measured.pop('skyhook'), measured, passive)
+    assert comparison['cost']['tuned'] < comparison['cost']['passive']
+    assert 'groundhook' in comparison['cost']
