@@ -104,7 +104,7 @@ def _problem_parts(name, settings, options):
     """(evaluate, fits) of a problem, made once per process."""
     if name not in _CACHE:
         from qc_tuner.runners import evaluator
-        from qc_tuner.tuner_run import fit_baselines
+        from qc_tuner.stages import fit_baselines
         from qc_tuner.verdict import passive_metrics
 
         specs = settings.road_specs()
@@ -137,8 +137,7 @@ def _tuned_controller(settings, evaluate):
 
 def run_one(task):
     """Best cost after each episode of one contender's run on one problem."""
-    from qc_tuner.runners import refine
-    from qc_tuner.study import Study
+    from qc_tuner.study import Study, refine
 
     name, settings, options, budget, contender, seed = task
     evaluate, fits = _problem_parts(name, settings, options)

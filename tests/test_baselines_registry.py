@@ -14,8 +14,7 @@ from qc_tuner.baselines.base import Baseline, least_cost
 from qc_tuner.comparison import compare
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
-from qc_tuner.offline import offline_metrics
-from qc_tuner.runners import first
+from qc_tuner.offline import offline_episode_metrics
 from qc_tuner.verdict import offline_design_cost, passive_metrics
 
 CAR = vehicle_preset('table1')
@@ -69,8 +68,8 @@ def test_a_baseline_of_ones_own_is_one_class_and_one_registry_line(monkeypatch):
     assert design_parameters('groundhook', fits) == fits['groundhook']['parameters']
     assert designs['skyhook'][0] == list(skyhook_gains(fits['skyhook']['parameters']['damping']))
     # judged with the others: on this road the fitted skyhook rides better than passive
-    measured = {name: {'bump': first(offline_metrics(spec, [g])) if c == 'deflection' else
-                       first(offline_metrics(EpisodeSpec(duration=2.0, road=spec.road), [g]))}
+    measured = {name: {'bump': offline_episode_metrics(spec, g) if c == 'deflection' else
+                       offline_episode_metrics(EpisodeSpec(duration=2.0, road=spec.road), g)}
                 for name, (g, c) in designs.items()}
     comparison = compare(objective, measured.pop('skyhook'), measured, passive)
     assert comparison['cost']['tuned'] < comparison['cost']['passive']

@@ -22,8 +22,8 @@ from qc_model.model import quarter_car
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import episode_metrics
 
-__all__ = ['OfflineEpisodes', 'modelled_offline', 'offline_costs', 'offline_itse',
-           'offline_metrics', 'simulate']
+__all__ = ['OfflineEpisodes', 'modelled_offline', 'offline_costs', 'offline_episode_metrics',
+           'offline_itse', 'offline_metrics', 'simulate']
 
 
 def modelled_offline(spec: EpisodeSpec) -> bool:
@@ -148,6 +148,12 @@ def offline_metrics(spec: EpisodeSpec, gains) -> dict:
     if not parts:
         return {}
     return {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
+
+
+def offline_episode_metrics(spec: EpisodeSpec, gains) -> dict:
+    """``offline_metrics`` of one episode with ``gains`` (4,), as floats."""
+    metrics = offline_metrics(spec, [gains])
+    return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}
 
 
 def offline_costs(spec: EpisodeSpec, objective, gains, passive=None) -> np.ndarray:

@@ -20,8 +20,8 @@ from qc_tuner.offline import modelled_offline
 from qc_tuner.recording import record_best
 from qc_tuner.results import software_versions, write_result
 from qc_tuner.runners import evaluator, measurer
+from qc_tuner.stages import describe_objective, designs_to_beat, fit_baselines, start_tuning
 from qc_tuner.study import Job
-from qc_tuner.tuner_run import describe_objective, designs_to_beat, fit_baselines, start_tuning
 from qc_tuner.validation import validation_roads
 from qc_tuner.verdict import measure_designs, passive_metrics, validate
 from qc_tuner.workers import TunerError, WorkerPool
@@ -37,13 +37,13 @@ def tune_parameters(node, spinner, settings, options) -> int:
     started = time.monotonic()
     specs, objective = settings.road_specs(), settings.objective
     passive = {spec.road.profile: passive_metrics(spec) for spec in specs}
-    pool = WorkerPool(node, spinner, options['workers'], specs[0], log,
-                      options['answer_timeout'], options['episode_timeout'], objective,
-                      options['score_from'], options['controller'], settings.parameter_space)
-    pool.connect(options['connect_timeout'])
+    pool = WorkerPool(node, spinner, options.workers, specs[0], log,
+                      options.answer_timeout, options.episode_timeout, objective,
+                      options.score_from, options.controller, settings.parameter_space)
+    pool.connect(options.connect_timeout)
     settings = _with_start(settings, options, pool.start_values, log)
     space = settings.parameter_space
-    for path in (options['output'], options['checkpoint']):  # checked: they can be made
+    for path in (options.output, options.checkpoint):  # checked: they can be made
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     pool.use_road(specs[0], passive[specs[0].road.profile])
     evaluate = evaluator(pool, specs, objective, passive)
@@ -51,30 +51,30 @@ def tune_parameters(node, spinner, settings, options) -> int:
     _announce(settings, options, log)
     result = tuning.run()
     if not math.isfinite(result['best_cost']):
-        write_result(options['output'], result)
+        write_result(options.output, result)
         refused = ', '.join(f'/{n} refused {c}' for n, c in sorted(pool.refusals.items()))
         raise TunerError(f'no candidate had a finite cost ({refused or "every episode diverged"}'
                          f'): widen or move the tune bounds; the tuning is in '
-                         f'{options["output"]}')
+                         f'{options.output}')
     start_cost = float(evaluate([Job('start_values', (), space.requests_of(
         space.base_values()))])[0])
     result.update({'backend': 'middleware', 'search_backend': 'middleware',
-                   'score_from': options['score_from'], 'controller': options['controller'],
+                   'score_from': options.score_from, 'controller': options.controller,
                    'start_cost': start_cost, 'refused_candidates': dict(pool.refusals),
                    'vs_start_percent': change_percent(result['best_cost'], start_cost),
                    'versions': software_versions()})
     result.update(_measure(spinner, pool, settings, options, result, passive, log))
     for node_name, values in space.requests_of(result['best_values']).items():
-        pool.workers[0].client.set_parameters(node_name, values, options['answer_timeout'])
+        pool.workers[0].client.set_parameters(node_name, values, options.answer_timeout)
     log(f'the tuned values are set on worker set {pool.workers[0].namespace or "/"}')
     result['tuning_wall_time'] = round(time.monotonic() - started, 3)
-    write_result(options['output'], result)
+    write_result(options.output, result)
     log(f"tuned {', '.join(f'{k} = {v}' for k, v in result['best_parameters'].items())}: "
         f"cost {result['best_cost']:.6g} against {start_cost:.6g} with the values at start "
         f"({format_change(result['vs_start_percent'])})")
     for line in verdict_lines(result) if 'comparison' in result else ():
         log(line)
-    log(f'result in {options["output"]}; {time.monotonic() - started:.1f} s in all')
+    log(f'result in {options.output}; {time.monotonic() - started:.1f} s in all')
     return 0
 
 
@@ -100,8 +100,8 @@ def _with_start(settings, options, start: dict, log):
     ``seed_parameters``, one particle starts from them where they are within the bounds, so
     that the tuning never ends worse than the set began."""
     settings = replace(settings, parameter_space=settings.parameter_space.with_base(start))
-    if options['resume']:
-        settings = resumed_settings(settings, options['checkpoint'])
+    if options.resume:
+        settings = resumed_settings(settings, options.checkpoint)
     space = settings.parameter_space
     values = space.base_values()
     if not settings.seed_parameters and all(e.low <= v <= e.high
@@ -116,7 +116,7 @@ def _announce(settings, options, log) -> None:
     log(f'tuning {", ".join(e.key for e in settings.parameter_space.entries)} by '
         f'{settings.describe_search()} x {len(settings.road_specs())} road(s), episodes of '
         f'{spec.steps} steps, objective {describe_objective(settings.objective, spec)}, '
-        f'controller /{options["controller"]}, seed {pso.seed}, values at start '
+        f'controller /{options.controller}, seed {pso.seed}, values at start '
         f'{settings.parameter_space.base_values()}')
 
 
@@ -127,7 +127,7 @@ def _measure(spinner, pool, settings, options, result, passive, log) -> dict:
     run = measurer(pool, settings.parameter_space.requests_of(result['best_values']))
 
     tuned, out = {}, {}
-    if options['record_best']:
+    if options.record_best:
         out['best_episode'] = record_best(spinner, pool, specs, passive, options, result,
                                           tuned, run)
     else:
@@ -135,9 +135,9 @@ def _measure(spinner, pool, settings, options, result, passive, log) -> dict:
     out['best_metrics'] = tuned
     if result['best_itse'] is None:
         out['best_itse'] = sum(m['itse'] for m in tuned.values()) / len(tuned)
-    if 'controller' in settings.parameter_space.nodes and options['controller'] == 'controller':
+    if 'controller' in settings.parameter_space.nodes and options.controller == 'controller':
         gains = pool.workers[0].client.get_parameters('controller', ['gains'],
-                                                      options['answer_timeout'])['gains']
+                                                      options.answer_timeout)['gains']
         out['best_gains'] = [float(k) for k in gains]
     if not modelled_offline(settings.episode):
         log('baselines: not measured (the offline backend does not model this car, and the '
@@ -150,7 +150,7 @@ def _measure(spinner, pool, settings, options, result, passive, log) -> dict:
     comparison = {**compare(settings.objective, tuned, measured, passive), 'on': 'training'}
     out.update({'baselines': measured, 'comparison': comparison,
                 'measured_by': 'middleware (tuned), offline (baselines: the same to 1e-9)'})
-    roads = validation_roads(specs, options['validation_seeds'])
+    roads = validation_roads(specs, options.validation_seeds)
     if roads:
         log(f'validation: the tuned parameters and {len(designs)} designs on {len(roads)} '
             f'roads the tuning never saw ({", ".join(roads)})')
@@ -160,7 +160,7 @@ def _measure(spinner, pool, settings, options, result, passive, log) -> dict:
         validation = validate(settings.objective, (TUNED, settings.episode.state_convention),
                               designs, roads, measure)
         headline = validation.pop('comparison')
-        out['validation'] = {**validation, 'seeds': list(options['validation_seeds'])}
+        out['validation'] = {**validation, 'seeds': list(options.validation_seeds)}
         out['comparison'] = {**headline, 'on': 'validation', 'training': comparison}
     return out
 

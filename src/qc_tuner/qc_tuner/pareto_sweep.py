@@ -8,8 +8,8 @@ import numpy as np
 
 from qc_tuner.objectives import within_limits
 from qc_tuner.pareto import dominated_by, non_dominated, normalised_pair, plot_front, weightings
-from qc_tuner.runners import evaluator, measurer, refine
-from qc_tuner.study import Job, Study
+from qc_tuner.runners import evaluator, measurer
+from qc_tuner.study import Job, Study, refine
 from qc_tuner.validation import validation_roads
 from qc_tuner.verdict import measure_designs, passive_metrics
 
@@ -22,19 +22,19 @@ def sweep(pool, settings, options, passive, result, fits, log) -> dict:
     (``pareto_plot``) beside the baselines and the fitted ones' families on the same roads."""
     specs = settings.road_specs()
     measure = measurer(pool)
-    judged = validation_roads(specs, options['validation_seeds']) or \
+    judged = validation_roads(specs, options.validation_seeds) or \
         {spec.road.profile: spec for spec in specs}
     on = 'validation' if 'validation' in result else 'training'
     judged_passive = {label: passive_metrics(spec) for label, spec in judged.items()}
     families = _feasible(_families(settings, fits), evaluator(
-        None if options['offline_first'] else pool, specs, settings.objective, passive),
+        None if options.offline_first else pool, specs, settings.objective, passive),
         len(specs))
     points = []
-    for weight in weightings(options['pareto_points']):
+    for weight in weightings(options.pareto_points):
         weighted = replace(settings, objective=replace(settings.objective,
                                                        road_holding_weight=weight))
         log(f'pareto: tuning with road_holding_weight {weight:.4g}')
-        evaluate = evaluator(None if options['offline_first'] else pool, specs,
+        evaluate = evaluator(None if options.offline_first else pool, specs,
                               weighted.objective, passive)
         initial = settings.initial_positions(fits)
         member = _best_member(families, evaluate, settings)
@@ -42,8 +42,8 @@ def sweep(pool, settings, options, passive, result, fits, log) -> dict:
             initial.append(member)  # the front starts where the families' best is
         tunings = [Study(weighted, evaluate, log, initial=initial)]
         tunings[0].run()
-        if options['refine_iterations']:
-            tunings.append(refine(weighted, evaluate, tunings[0], options['refine_iterations'],
+        if options.refine_iterations:
+            tunings.append(refine(weighted, evaluate, tunings[0], options.refine_iterations,
                                    log))
         best = min((tuning.result() for tuning in tunings), key=lambda r: r['best_cost'])
         if within_limits(best['best_cost'], len(specs)):
@@ -71,14 +71,14 @@ def sweep(pool, settings, options, passive, result, fits, log) -> dict:
     dominated = {f'w = {p["road_holding_weight"]:.3g}': dominated_by(pair, others)
                  for p, pair in zip(points, pairs) if p in front}
     dominated = {point: names for point, names in dominated.items() if names}
-    plot_front(options['pareto_plot'], [(p['road_holding_weight'], pair) for p, pair in
+    plot_front(options.pareto_plot, [(p['road_holding_weight'], pair) for p, pair in
                                         zip(points, pairs) if p in front], baselines, swept,
                f'the {on} roads')
     log(f'pareto: {len(front)} of {len(points)} weightings non-dominated on the {on} roads; '
         + (f'DOMINATED by a baseline: {dominated}; ' if dominated else
            'none dominated by a baseline or its family; ')
-        + f"picture in {options['pareto_plot']}")
-    return {'pareto': front, 'pareto_plot': options['pareto_plot'], 'pareto_roads': on,
+        + f"picture in {options.pareto_plot}")
+    return {'pareto': front, 'pareto_plot': options.pareto_plot, 'pareto_roads': on,
             'pareto_families': {label: [{'parameter': value, 'comfort': pair[0],
                                          'road_holding': pair[1]} for value, pair in members]
                                 for label, members in swept.items()},

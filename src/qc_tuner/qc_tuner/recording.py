@@ -5,7 +5,7 @@ import contextlib
 import os
 
 from qc_common import topics
-from qc_tuner.workers import TunerError
+from qc_tuner.dispatch import TunerError
 
 __all__ = ['record_best', 'recording_validation']
 
@@ -15,17 +15,17 @@ def recording_validation(pool, options):
     """While in the block, the first worker's plant records its episodes to
     ``validation_bag`` (its ``record_bag``; with ``record_best`` over DDS only); yields the
     bag's path, or None when nothing is recorded."""
-    if pool is None or not options['record_best']:
+    if pool is None or not options.record_best:
         yield None
         return
-    bag = options['validation_bag']
+    bag = options.validation_bag
     os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
     client = pool.workers[0].client
-    client.set_parameters('plant', {'record_bag': bag}, options['answer_timeout'])
+    client.set_parameters('plant', {'record_bag': bag}, options.answer_timeout)
     try:
         yield bag
     finally:
-        client.set_parameters('plant', {'record_bag': ''}, options['answer_timeout'])
+        client.set_parameters('plant', {'record_bag': ''}, options.answer_timeout)
     pool.log(f'validation episodes recorded to {bag}')
 
 
@@ -37,7 +37,7 @@ def record_best(spinner, pool, specs, passive, options, result, tuned, run=None)
     from qc_bag.record import RECORDER_READY
     from qc_client.processes import start_node
 
-    bag = options['best_episode_bag']
+    bag = options.best_episode_bag
     namespace = pool.workers[0].namespace
     os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
     names = topics.in_namespace(namespace, topics.EPISODE_TOPICS + (
@@ -48,11 +48,11 @@ def record_best(spinner, pool, specs, passive, options, result, tuned, run=None)
         f.writelines(f'{name}: {{durability: volatile}}\n' for name in names)
     recorder = start_node('qc_bag', 'record',
                           [*names, '-o', bag, '--qos-profile-overrides-path', overrides,
-                           '--custom-data', f'qc.tuner.result={options["output"]}'],
+                           '--custom-data', f'qc.tuner.result={options.output}'],
                           f'{bag}.record.log', name='record')
     episodes = []
     try:
-        if not recorder.wait_for_output(RECORDER_READY, options['connect_timeout'],
+        if not recorder.wait_for_output(RECORDER_READY, options.connect_timeout,
                                         spinner.spin_some):
             raise TunerError(f'the recorder did not start; its output is in '
                              f'{recorder.log_path}')
@@ -61,7 +61,7 @@ def record_best(spinner, pool, specs, passive, options, result, tuned, run=None)
             name = f'tuned_best_{road}'
 
             def announce(client, name=name):
-                client.announce_settings(name, client.node_settings(options['answer_timeout'],
+                client.announce_settings(name, client.node_settings(options.answer_timeout,
                                                                      pool.nodes),
                                          tuner_best_cost=result['best_cost'],
                                          seed=result['seed'])

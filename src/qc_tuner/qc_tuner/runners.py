@@ -1,20 +1,14 @@
 """How a tuner run's episodes are run: a batch scored (``evaluate``), one measured
-(``measure``), offline or on the workers; and the refinement, a second swarm around the first
-one's best."""
+(``measure``), offline or on the workers."""
 
 from dataclasses import replace
 import itertools
 
 import numpy as np
 
-from qc_tuner.offline import offline_costs, offline_metrics
-from qc_tuner.study import Study
+from qc_tuner.offline import offline_costs, offline_episode_metrics
 
-__all__ = ['REFINE_SPAN', 'evaluator', 'first', 'measurer', 'refine']
-
-REFINE_SPAN = 0.01
-"""The refinement's box: the best position +- max(|position|, this share of the range)."""
-
+__all__ = ['evaluator', 'measurer']
 
 def evaluator(pool, specs, objective, passive):
     """``evaluate(jobs)``: each job's cost, the mean over the roads, offline (``pool`` None)
@@ -43,7 +37,7 @@ def measurer(pool, requests=None):
     candidate's ``{node: {parameter: value}}``), those parameters set instead of gains."""
     if pool is None:
         def measure(name, spec, gains, convention):
-            return first(offline_metrics(replace(spec, state_convention=convention), [gains]))
+            return offline_episode_metrics(replace(spec, state_convention=convention), gains)
         return measure
     counter = itertools.count()
 
@@ -56,26 +50,3 @@ def measurer(pool, requests=None):
             return pool.measure_parameters(name, requests, announce)
         return pool.measure(name, gains, convention, announce)
     return measure
-
-
-def refine(settings, evaluate, tuning, iterations, log) -> Study:
-    """A second search (the same sampler) in a box around the first one's best
-    (``REFINE_SPAN``), seeded with it: the first searches the whole space, this one the
-    neighbourhood it found."""
-    best = min(tuning.samplers, key=lambda sampler: sampler.best_cost).best_position
-    lower, upper = np.array(settings.pso.lower), np.array(settings.pso.upper)
-    span = np.maximum(np.abs(best), REFINE_SPAN * (upper - lower))
-    box = (tuple(np.maximum(lower, best - span)), tuple(np.minimum(upper, best + span)))
-    refined = replace(settings, runs=1, pso=replace(settings.pso, iterations=iterations,
-                                                      lower=box[0], upper=box[1]))
-    log(f'refining around the best: {iterations} iterations in '
-        f'[{", ".join(f"{v:.4g}" for v in box[0])}] .. '
-        f'[{", ".join(f"{v:.4g}" for v in box[1])}]')
-    refinement = Study(refined, evaluate, log, initial=[list(best)])
-    refinement.run()
-    return refinement
-
-
-def first(metrics: dict) -> dict:
-    """One episode's metrics out of ``offline_metrics``'s arrays."""
-    return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}

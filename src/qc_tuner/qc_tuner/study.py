@@ -35,7 +35,7 @@ from qc_tuner.samplers.pso import PsoSettings
 from qc_tuner.spaces import SPACES, space_named
 from qc_tuner.spaces.tune import TuneSpace
 
-__all__ = ['CHECKPOINT_FORMAT', 'Job', 'SEED_DESIGNS', 'TUNE', 'Study',
+__all__ = ['CHECKPOINT_FORMAT', 'Job', 'REFINE_SPAN', 'refine', 'SEED_DESIGNS', 'TUNE', 'Study',
            'TuningSettings', 'read_checkpoint']
 
 TUNE = 'tune'
@@ -44,9 +44,13 @@ TUNE = 'tune'
 CHECKPOINT_FORMAT = 'qc_tuner checkpoint 3'
 MAX_CHECKPOINT_BYTES = 256 * 2 ** 20
 """Largest checkpoint read (20 runs x 20 particles x 50 iterations write about 3 MB)."""
+REFINE_SPAN = 0.01
+"""The refinement's box: the best position +- max(|position|, this share of the range)."""
+
+
 SEED_DESIGNS = ('lqr', 'passive', 'skyhook', 'comfort_lqr')
 """Known designs that may seed the sampler's first candidates: ``lqr`` (Q = DESIGN_Q I,
-R = DESIGN_R of ``qc_tuner.spaces.base`` in the tuning's state convention, the plain LQR the
+R = DESIGN_R of ``qc_tuner.baselines.plain_lqr`` in the tuning's state convention, the plain LQR the
 tuning must beat), ``passive`` (K = 0), and the fitted ``skyhook`` and ``comfort_lqr``: fitted
 to the tuning's objective first (``qc_tuner.baselines``). Each space says which it holds
 (``SearchSpace.seeds``)."""
@@ -412,6 +416,24 @@ class Study:
                 'runs': runs, 'episodes_scored': len(self.episodes),
                 'tuning_wall_time': round(self._elapsed, 3), 'episodes': self.episodes,
                 **tuned}
+
+
+def refine(settings, evaluate, tuning, iterations, log) -> Study:
+    """A second search (the same sampler) in a box around the first one's best
+    (``REFINE_SPAN``), seeded with it: the first searches the whole space, this one the
+    neighbourhood it found."""
+    best = min(tuning.samplers, key=lambda sampler: sampler.best_cost).best_position
+    lower, upper = np.array(settings.pso.lower), np.array(settings.pso.upper)
+    span = np.maximum(np.abs(best), REFINE_SPAN * (upper - lower))
+    box = (tuple(np.maximum(lower, best - span)), tuple(np.minimum(upper, best + span)))
+    refined = replace(settings, runs=1, pso=replace(settings.pso, iterations=iterations,
+                                                      lower=box[0], upper=box[1]))
+    log(f'refining around the best: {iterations} iterations in '
+        f'[{", ".join(f"{v:.4g}" for v in box[0])}] .. '
+        f'[{", ".join(f"{v:.4g}" for v in box[1])}]')
+    refinement = Study(refined, evaluate, log, initial=[list(best)])
+    refinement.run()
+    return refinement
 
 
 def _duration(seconds: float) -> str:

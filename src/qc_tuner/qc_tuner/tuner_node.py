@@ -61,6 +61,127 @@ from qc_tuner.validation import (
 from qc_tuner.workers import TunerError
 
 
+def _declare_search(node, d):
+    """The tuner's parameters: the search (Table 2's swarm by default)."""
+    d('sampler', 'pso', 'what proposes the candidates: pso (variant below), cmaes '
+      '(CMA-ES, pycma) or random (quasi-random Sobol points, the floor)',
+      choices=tuple(SAMPLERS))
+    d('population', 20, 'candidates per iteration (particles, or CMA-ES\'s population)',
+      1, 100000)
+    d('iterations', 50, 'iterations per run (a batch of population candidates each)',
+      1, 100000)
+    d('runs', 1, 'independent runs (seeds seed, seed+1, ...); the paper made 20', 1, 10000)
+    d('variant', 'gbest_iwm', 'PSO variant', choices=VARIANTS)
+    d('c1', -1.0, 'cognitive weight; negative: the variant\'s (2, constriction 2.05)',
+      -1.0, 100.0)
+    d('c2', -1.0, 'social weight; negative: the variant\'s (2, constriction 2.05)',
+      -1.0, 100.0)
+    d('iwm_average', False, 'gbest_iwm: one w from the swarm-average pbest cost')
+    d('velocity_clamp', 0.2, 'largest |velocity| as a fraction of each range; 0: none',
+      0.0, 10.0)
+    d('boundary', 'clip', 'what a particle leaving the bounds does', choices=BOUNDARIES)
+    d('seed', 1, 'random seed of run 0; -1 picks one (and the result records it)',
+      -1, 2 ** 31 - 1)
+    d('search_space', 'gains', 'gains: K itself; lqr_weights: log10 of diag Q and R',
+      choices=SEARCH_SPACES)
+    for side in ('lower', 'upper'):
+        node.declare_parameter(f'{side}_bounds', Parameter.Type.DOUBLE_ARRAY)
+    node.declare_parameter('seed_designs', Parameter.Type.STRING_ARRAY)
+    node.declare_parameter('tune', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+        description='instead of gains, any double parameters of any node of each worker '
+        'set: NODE:PARAM[INDEX]:LOW:HIGH[:log], e.g. /controller:lqr_r:1e-10:1e-2:log'))
+    node.declare_parameter('seed_parameters', Parameter.Type.DOUBLE_ARRAY,
+                           ParameterDescriptor(description='with tune: one value per '
+                                               'entry, where one particle starts'))
+    d('controller', 'controller', "the node of each worker set that answers state: "
+      'controller (qc_controller, set up by the tuner) or one of yours (then tuned '
+      'through tune only)')
+    node.declare_parameter('skyhook_bounds', Parameter.Type.DOUBLE_ARRAY)
+
+
+def _declare_objective(node, d):
+    """The tuner's parameters: the objective."""
+    d('objective', 'itse', 'itse: the paper; ride: ISO 2631-1 Wk RMS body acceleration '
+      "over the passive car's (+ road_holding_weight x RMS dynamic tyre load over its)",
+      choices=OBJECTIVES)
+    d('road_holding_weight', 0.0, 'ride: weight of the normalised RMS dynamic tyre load',
+      0.0, 1e6)
+    d('travel_limit', 0.0, 'largest allowed peak |z1 - z2| [m]; 0: no limit', 0.0, 10.0)
+    d('force_limit', 0.0, 'largest allowed peak |u| [N]; 0: no limit', 0.0, 1e9)
+    d('no_lift_off', False, 'the wheel must never leave the road')
+    d('pareto_points', 0, 'ride: also tune this many road-holding weights (log-spaced '
+      '0.01 .. 100) and keep the non-dominated set; 0: none', 0, 100)
+    node.declare_parameter('roads', Parameter.Type.STRING_ARRAY)
+    node.declare_parameter('validation_seeds', list(DEFAULT_VALIDATION_SEEDS))
+
+
+def _declare_episode(node, d):
+    """The tuner's parameters: the episode and the realistic car."""
+    declare_road_parameters(node, 'road.')
+    d('vehicle', 'table1', 'the plant\'s vehicle preset', choices=sorted(PRESETS))
+    for name in PHYSICAL_FIELDS:
+        d(name, -1.0, f'{name} override; negative takes the preset value', -1.0, 1e9)
+    spec = EpisodeSpec()
+    d('dt', spec.dt, 'sample time of the episodes [s]', *DT_RANGE)
+    d('duration', spec.duration, 'episode length [s]', *TUNING_DURATION_RANGE)
+    d('state_convention', spec.state_convention, 'what the gains multiply',
+      choices=CONVENTIONS)
+    d('itse_signal', spec.itse_signal, 'the error e in ITSE = int t e^2 dt',
+      choices=tuple(ITSE_SIGNALS))
+    d('divergence_limit', spec.divergence_limit,
+      'largest |state| before an episode diverges [m, m/s]', *DIVERGENCE_LIMIT_RANGE)
+    # the realistic car: the plant's and controller's parameters of the same names
+    real = spec.realistic
+    d('plant.force_limit', 0.0, 'the actuator gives at most this force [N]; 0: no limit '
+      '(force_limit above is the objective\'s limit on the command)', *FORCE_LIMIT_RANGE)
+    d('plant.actuator_time_constant', 0.0, 'lag of the applied force [s]; 0: none',
+      *ACTUATOR_TIME_CONSTANT_RANGE)
+    d('plant.tire_lift_off', False, 'the tyre force never pulls: the wheel may leave the road')
+    d('plant.noise_std', list(real.noise_std), 'sensor noise std per channel [m/s^2, '
+      'm/s^2, m]')
+    d('plant.noise_bias', list(real.noise_bias), 'sensor bias per channel')
+    d('plant.noise_seed', real.noise_seed, 'seed of every episode\'s sensor noise',
+      *NOISE_SEED_RANGE)
+    d('controller.state_source', real.state_source, 'state: the exact state; estimator: '
+      'a Kalman filter on the sensors (needs state_convention deflection)',
+      choices=STATE_SOURCES)
+    d('controller.process_noise', real.process_noise, "the filter's road-noise intensity "
+      '[m^2/s]', *PROCESS_NOISE_RANGE)
+    d('controller.sensor_noise', list(real.sensor_noise), "the filter's sensor noise std")
+    d('controller.road_corner_frequency', real.road_corner_frequency,
+      "the filter's road model corner [rad/s]", *ROAD_CORNER_RANGE)
+
+
+def _declare_running(node, d):
+    """The tuner's parameters: where and how it runs, and what it writes."""
+    d('backend', 'middleware', 'middleware: node sets over DDS; offline: in-process',
+      choices=BACKENDS)
+    d('refine_iterations', 0, 'then a second swarm in a box around the best (+- max(|x|, '
+      '1 % of the range) in each dimension), seeded with it, for this many iterations; '
+      '0: none', 0, 100000)
+    d('offline_first', False, 'middleware: the swarm searches on the offline model of the '
+      'car, then its best candidates are confirmed over DDS (every figure reported is '
+      "measured over DDS); needs a car the offline backend models")
+    d('score_from', 'trajectory', "middleware: score each episode from the plant's "
+      'episode_trajectory (one message after its end) or from the state and '
+      'actuator_force streams (a third reader of the loop, slower); the same floats',
+      choices=SCORE_SOURCES)
+    node.declare_parameter('workers', ['/'])
+    d('connect_timeout', 30.0, 'wall time for the workers to connect [s]', 0.1, 3600.0)
+    d('answer_timeout', 5.0, 'wall time a worker has to answer a request [s]', 0.1, 600.0)
+    d('episode_timeout', 60.0, 'wall time an episode may take before its worker is '
+      'dropped [s]', 1.0, 86400.0)
+    d('output', 'tuning_result.yaml', 'result file (YAML)')
+    d('checkpoint', '', 'checkpoint file, written after every iteration; empty: '
+      '<output>.checkpoint.json')
+    d('resume', False, 'continue the run saved in checkpoint')
+    d('overwrite', False, 'replace an existing output and its checkpoint (else refused)')
+    d('record_best', True, 're-run the best gains on a worker and record it')
+    d('best_episode_bag', '', 'bag of the best episode; empty: <output without .yaml>_best')
+    d('validation_bag', '', "the plant's bag of the validation episodes (with "
+      'record_best); empty: <output without .yaml>_validation')
+
+
 class TunerNode(Node):
     """Declares the tuner's parameters; ``settings()`` reads them into checked settings."""
 
@@ -68,118 +189,12 @@ class TunerNode(Node):
         super().__init__('tuner')
         def d(*args, **kwargs):
             declare(self, *args, **kwargs)
-        # the search (Table 2's swarm by default)
-        d('sampler', 'pso', 'what proposes the candidates: pso (variant below), cmaes '
-          '(CMA-ES, pycma) or random (quasi-random Sobol points, the floor)',
-          choices=tuple(SAMPLERS))
-        d('population', 20, 'candidates per iteration (particles, or CMA-ES\'s population)',
-          1, 100000)
-        d('iterations', 50, 'iterations per run (a batch of population candidates each)',
-          1, 100000)
-        d('runs', 1, 'independent runs (seeds seed, seed+1, ...); the paper made 20', 1, 10000)
-        d('variant', 'gbest_iwm', 'PSO variant', choices=VARIANTS)
-        d('c1', -1.0, 'cognitive weight; negative: the variant\'s (2, constriction 2.05)',
-          -1.0, 100.0)
-        d('c2', -1.0, 'social weight; negative: the variant\'s (2, constriction 2.05)',
-          -1.0, 100.0)
-        d('iwm_average', False, 'gbest_iwm: one w from the swarm-average pbest cost')
-        d('velocity_clamp', 0.2, 'largest |velocity| as a fraction of each range; 0: none',
-          0.0, 10.0)
-        d('boundary', 'clip', 'what a particle leaving the bounds does', choices=BOUNDARIES)
-        d('seed', 1, 'random seed of run 0; -1 picks one (and the result records it)',
-          -1, 2 ** 31 - 1)
-        d('search_space', 'gains', 'gains: K itself; lqr_weights: log10 of diag Q and R',
-          choices=SEARCH_SPACES)
-        for side in ('lower', 'upper'):
-            self.declare_parameter(f'{side}_bounds', Parameter.Type.DOUBLE_ARRAY)
-        self.declare_parameter('seed_designs', Parameter.Type.STRING_ARRAY)
-        self.declare_parameter('tune', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-            description='instead of gains, any double parameters of any node of each worker '
-            'set: NODE:PARAM[INDEX]:LOW:HIGH[:log], e.g. /controller:lqr_r:1e-10:1e-2:log'))
-        self.declare_parameter('seed_parameters', Parameter.Type.DOUBLE_ARRAY,
-                               ParameterDescriptor(description='with tune: one value per '
-                                                   'entry, where one particle starts'))
-        d('controller', 'controller', "the node of each worker set that answers state: "
-          'controller (qc_controller, set up by the tuner) or one of yours (then tuned '
-          'through tune only)')
-        self.declare_parameter('skyhook_bounds', Parameter.Type.DOUBLE_ARRAY)
-        # the objective
-        d('objective', 'itse', 'itse: the paper; ride: ISO 2631-1 Wk RMS body acceleration '
-          "over the passive car's (+ road_holding_weight x RMS dynamic tyre load over its)",
-          choices=OBJECTIVES)
-        d('road_holding_weight', 0.0, 'ride: weight of the normalised RMS dynamic tyre load',
-          0.0, 1e6)
-        d('travel_limit', 0.0, 'largest allowed peak |z1 - z2| [m]; 0: no limit', 0.0, 10.0)
-        d('force_limit', 0.0, 'largest allowed peak |u| [N]; 0: no limit', 0.0, 1e9)
-        d('no_lift_off', False, 'the wheel must never leave the road')
-        d('pareto_points', 0, 'ride: also tune this many road-holding weights (log-spaced '
-          '0.01 .. 100) and keep the non-dominated set; 0: none', 0, 100)
-        self.declare_parameter('roads', Parameter.Type.STRING_ARRAY)
-        self.declare_parameter('validation_seeds', list(DEFAULT_VALIDATION_SEEDS))
-        # the episode
-        declare_road_parameters(self, 'road.')
-        d('vehicle', 'table1', 'the plant\'s vehicle preset', choices=sorted(PRESETS))
-        for name in PHYSICAL_FIELDS:
-            d(name, -1.0, f'{name} override; negative takes the preset value', -1.0, 1e9)
-        spec = EpisodeSpec()
-        d('dt', spec.dt, 'sample time of the episodes [s]', *DT_RANGE)
-        d('duration', spec.duration, 'episode length [s]', *TUNING_DURATION_RANGE)
-        d('state_convention', spec.state_convention, 'what the gains multiply',
-          choices=CONVENTIONS)
-        d('itse_signal', spec.itse_signal, 'the error e in ITSE = int t e^2 dt',
-          choices=tuple(ITSE_SIGNALS))
-        d('divergence_limit', spec.divergence_limit,
-          'largest |state| before an episode diverges [m, m/s]', *DIVERGENCE_LIMIT_RANGE)
-        # the realistic car: the plant's and controller's parameters of the same names
-        real = spec.realistic
-        d('plant.force_limit', 0.0, 'the actuator gives at most this force [N]; 0: no limit '
-          '(force_limit above is the objective\'s limit on the command)', *FORCE_LIMIT_RANGE)
-        d('plant.actuator_time_constant', 0.0, 'lag of the applied force [s]; 0: none',
-          *ACTUATOR_TIME_CONSTANT_RANGE)
-        d('plant.tire_lift_off', False, 'the tyre force never pulls: the wheel may leave the road')
-        d('plant.noise_std', list(real.noise_std), 'sensor noise std per channel [m/s^2, '
-          'm/s^2, m]')
-        d('plant.noise_bias', list(real.noise_bias), 'sensor bias per channel')
-        d('plant.noise_seed', real.noise_seed, 'seed of every episode\'s sensor noise',
-          *NOISE_SEED_RANGE)
-        d('controller.state_source', real.state_source, 'state: the exact state; estimator: '
-          'a Kalman filter on the sensors (needs state_convention deflection)',
-          choices=STATE_SOURCES)
-        d('controller.process_noise', real.process_noise, "the filter's road-noise intensity "
-          '[m^2/s]', *PROCESS_NOISE_RANGE)
-        d('controller.sensor_noise', list(real.sensor_noise), "the filter's sensor noise std")
-        d('controller.road_corner_frequency', real.road_corner_frequency,
-          "the filter's road model corner [rad/s]", *ROAD_CORNER_RANGE)
-        # where and how
-        d('backend', 'middleware', 'middleware: node sets over DDS; offline: in-process',
-          choices=BACKENDS)
-        d('refine_iterations', 0, 'then a second swarm in a box around the best (+- max(|x|, '
-          '1 % of the range) in each dimension), seeded with it, for this many iterations; '
-          '0: none', 0, 100000)
-        d('offline_first', False, 'middleware: the swarm searches on the offline model of the '
-          'car, then its best candidates are confirmed over DDS (every figure reported is '
-          "measured over DDS); needs a car the offline backend models")
-        d('score_from', 'trajectory', "middleware: score each episode from the plant's "
-          'episode_trajectory (one message after its end) or from the state and '
-          'actuator_force streams (a third reader of the loop, slower); the same floats',
-          choices=SCORE_SOURCES)
-        self.declare_parameter('workers', ['/'])
-        d('connect_timeout', 30.0, 'wall time for the workers to connect [s]', 0.1, 3600.0)
-        d('answer_timeout', 5.0, 'wall time a worker has to answer a request [s]', 0.1, 600.0)
-        d('episode_timeout', 60.0, 'wall time an episode may take before its worker is '
-          'dropped [s]', 1.0, 86400.0)
-        d('output', 'tuning_result.yaml', 'result file (YAML)')
-        d('checkpoint', '', 'checkpoint file, written after every iteration; empty: '
-          '<output>.checkpoint.json')
-        d('resume', False, 'continue the run saved in checkpoint')
-        d('overwrite', False, 'replace an existing output and its checkpoint (else refused)')
-        d('record_best', True, 're-run the best gains on a worker and record it')
-        d('best_episode_bag', '', 'bag of the best episode; empty: <output without .yaml>_best')
-        d('validation_bag', '', "the plant's bag of the validation episodes (with "
-          'record_best); empty: <output without .yaml>_validation')
+        for declare_group in (_declare_search, _declare_objective, _declare_episode,
+                              _declare_running):
+            declare_group(self, d)
 
     def settings(self):
-        """(TuningSettings, dict of run options); ValueError naming a bad value."""
+        """(TuningSettings, RunOptions); ValueError naming a bad value."""
         return read_settings(parameter_values(self))
 
 
@@ -189,8 +204,7 @@ def main(args=None):
     if error:
         raise BadInput(error)
     init_signals(args)  # SIGTERM as Ctrl-C: leave the checkpoint, stop the recorder
-    node = spinner = None
-    options = {}
+    node = spinner = options = None
     try:
         try:
             node = TunerNode()
@@ -203,10 +217,10 @@ def main(args=None):
         from qc_tuner.parameter_run import resumed_settings, tune_parameters
         from qc_tuner.tuner_run import tune
 
-        if options['resume'] and os.path.lexists(options['checkpoint']):
+        if options.resume and os.path.lexists(options.checkpoint):
             try:  # checked before any work, as every input is
-                read_checkpoint(options['checkpoint'],
-                                resumed_settings(settings, options['checkpoint']))
+                read_checkpoint(options.checkpoint,
+                                resumed_settings(settings, options.checkpoint))
             except ValueError as exc:
                 raise BadInput(str(exc)) from None
         quiet_half_built_executors()
@@ -239,31 +253,31 @@ def check_outputs(options) -> None:
     """Refuse, before any work, every file the tuning would write that cannot be written or
     that holds what a user made earlier (BadInput naming it): ``output`` and its checkpoint
     unless ``resume`` or ``overwrite``, the best episode's bag in any case."""
-    keep = options['resume'] or options['overwrite']
-    check_output(options['output'], 'output', overwrite=keep,
+    keep = options.resume or options.overwrite
+    check_output(options.output, 'output', overwrite=keep,
                  how_to_overwrite='overwrite:=true (resume:=true continues its checkpoint)')
-    checkpoint = options['checkpoint']
+    checkpoint = options.checkpoint
     if os.path.exists(checkpoint) and not keep and not os.path.isdir(checkpoint):
         raise BadInput(f'checkpoint {checkpoint!r} of an earlier tuning exists: continue it '
                        'with resume:=true, or start afresh with overwrite:=true')
     check_output(checkpoint, 'checkpoint', overwrite=True)
     for plot in ('pareto_plot', 'linear_plot'):
-        if options[plot] and (plot != 'pareto_plot' or options['pareto_points']):
-            check_output(options[plot], plot, overwrite=keep,
+        if getattr(options, plot) and (plot != 'pareto_plot' or options.pareto_points):
+            check_output(getattr(options, plot), plot, overwrite=keep,
                          how_to_overwrite='overwrite:=true')
-    if options['record_best']:
-        check_output(options['best_episode_bag'], 'best_episode_bag', directory=True)
-        if options['validation_seeds'] and options['backend'] != 'offline':
-            check_output(options['validation_bag'], 'validation_bag', directory=True)
+    if options.record_best:
+        check_output(options.best_episode_bag, 'best_episode_bag', directory=True)
+        if options.validation_seeds and options.backend != 'offline':
+            check_output(options.validation_bag, 'validation_bag', directory=True)
 
 
 def _interrupted(options) -> int:
     """Exit status of a tuning stopped by SIGINT or SIGTERM: 0 once it has saved a checkpoint
     (it says how to go on), 130 before."""
-    checkpoint = options.get('checkpoint')
+    checkpoint = options.checkpoint if options is not None else ''
     if checkpoint and os.path.isfile(checkpoint):
         print(f'tuner: interrupted; the tuning so far is saved in {checkpoint}: continue it '
-              f"with -p output:={options['output']} -p resume:=true", file=sys.stderr)
+              f"with -p output:={options.output} -p resume:=true", file=sys.stderr)
         return 0
     print('tuner: interrupted before the first checkpoint', file=sys.stderr)
     return 130

@@ -12,26 +12,21 @@ import time
 import numpy as np
 
 from qc_analysis.linear_response import expected_ride, plot_linear_view
-from qc_tuner.baselines import FITTED, baseline_designs, design_parameters, fit_designs
+from qc_tuner.baselines import design_parameters
 from qc_tuner.comparison import compare, verdict_lines
 from qc_tuner.objectives import within_limits
-from qc_tuner.offline import modelled_offline, offline_metrics
+from qc_tuner.offline import modelled_offline, offline_episode_metrics
 from qc_tuner.pareto_sweep import sweep
 from qc_tuner.recording import record_best, recording_validation
 from qc_tuner.results import software_versions, write_result
-from qc_tuner.runners import evaluator, first, measurer, refine
-from qc_tuner.study import Job, Study
+from qc_tuner.runners import evaluator, measurer
+from qc_tuner.stages import describe_objective, designs_to_beat, fit_baselines, start_tuning
+from qc_tuner.study import Job, refine
 from qc_tuner.validation import validation_roads
-from qc_tuner.verdict import (
-    measure_designs,
-    offline_design_cost,
-    passive_metrics,
-    validate,
-)
+from qc_tuner.verdict import measure_designs, passive_metrics, validate
 from qc_tuner.workers import TunerError, WorkerPool
 
-__all__ = ['CONFIRMED', 'describe_objective', 'designs_to_beat', 'fit_baselines', 'start_tuning',
-           'tune']
+__all__ = ['CONFIRMED', 'tune']
 
 CONFIRMED = 8
 """Candidates of an offline-first search measured over DDS, the best personal bests."""
@@ -40,21 +35,21 @@ CONFIRMED = 8
 def tune(node, spinner, settings, options) -> int:
     log = node.get_logger().info
     started = time.monotonic()
-    for path in (options['output'], options['checkpoint']):  # checked: they can be made
+    for path in (options.output, options.checkpoint):  # checked: they can be made
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     specs = settings.road_specs()
     objective = settings.objective
     # the ride objective's normaliser, the same number for both backends (offline is exact)
     passive = {spec.road.profile: passive_metrics(spec) for spec in specs}
     pool = None
-    if options['backend'] != 'offline':
-        pool = WorkerPool(node, spinner, options['workers'], specs[0], log,
-                          options['answer_timeout'], options['episode_timeout'], objective,
-                          options['score_from'])
-        pool.connect(options['connect_timeout'])
+    if options.backend != 'offline':
+        pool = WorkerPool(node, spinner, options.workers, specs[0], log,
+                          options.answer_timeout, options.episode_timeout, objective,
+                          options.score_from)
+        pool.connect(options.connect_timeout)
         pool.use_road(specs[0], passive[specs[0].road.profile])
     evaluate = evaluator(pool, specs, objective, passive)
-    search = evaluator(None, specs, objective, passive) if options['offline_first'] \
+    search = evaluator(None, specs, objective, passive) if options.offline_first \
         else evaluate
     measure = measurer(pool)
     fits = fit_baselines(settings, options, specs, passive, measure, log)
@@ -62,15 +57,15 @@ def tune(node, spinner, settings, options) -> int:
     _announce(settings, options, log)
     result = tuning.run()
     tunings = [tuning]
-    if options['refine_iterations']:
-        tunings.append(refine(settings, search, tuning, options['refine_iterations'], log))
+    if options.refine_iterations:
+        tunings.append(refine(settings, search, tuning, options.refine_iterations, log))
         result.update(_refined(result, tunings[1]))
-    result['backend'] = options['backend']
+    result['backend'] = options.backend
     if pool is not None:
-        result['score_from'] = options['score_from']
-    result['search_backend'] = 'offline' if options['offline_first'] else options['backend']
+        result['score_from'] = options.score_from
+    result['search_backend'] = 'offline' if options.offline_first else options.backend
     result['versions'] = software_versions()
-    if options['offline_first'] and pool is not None:
+    if options.offline_first and pool is not None:
         result.update(_confirm(tunings, evaluate, result, log))
     if pool is not None:
         result['workers'] = {'used': [w.namespace or '/' for w in pool.workers] + [
@@ -79,67 +74,22 @@ def tune(node, spinner, settings, options) -> int:
         for episode in result['episodes']:
             episode['worker'] = pool.assignments.get(episode['name'])
     if not within_limits(result['best_cost'], len(specs)):
-        write_result(options['output'], result)
-        raise TunerError(_infeasible(objective, specs, result, options['output']))
+        write_result(options.output, result)
+        raise TunerError(_infeasible(objective, specs, result, options.output))
     designs = designs_to_beat(settings, fits)
     result.update(_measure(spinner, pool, settings, options, result, passive, designs, fits,
                            measure))
-    if options['validation_seeds']:
+    if options.validation_seeds:
         result.update(_validate(pool, settings, options, result, designs, measure, log))
     result.update(_expected(settings, designs, result, options))
-    if options['pareto_points']:
+    if options.pareto_points:
         result.update(sweep(pool, settings, options, passive, result, fits, log))
     result['tuning_wall_time'] = round(time.monotonic() - started, 3)
-    write_result(options['output'], result)
+    write_result(options.output, result)
     for line in verdict_lines(result):
         log(line)
-    log(f'result in {options["output"]}; {time.monotonic() - started:.1f} s in all')
+    log(f'result in {options.output}; {time.monotonic() - started:.1f} s in all')
     return 0
-
-
-def fit_baselines(settings, options, specs, passive, measure, log) -> dict:
-    """The fitted designs the tuning needs: its seeds, and for ``ride`` every baseline."""
-    names = set(settings.fitted_seeds)
-    if settings.objective.name == 'ride':
-        names |= set(FITTED)
-    if not names:
-        return {}
-    if modelled_offline(settings.episode):
-        cost, where, coarse = offline_design_cost(specs, settings.objective, passive), \
-            'offline (the same to 1e-9 as over DDS)', False
-    else:
-        cost, where, coarse = _measured_design_cost(specs, settings.objective, passive,
-                                                    measure), 'over DDS', True
-    log(f'fitting {", ".join(sorted(names))} to the objective on '
-        f'{", ".join(s.road.profile for s in specs)}, {where}')
-    return fit_designs(names, settings.episode.vehicle, cost, options['skyhook_bounds'], log,
-                       coarse)
-
-
-def _measured_design_cost(specs, objective, passive, measure):
-    def design_cost(designs):
-        total = np.zeros(len(designs))
-        for spec in specs:
-            road = spec.road.profile
-            for i, (gains, convention) in enumerate(designs):
-                total[i] += objective.cost(measure(f'fit_{road}', spec, gains, convention),
-                                           passive[road])
-        return total / len(specs)
-    return design_cost
-
-
-def start_tuning(settings, options, evaluate, fits, log) -> Study:
-    checkpoint = options['checkpoint']
-    if options['resume'] and os.path.exists(checkpoint):
-        try:
-            tuning = Study.resume(checkpoint, settings, evaluate, log)
-        except ValueError as exc:
-            raise TunerError(str(exc)) from None
-        log(f'resuming {checkpoint} after iteration {tuning.iteration}')
-        return tuning
-    if options['resume']:
-        log(f'resume: no checkpoint {checkpoint} yet, starting afresh')
-    return Study(settings, evaluate, log, checkpoint, fits)
 
 
 def _announce(settings, options, log) -> None:
@@ -151,9 +101,9 @@ def _announce(settings, options, log) -> None:
         f'{spec.realistic.actuator.describe() or "ideal actuator and tyre"}, seed '
         f'{settings.pso.seed}'
         + (f', seeded with {", ".join(settings.seed_designs)}' if settings.seed_designs else '')
-        + f', backend {options["backend"]}'
+        + f', backend {options.backend}'
         + (' (searching offline first, the best confirmed over DDS)'
-           if options['offline_first'] else ''))
+           if options.offline_first else ''))
 
 
 def _refined(result, refinement) -> dict:
@@ -193,17 +143,6 @@ def _confirm(tunings, evaluate, result, log) -> dict:
                           'largest_relative_difference': float(largest)}}
 
 
-def designs_to_beat(settings, fits) -> dict:
-    """``{name: (gains, convention)}`` of the baselines to measure."""
-    designs = baseline_designs(settings.episode.vehicle, fits)
-    if settings.episode.realistic.state_source == 'estimator':
-        # an estimate has no absolute heights: the baselines that need none
-        designs = {name: (gains, convention) for name, (gains, convention) in designs.items()
-                   if convention == 'deflection' or name == 'passive'}
-        designs['passive'] = ([0.0] * 4, 'deflection')
-    return designs
-
-
 def _measure(spinner, pool, settings, options, result, passive, designs, fits,
              measure) -> dict:
     """The best gains and the baselines on every training road: over DDS on a worker (the best
@@ -215,7 +154,7 @@ def _measure(spinner, pool, settings, options, result, passive, designs, fits,
     measured = measure_designs(designs, roads, measure, 'baseline')
     best = (result['best_gains'], settings.episode.state_convention)
     out = {}
-    if pool is not None and options['record_best']:
+    if pool is not None and options.record_best:
         tuned = {}
         out['best_episode'] = record_best(spinner, pool, specs, passive, options, result, tuned)
     else:
@@ -241,7 +180,7 @@ def _described(designs, fits) -> dict:
 def _validate(pool, settings, options, result, designs, measure, log) -> dict:
     """Tuned gains and baselines on the validation roads; the comparison there becomes the
     headline, the training one kept beside it."""
-    roads = validation_roads(settings.road_specs(), options['validation_seeds'])
+    roads = validation_roads(settings.road_specs(), options.validation_seeds)
     if not roads:
         log('validation: none of the tuning\'s roads has others of its kind (flat or a '
             'recorded road); nothing validated')
@@ -252,7 +191,7 @@ def _validate(pool, settings, options, result, designs, measure, log) -> dict:
     with recording_validation(pool, options) as bag:
         validation = validate(settings.objective, tuned, designs, roads, measure)
     comparison = validation.pop('comparison')
-    validation['seeds'] = list(options['validation_seeds'])
+    validation['seeds'] = list(options.validation_seeds)
     if bag:
         validation['bag'] = bag
     return {'validation': validation,
@@ -264,7 +203,7 @@ def _expected(settings, designs, result, options) -> dict:
     """The PSD method's figures of the tuned gains and the baselines on the ideal car, on the
     tuning's ISO 8608 class and speed (``expected``), and the linear view's picture."""
     iso = [spec.road for spec in settings.road_specs() if spec.road.profile == 'iso8608']
-    if not iso or not options['linear_plot']:
+    if not iso or not options.linear_plot:
         return {}
     road, vehicle = iso[0], settings.episode.vehicle
     band = (road.spatial_frequency_min, road.spatial_frequency_max)
@@ -277,29 +216,17 @@ def _expected(settings, designs, result, options) -> dict:
         except ValueError:  # unstable without the actuator's limit: no finite RMS
             figures[name] = None
     stable = {name: every[name] for name, value in figures.items() if value is not None}
-    plot_linear_view(options['linear_plot'], stable, vehicle)
+    plot_linear_view(options.linear_plot, stable, vehicle)
     return {'expected': {'iso_class': road.iso_class, 'speed': float(road.speed),
                          'car': 'ideal (linear: no force limit, lag or lift-off)',
                          'designs': {name: value and {k: float(v) for k, v in value.items()}
                                      for name, value in figures.items()}},
-            'linear_plot': options['linear_plot']}
-
-
-def describe_objective(objective, spec) -> str:
-    text = (f'ITSE of e = {spec.itse_signal}' if objective.name == 'itse' else
-            'Wk RMS / passive' + (f' + {objective.road_holding_weight:g} x tyre load RMS / '
-                                  'passive' if objective.road_holding_weight else ''))
-    limits = [f'{name} {value:g} {unit}' for name, value, unit in (
-        ('travel_limit', objective.travel_limit, 'm'),
-        ('force_limit', objective.force_limit, 'N')) if value > 0]
-    if objective.no_lift_off:
-        limits.append('no lift-off')
-    return text + (f' under {", ".join(limits)}' if limits else '')
+            'linear_plot': options.linear_plot}
 
 
 def _infeasible(objective, specs, result, output) -> str:
     """Why no candidate met the limits, naming them and how close the best came."""
-    best = first(offline_metrics(specs[0], [result['best_gains']])) \
+    best = offline_episode_metrics(specs[0], result['best_gains']) \
         if modelled_offline(specs[0]) else {}
     broken = []
     if objective.travel_limit > 0:

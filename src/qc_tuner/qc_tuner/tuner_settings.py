@@ -14,6 +14,7 @@ from qc_tuner.objectives import Objective
 from qc_tuner.offline import modelled_offline
 from qc_tuner.parameter_space import ParameterSpace
 from qc_tuner.pareto import weightings
+from qc_tuner.run_options import RunOptions
 from qc_tuner.samplers.pso import PsoSettings
 from qc_tuner.spaces import default_bounds
 from qc_tuner.study import TUNE, TuningSettings
@@ -26,16 +27,38 @@ SCORE_SOURCES = ('trajectory', 'state')
 
 
 def read_settings(v: dict):
-    """(TuningSettings, dict of run options) from the tuner's parameter values ``v``
+    """(TuningSettings, RunOptions) from the tuner's parameter values ``v``
     (``{name: value}``); ValueError naming a bad value."""
-    vehicle = vehicle_from_parameters(v)
+    spec = _episode_spec(v)
+    space = _parameter_space(v)
+    objective = Objective(v['objective'], v['road_holding_weight'], v['travel_limit'],
+                          v['force_limit'], v['no_lift_off'])
+    for road in v['roads'] or ():
+        if road not in PROFILES:
+            raise ValueError(f'roads: {road!r} is not allowed; allowed: '
+                             + ', '.join(map(repr, PROFILES)))
+    settings = TuningSettings(spec, _search_settings(v, space, spec.vehicle), v['runs'],
+                              TUNE if space else v['search_space'], objective,
+                              tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()),
+                              space, tuple(v['seed_parameters'] or ()), v['sampler'])
+    if v['pareto_points']:
+        weightings(v['pareto_points'])  # names a bad count
+        if objective.name != 'ride':
+            raise ValueError(f"pareto_points = {v['pareto_points']} needs objective 'ride' "
+                             f"(not {objective.name!r}): it trades comfort against road "
+                             'holding')
+    return settings, _run_options(v, settings)
+
+
+def _episode_spec(v) -> EpisodeSpec:
+    """The episode the parameters describe, checked against the backend that runs it."""
     realistic = RealisticSettings(
         ActuatorTyreOptions(v['plant.force_limit'], v['plant.actuator_time_constant'],
                             v['plant.tire_lift_off']),
         tuple(v['plant.noise_std']), tuple(v['plant.noise_bias']), v['plant.noise_seed'],
         v['controller.state_source'], v['controller.process_noise'],
         tuple(v['controller.sensor_noise']), v['controller.road_corner_frequency'])
-    spec = EpisodeSpec(v['vehicle'], vehicle,
+    spec = EpisodeSpec(v['vehicle'], vehicle_from_parameters(v),
                        road_from_parameters(v, 'road.'),
                        v['dt'], v['duration'], v['state_convention'], v['itse_signal'],
                        v['divergence_limit'], realistic)
@@ -46,7 +69,11 @@ def read_settings(v: dict):
     if v['offline_first'] and not modelled_offline(spec):
         raise ValueError('offline_first = true needs a car the offline backend models (no '
                          'sensor noise, controller.state_source state)')
-    space = _parameter_space(v)
+    return spec
+
+
+def _search_settings(v, space, vehicle) -> PsoSettings:
+    """The sampler's budget, box and seed (and the PSO's coefficients)."""
     if space is not None:
         lower, upper = space.bounds()
     else:
@@ -54,25 +81,13 @@ def read_settings(v: dict):
         lower = v['lower_bounds'] if v['lower_bounds'] is not None else lower
         upper = v['upper_bounds'] if v['upper_bounds'] is not None else upper
     seed = v['seed'] if v['seed'] >= 0 else int.from_bytes(os.urandom(3), 'little')
-    pso = PsoSettings(v['population'], v['iterations'], v['variant'],
-                      None if v['c1'] < 0 else v['c1'], None if v['c2'] < 0 else v['c2'],
-                      tuple(lower), tuple(upper), v['iwm_average'],
-                      velocity_clamp=v['velocity_clamp'], boundary=v['boundary'], seed=seed)
-    objective = Objective(v['objective'], v['road_holding_weight'], v['travel_limit'],
-                          v['force_limit'], v['no_lift_off'])
-    for road in v['roads'] or ():
-        if road not in PROFILES:
-            raise ValueError(f'roads: {road!r} is not allowed; allowed: '
-                             + ', '.join(map(repr, PROFILES)))
-    settings = TuningSettings(spec, pso, v['runs'], TUNE if space else v['search_space'],
-                              objective, tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()),
-                              space, tuple(v['seed_parameters'] or ()), v['sampler'])
-    if v['pareto_points']:
-        weightings(v['pareto_points'])  # names a bad count
-        if objective.name != 'ride':
-            raise ValueError(f"pareto_points = {v['pareto_points']} needs objective 'ride' "
-                             f"(not {objective.name!r}): it trades comfort against road "
-                             'holding')
+    return PsoSettings(v['population'], v['iterations'], v['variant'],
+                       None if v['c1'] < 0 else v['c1'], None if v['c2'] < 0 else v['c2'],
+                       tuple(lower), tuple(upper), v['iwm_average'],
+                       velocity_clamp=v['velocity_clamp'], boundary=v['boundary'], seed=seed)
+
+
+def _run_options(v, settings) -> RunOptions:
     if v['backend'] not in BACKENDS:
         raise ValueError(f"backend = {v['backend']!r} is not allowed; allowed: "
                          + ', '.join(map(repr, BACKENDS)))
@@ -81,12 +96,13 @@ def read_settings(v: dict):
         raise ValueError(f'workers = {workers} must name one or more node set namespaces, '
                          'each once')
     seeds = list(v['validation_seeds'] or ())
-    reason = check_validation_seeds(seeds, spec.road.seed)
+    reason = check_validation_seeds(seeds, settings.episode.road.seed)
     if reason:
         raise ValueError(reason)
     skyhook = v['skyhook_bounds']
-    skyhook = [100.0, skyhook_upper(vehicle, spec.dt)] if skyhook is None \
-        else list(skyhook)
+    if skyhook is None:
+        skyhook = [100.0, skyhook_upper(settings.episode.vehicle, settings.episode.dt)]
+    skyhook = list(skyhook)
     if len(skyhook) != 2 or not all(math.isfinite(b) and b > 0 for b in skyhook) \
             or skyhook[0] >= skyhook[1]:
         raise ValueError(f'skyhook_bounds = {skyhook} must be [lower, upper] damping in '
@@ -99,21 +115,15 @@ def read_settings(v: dict):
     if not output:
         raise ValueError("output = '' must name the result file")
     stem = output[:-5] if output.endswith('.yaml') else output
-    options = {
-        'backend': v['backend'], 'workers': [w if w != '/' else '' for w in v['workers']],
-        'connect_timeout': v['connect_timeout'], 'answer_timeout': v['answer_timeout'],
-        'episode_timeout': v['episode_timeout'], 'output': output,
-        'checkpoint': v['checkpoint'] or f'{output}.checkpoint.json',
-        'resume': v['resume'], 'overwrite': v['overwrite'],
-        'record_best': v['record_best'], 'offline_first': v['offline_first'],
-        'refine_iterations': v['refine_iterations'], 'score_from': v['score_from'],
-        'validation_seeds': seeds, 'skyhook_bounds': skyhook,
-        'validation_bag': v['validation_bag'] or f'{stem}_validation',
-        'pareto_points': v['pareto_points'], 'pareto_plot': f'{stem}_pareto.png',
-        'linear_plot': f'{stem}_linear.png' if 'iso8608' in [
-            r.road.profile for r in settings.road_specs()] else '',
-        'best_episode_bag': v['best_episode_bag'] or f'{stem}_best', 'controller': controller}
-    return settings, options
+    return RunOptions(
+        v['backend'], tuple(w if w != '/' else '' for w in v['workers']), controller,
+        v['connect_timeout'], v['answer_timeout'], v['episode_timeout'], v['score_from'],
+        v['offline_first'], v['refine_iterations'], tuple(seeds), tuple(skyhook),
+        v['pareto_points'], output, v['checkpoint'] or f'{output}.checkpoint.json',
+        v['resume'], v['overwrite'], v['record_best'], v['best_episode_bag'] or f'{stem}_best',
+        v['validation_bag'] or f'{stem}_validation', f'{stem}_pareto.png',
+        f'{stem}_linear.png' if 'iso8608' in [r.road.profile for r in settings.road_specs()]
+        else '')
 
 
 def _parameter_space(v):

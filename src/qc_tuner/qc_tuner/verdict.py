@@ -13,8 +13,7 @@ from dataclasses import replace
 import numpy as np
 
 from qc_tuner.comparison import compare
-from qc_tuner.offline import offline_costs, offline_metrics
-from qc_tuner.runners import first
+from qc_tuner.offline import offline_costs, offline_episode_metrics
 
 __all__ = ['measure_designs', 'offline_design_cost', 'passive_metrics',
            'validate']
@@ -28,7 +27,7 @@ def passive_metrics(spec) -> dict:
     from qc_tuner.episode_spec import RealisticSettings
 
     car = RealisticSettings(spec.realistic.actuator)
-    return first(offline_metrics(replace(spec, realistic=car), [[0.0] * 4]))
+    return offline_episode_metrics(replace(spec, realistic=car), [0.0] * 4)
 
 
 def offline_design_cost(specs, objective, passive: dict):

@@ -2,9 +2,12 @@
 convention (the paper's absolute state, or the deflection state)."""
 
 from qc_tuner.baselines.base import Baseline
-from qc_tuner.spaces.base import DESIGN_Q, DESIGN_R
 
-__all__ = ['PlainLqr']
+__all__ = ['DESIGN_Q', 'DESIGN_R', 'PlainLqr']
+
+DESIGN_Q, DESIGN_R = 1000.0, 1e-4
+"""The plain LQR design Q = DESIGN_Q I, R = DESIGN_R: a baseline, and the tuner's ``lqr``
+seed design."""
 
 
 class PlainLqr(Baseline):

@@ -198,21 +198,6 @@ class ParticleSwarm:
         if not self.done:
             self._move()
 
-    def _inertia(self):
-        settings, s = self.settings, self._s
-        if settings.variant == 'inertia':
-            fraction = (s.iteration - 1) / max(1, settings.iterations - 1)
-            return settings.inertia_start + (settings.inertia_end - settings.inertia_start) \
-                * fraction
-        if settings.variant == 'constriction':
-            return 1.0
-        pbest = s.pbest_costs
-        if settings.iwm_average:
-            finite = pbest[np.isfinite(pbest)]
-            mean = finite.mean() if finite.size else math.inf
-            return 1.1 - _ratio(s.gbest_cost, np.array([mean]))[0]
-        return (1.1 - _ratio(s.gbest_cost, pbest))[:, None]
-
     def _move(self):
         settings, s = self.settings, self._s
         n, d = s.positions.shape
@@ -220,24 +205,15 @@ class ParticleSwarm:
         pull = settings.c1 * r1 * (s.pbest_positions - s.positions)
         if math.isfinite(s.gbest_cost):
             pull += settings.c2 * r2 * (s.gbest_position - s.positions)
-        velocities = self._inertia() * s.velocities + pull
+        velocities = inertia_weight(settings, s) * s.velocities + pull
         if settings.variant == 'constriction':
             velocities *= constriction_factor(settings.c1, settings.c2)
         span = self._upper - self._lower
         if settings.velocity_clamp > 0:
             limit = settings.velocity_clamp * span
             velocities = np.clip(velocities, -limit, limit)
-        positions = s.positions + velocities
-        if settings.boundary == 'clip':
-            outside = (positions < self._lower) | (positions > self._upper)
-            positions = np.clip(positions, self._lower, self._upper)
-            velocities = np.where(outside, 0.0, velocities)
-        else:
-            below, above = positions < self._lower, positions > self._upper
-            positions = np.where(below, 2 * self._lower - positions, positions)
-            positions = np.where(above, 2 * self._upper - positions, positions)
-            velocities = np.where(below | above, -velocities, velocities)
-            positions = np.clip(positions, self._lower, self._upper)  # a step of over a span
+        positions, velocities = _kept_in(settings.boundary, s.positions + velocities,
+                                          velocities, self._lower, self._upper)
         s.positions, s.velocities = positions, velocities
 
     # ---- results and checkpoints -------------------------------------------------------------
@@ -296,6 +272,37 @@ class ParticleSwarm:
         if reason:
             raise ValueError(f'not a saved swarm state: {reason}')
         return cls(settings, _state=swarm_state, _rng=rng)
+
+
+def inertia_weight(settings: PsoSettings, s: _State):
+    """The inertia weight of the swarm's next move: linearly decreasing (``inertia``), 1
+    (``constriction``: the factor scales the whole velocity), or the paper's Gbest IWM, per
+    particle from its best cost's ratio to the swarm's (or from their mean)."""
+    if settings.variant == 'inertia':
+        fraction = (s.iteration - 1) / max(1, settings.iterations - 1)
+        return settings.inertia_start + (settings.inertia_end - settings.inertia_start) \
+            * fraction
+    if settings.variant == 'constriction':
+        return 1.0
+    pbest = s.pbest_costs
+    if settings.iwm_average:
+        finite = pbest[np.isfinite(pbest)]
+        mean = finite.mean() if finite.size else math.inf
+        return 1.1 - _ratio(s.gbest_cost, np.array([mean]))[0]
+    return (1.1 - _ratio(s.gbest_cost, pbest))[:, None]
+
+
+def _kept_in(boundary: str, positions, velocities, lower, upper) -> tuple:
+    """``(positions, velocities)`` after the move put back in ``[lower, upper]``: clipped, the
+    velocity stopped (``clip``), or mirrored at the bound, the velocity turned (``reflect``)."""
+    if boundary == 'clip':
+        outside = (positions < lower) | (positions > upper)
+        return np.clip(positions, lower, upper), np.where(outside, 0.0, velocities)
+    below, above = positions < lower, positions > upper
+    positions = np.where(below, 2 * lower - positions, positions)
+    positions = np.where(above, 2 * upper - positions, positions)
+    velocities = np.where(below | above, -velocities, velocities)
+    return np.clip(positions, lower, upper), velocities  # a step of over a span
 
 
 def _state_error(settings: PsoSettings, state: _State) -> str:

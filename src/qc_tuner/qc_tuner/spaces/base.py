@@ -5,10 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['Candidate', 'DESIGN_Q', 'DESIGN_R', 'SearchSpace', 'designed_gains']
-
-DESIGN_Q, DESIGN_R = 1000.0, 1e-4
-"""The plain LQR design Q = DESIGN_Q I, R = DESIGN_R: the ``lqr`` seed and baseline."""
+__all__ = ['Candidate', 'SearchSpace', 'designed_gains']
 
 
 @dataclass(frozen=True)

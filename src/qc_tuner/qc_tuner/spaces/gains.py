@@ -3,8 +3,9 @@ Table 2 bounds for ITSE; for ride, bounds that scale with the car (``car_gain_bo
 
 import numpy as np
 
+from qc_tuner.baselines.plain_lqr import DESIGN_Q, DESIGN_R
 from qc_tuner.samplers.pso import PAPER_LOWER, PAPER_UPPER
-from qc_tuner.spaces.base import DESIGN_Q, DESIGN_R, SearchSpace
+from qc_tuner.spaces.base import SearchSpace
 
 __all__ = ['GainsSpace', 'car_gain_bounds']
 

@@ -4,7 +4,8 @@ stabilises the model and the search spans decades in a smooth, bounded box."""
 
 import numpy as np
 
-from qc_tuner.spaces.base import DESIGN_Q, DESIGN_R, SearchSpace, designed_gains
+from qc_tuner.baselines.plain_lqr import DESIGN_Q, DESIGN_R
+from qc_tuner.spaces.base import SearchSpace, designed_gains
 
 __all__ = ['LqrWeightsSpace', 'lqr_design_position']
 

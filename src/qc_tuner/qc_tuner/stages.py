@@ -1,0 +1,83 @@
+"""The stages every tuning shares, of gains or of node parameters (``tuner_run``,
+``parameter_run``): the baselines fitted, the study started or resumed, the designs to beat,
+the objective in words (ROS-free; episodes run by callables)."""
+
+import os
+
+import numpy as np
+
+from qc_tuner.baselines import FITTED, baseline_designs, fit_designs
+from qc_tuner.dispatch import TunerError
+from qc_tuner.offline import modelled_offline
+from qc_tuner.study import Study
+from qc_tuner.verdict import offline_design_cost
+
+__all__ = ['describe_objective', 'designs_to_beat', 'fit_baselines', 'start_tuning']
+
+
+def fit_baselines(settings, options, specs, passive, measure, log) -> dict:
+    """The fitted designs the tuning needs: its seeds, and for ``ride`` every baseline."""
+    names = set(settings.fitted_seeds)
+    if settings.objective.name == 'ride':
+        names |= set(FITTED)
+    if not names:
+        return {}
+    if modelled_offline(settings.episode):
+        cost, where, coarse = offline_design_cost(specs, settings.objective, passive), \
+            'offline (the same to 1e-9 as over DDS)', False
+    else:
+        cost, where, coarse = _measured_design_cost(specs, settings.objective, passive,
+                                                    measure), 'over DDS', True
+    log(f'fitting {", ".join(sorted(names))} to the objective on '
+        f'{", ".join(s.road.profile for s in specs)}, {where}')
+    return fit_designs(names, settings.episode.vehicle, cost, options.skyhook_bounds, log,
+                       coarse)
+
+
+def _measured_design_cost(specs, objective, passive, measure):
+    def design_cost(designs):
+        total = np.zeros(len(designs))
+        for spec in specs:
+            road = spec.road.profile
+            for i, (gains, convention) in enumerate(designs):
+                total[i] += objective.cost(measure(f'fit_{road}', spec, gains, convention),
+                                           passive[road])
+        return total / len(specs)
+    return design_cost
+
+
+def start_tuning(settings, options, evaluate, fits, log) -> Study:
+    checkpoint = options.checkpoint
+    if options.resume and os.path.exists(checkpoint):
+        try:
+            tuning = Study.resume(checkpoint, settings, evaluate, log)
+        except ValueError as exc:
+            raise TunerError(str(exc)) from None
+        log(f'resuming {checkpoint} after iteration {tuning.iteration}')
+        return tuning
+    if options.resume:
+        log(f'resume: no checkpoint {checkpoint} yet, starting afresh')
+    return Study(settings, evaluate, log, checkpoint, fits)
+
+
+def designs_to_beat(settings, fits) -> dict:
+    """``{name: (gains, convention)}`` of the baselines to measure."""
+    designs = baseline_designs(settings.episode.vehicle, fits)
+    if settings.episode.realistic.state_source == 'estimator':
+        # an estimate has no absolute heights: the baselines that need none
+        designs = {name: (gains, convention) for name, (gains, convention) in designs.items()
+                   if convention == 'deflection' or name == 'passive'}
+        designs['passive'] = ([0.0] * 4, 'deflection')
+    return designs
+
+
+def describe_objective(objective, spec) -> str:
+    text = (f'ITSE of e = {spec.itse_signal}' if objective.name == 'itse' else
+            'Wk RMS / passive' + (f' + {objective.road_holding_weight:g} x tyre load RMS / '
+                                  'passive' if objective.road_holding_weight else ''))
+    limits = [f'{name} {value:g} {unit}' for name, value, unit in (
+        ('travel_limit', objective.travel_limit, 'm'),
+        ('force_limit', objective.force_limit, 'N')) if value > 0]
+    if objective.no_lift_off:
+        limits.append('no lift-off')
+    return text + (f' under {", ".join(limits)}' if limits else '')
