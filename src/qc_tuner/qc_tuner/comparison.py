@@ -7,8 +7,6 @@ validation), the same way as the tuned gains, and scored with the tuning's objec
 
 import math
 
-import numpy as np
-
 from qc_tuner.baselines import LQR_BASELINES
 
 __all__ = ['change_percent', 'compare', 'format_change', 'verdict_lines']
@@ -48,8 +46,9 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict,
     Returns
     -------
     dict
-        ``cost``: ``{controller: mean objective over the roads}`` (``Objective.raw_cost``: the
-        value itself, limits aside); ``within_limits``: ``{controller: bool}`` on every road;
+        ``cost``: ``{controller: objective over the roads}`` (``Objective.raw_cost``: the
+        value itself, limits aside; combined by ``Objective.combined`` over several cars);
+        ``within_limits``: ``{controller: bool}`` on every road;
         ``best_lqr``: the LQR baseline with the lower cost; ``best_baseline``: the baseline of
         the lowest cost (with ``feasible_only``, among those within the limits, if any is);
         ``vs_passive_percent``, ``vs_best_lqr_percent`` and ``vs_best_baseline_percent``: the
@@ -58,9 +57,9 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict,
         ``{controller: [the limits it breaks on some road]}``.
     """
     controllers = {'tuned': tuned, **baselines}
-    cost = {name: float(np.mean([objective.raw_cost(metrics, passive.get(road))
-                                 for road, metrics in by_road.items()]))
-            for name, by_road in controllers.items()}
+    cost = {name: float(objective.combined({
+        road: objective.raw_cost(metrics, passive.get(road)) for road, metrics in by_road.items()}))
+        for name, by_road in controllers.items()}
     # (on an estimate only the deflection LQR is measured: there are no absolute heights)
     best_lqr = min((name for name in LQR_BASELINES if name in cost), key=lambda name: cost[name])
     broken = {name: sorted({limit for m in by_road.values()

@@ -124,6 +124,8 @@ class EpisodeSpec:
         Largest ``|x_i|`` before the plant ends the episode as diverged [m, m/s].
     realistic : RealisticSettings
         Actuator, tyre, sensors and state estimator (ideal by default).
+    car : str
+        The car's name among the tuning's ``cars`` ('' for a tuning of one car).
     """
 
     vehicle_preset: str = 'table1'
@@ -135,6 +137,7 @@ class EpisodeSpec:
     itse_signal: str = 'z1-zr'
     divergence_limit: float = 10.0
     realistic: RealisticSettings = RealisticSettings()
+    car: str = ''
 
     def __post_init__(self):
         if self.vehicle_preset not in PRESETS:
@@ -162,6 +165,12 @@ class EpisodeSpec:
                                  DIVERGENCE_LIMIT_RANGE))
         if reason:
             raise ValueError(reason)
+
+    @property
+    def label(self) -> str:
+        """How results name this episode's road: its profile, with ``@<car>`` when the
+        tuning has several cars."""
+        return self.road.profile + (f'@{self.car}' if self.car else '')
 
     @property
     def dt_ns(self) -> int:

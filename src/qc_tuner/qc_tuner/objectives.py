@@ -32,6 +32,7 @@ from qc_analysis.ride_metrics import (
     wk_weighted,
 )
 from qc_model.choices import not_allowed
+from qc_tuner.cars import CAR_COSTS, combined
 
 __all__ = ['METRICS', 'OBJECTIVES', 'Objective', 'PENALTY_BASE', 'episode_metrics',
            'within_limits']
@@ -121,10 +122,13 @@ class Objective:
     travel_limit: float = 0.0
     force_limit: float = 0.0
     no_lift_off: bool = False
+    car_cost: str = 'mean'   # ``qc_tuner.cars.CAR_COSTS``: over several cars, mean or worst
 
     def __post_init__(self):
         if self.name not in OBJECTIVES:
             raise ValueError(not_allowed('objective', self.name, OBJECTIVES))
+        if self.car_cost not in CAR_COSTS:
+            raise ValueError(not_allowed('car_cost', self.car_cost, CAR_COSTS))
         for field in ('road_holding_weight', 'travel_limit', 'force_limit'):
             value = getattr(self, field)
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -145,6 +149,11 @@ class Objective:
     def to_dict(self) -> dict:
         return {'objective': self.name, **{k: v for k, v in asdict(self).items()
                                             if k != 'name'}}
+
+    def combined(self, costs: dict):
+        """One cost of a candidate's (or candidates') ``{label: cost}`` on every car and
+        road (``EpisodeSpec.label``): their mean, or the worst car's mean (``car_cost``)."""
+        return combined(costs, self.car_cost)
 
     def violation(self, metrics: dict):
         """How far ``metrics`` break the limits (0: feasible), relative to each limit."""

@@ -36,7 +36,7 @@ def tune_parameters(node, spinner, settings, options) -> int:
     log = node.get_logger().info
     started = time.monotonic()
     specs, objective = settings.road_specs(), settings.objective
-    passive = {spec.road.profile: passive_metrics(spec) for spec in specs}
+    passive = {spec.label: passive_metrics(spec) for spec in specs}
     pool = WorkerPool(node, spinner, options.workers, specs[0], log,
                       options.answer_timeout, options.episode_timeout, objective,
                       options.score_from, options.controller, settings.parameter_space)
@@ -45,7 +45,7 @@ def tune_parameters(node, spinner, settings, options) -> int:
     space = settings.parameter_space
     for path in (options.output, options.checkpoint):  # checked: they can be made
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    pool.use_road(specs[0], passive[specs[0].road.profile])
+    pool.use_road(specs[0], passive[specs[0].label])
     evaluate = evaluator(pool, specs, objective, passive)
     tuning = start_tuning(settings, options, evaluate, {}, log)
     _announce(settings, options, log)
@@ -131,7 +131,7 @@ def _measure(spinner, pool, settings, options, result, passive, log) -> dict:
         out['best_episode'] = record_best(spinner, pool, specs, passive, options, result,
                                           tuned, run)
     else:
-        tuned = {spec.road.profile: run('tuned_best', spec) for spec in specs}
+        tuned = {spec.label: run('tuned_best', spec) for spec in specs}
     out['best_metrics'] = tuned
     if result['best_itse'] is None:
         out['best_itse'] = sum(m['itse'] for m in tuned.values()) / len(tuned)
@@ -146,7 +146,7 @@ def _measure(spinner, pool, settings, options, result, passive, log) -> dict:
     fits = fit_baselines(settings, options, specs, passive, None, log)
     designs = designs_to_beat(settings, fits)
     offline = measurer(None)
-    measured = measure_designs(designs, {s.road.profile: s for s in specs}, offline, 'baseline')
+    measured = measure_designs(designs, {s.label: s for s in specs}, offline, 'baseline')
     comparison = {**compare(settings.objective, tuned, measured, passive), 'on': 'training'}
     out.update({'baselines': measured, 'comparison': comparison,
                 'measured_by': 'middleware (tuned), offline (baselines: the same to 1e-9)'})

@@ -23,7 +23,7 @@ def sweep(pool, settings, options, passive, result, fits, log) -> dict:
     specs = settings.road_specs()
     measure = measurer(pool)
     judged = validation_roads(specs, options.validation_seeds) or \
-        {spec.road.profile: spec for spec in specs}
+        {spec.label: spec for spec in specs}
     on = 'validation' if 'validation' in result else 'training'
     judged_passive = {label: passive_metrics(spec) for label, spec in judged.items()}
     families = _feasible(_families(settings, fits), evaluator(

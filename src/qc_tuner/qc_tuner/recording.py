@@ -57,7 +57,7 @@ def record_best(spinner, pool, specs, passive, options, result, tuned, run=None)
             raise TunerError(f'the recorder did not start; its output is in '
                              f'{recorder.log_path}')
         for spec in specs:
-            road = spec.road.profile
+            road = spec.label
             name = f'tuned_best_{road}'
 
             def announce(client, name=name):

@@ -11,23 +11,24 @@ from qc_tuner.offline import offline_costs, offline_episode_metrics
 __all__ = ['evaluator', 'measurer']
 
 def evaluator(pool, specs, objective, passive):
-    """``evaluate(jobs)``: each job's cost, the mean over the roads, offline (``pool`` None)
-    or on the pool's workers."""
+    """``evaluate(jobs)``: each job's cost on every car and road of ``specs``
+    (``Objective.combined``), offline (``pool`` None) or on the pool's workers; ``passive``:
+    ``{label: metrics}``."""
     if pool is None:
         def evaluate(jobs):
             gains = [job.gains for job in jobs]
-            return np.mean([offline_costs(spec, objective, gains, passive[spec.road.profile])
-                            for spec in specs], axis=0)
+            return objective.combined({spec.label: offline_costs(
+                spec, objective, gains, passive[spec.label]) for spec in specs})
         return evaluate
 
     def evaluate(jobs):
         pool.objective = objective
-        costs = []
+        costs = {}
         for spec in specs:
             if len(specs) > 1 or pool.spec is not spec:
-                pool.use_road(spec, passive[spec.road.profile])
-            costs.append(pool.evaluate(jobs))
-        return np.mean(costs, axis=0)
+                pool.use_road(spec, passive[spec.label])
+            costs[spec.label] = np.asarray(pool.evaluate(jobs), dtype=float)
+        return objective.combined(costs)
     return evaluate
 
 

@@ -29,20 +29,16 @@ def fit_baselines(settings, options, specs, passive, measure, log) -> dict:
         cost, where, coarse = _measured_design_cost(specs, settings.objective, passive,
                                                     measure), 'over DDS', True
     log(f'fitting {", ".join(sorted(names))} to the objective on '
-        f'{", ".join(s.road.profile for s in specs)}, {where}')
+        f'{", ".join(s.label for s in specs)}, {where}')
     return fit_designs(names, settings.episode.vehicle, cost, options.skyhook_bounds, log,
                        coarse)
 
 
 def _measured_design_cost(specs, objective, passive, measure):
     def design_cost(designs):
-        total = np.zeros(len(designs))
-        for spec in specs:
-            road = spec.road.profile
-            for i, (gains, convention) in enumerate(designs):
-                total[i] += objective.cost(measure(f'fit_{road}', spec, gains, convention),
-                                           passive[road])
-        return total / len(specs)
+        return objective.combined({spec.label: np.array([objective.cost(
+            measure(f'fit_{spec.label}', spec, gains, convention), passive[spec.label])
+            for gains, convention in designs]) for spec in specs})
     return design_cost
 
 

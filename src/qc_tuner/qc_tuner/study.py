@@ -27,6 +27,7 @@ from qc_common.startup import input_file_problem
 from qc_model.choices import not_allowed
 from qc_road.profiles import PROFILES
 from qc_tuner.baselines import FITTED
+from qc_tuner.cars import car_spec
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
 from qc_tuner.parameter_space import ParameterSpace
@@ -81,6 +82,7 @@ class TuningSettings:
     parameter_space: ParameterSpace = None  # ``tune``: node parameters instead of gains
     seed_parameters: tuple = ()  # with ``tune``: one value per entry, one particle's start
     sampler: str = 'pso'        # ``qc_tuner.samplers.SAMPLERS``; ``pso`` holds its coefficients
+    cars: tuple = ()            # ``qc_tuner.cars.parse_car`` of each; (): the episode's car
 
     def __post_init__(self):
         if self.sampler not in SAMPLERS:
@@ -89,6 +91,10 @@ class TuningSettings:
         if reason:
             raise ValueError(reason)
         object.__setattr__(self, 'roads', tuple(self.roads))
+        object.__setattr__(self, 'cars', tuple(tuple(car) for car in self.cars))
+        if len(set(self.cars)) != len(self.cars):
+            raise ValueError('cars names the same car twice')
+        self.car_specs()  # names a value a car cannot take
         object.__setattr__(self, 'seed_designs', tuple(self.seed_designs))
         for road in self.roads:
             if road not in PROFILES:
@@ -154,14 +160,23 @@ class TuningSettings:
             **self.parameter_space.to_dict(), 'seed_parameters': list(self.seed_parameters)}
         return {**self.episode.to_dict(), 'sampler': self.sampler, **pso, 'runs': self.runs,
                 'search_space': self.search_space, **self.objective.to_dict(),
-                'roads': [spec.road.profile for spec in self.road_specs()],
-                'seed_designs': list(self.seed_designs), **tuned}
+                'roads': list(self.roads) or [self.episode.road.profile],
+                'seed_designs': list(self.seed_designs), **tuned,
+                'cars': {spec.car: dict(car) for spec, car in zip(self.car_specs(), self.cars)}}
+
+    def car_specs(self) -> list:
+        """The episode on each of ``cars`` (named ``car0``, ``car1``, ...), or the episode
+        alone without ``cars``."""
+        return [car_spec(self.episode, car, f'car{i}') for i, car in enumerate(self.cars)] \
+            or [self.episode]
 
     def road_specs(self) -> list:
-        """One EpisodeSpec per road the cost is the mean over (the episode's own road if
-        ``roads`` is empty); each road takes the episode road's settings but its profile."""
-        return [replace(self.episode, road=replace(self.episode.road, profile=name))
-                for name in self.roads] or [self.episode]
+        """One EpisodeSpec per car and road a candidate is scored on (``Objective.combined``
+        makes one cost of theirs; ``EpisodeSpec.label`` names each): each of ``car_specs`` on
+        each of ``roads`` (the episode's own road if empty), with the episode road's settings
+        but its profile."""
+        return [replace(car, road=replace(car.road, profile=name))
+                for car in self.car_specs() for name in self.roads] or self.car_specs()
 
     @property
     def space(self):
@@ -413,7 +428,8 @@ class Study:
                 'best_itse': float(best.best_cost) if itse else None,
                 'best_run': self.samplers.index(best), 'history': [float(c) for c in history],
                 'seed': self.settings.pso.seed, 'settings': self.settings.to_dict(),
-                'runs': runs, 'episodes_scored': len(self.episodes),
+                'runs': runs,
+                'episodes_scored': len(self.episodes) * len(self.settings.road_specs()),
                 'tuning_wall_time': round(self._elapsed, 3), 'episodes': self.episodes,
                 **tuned}
 

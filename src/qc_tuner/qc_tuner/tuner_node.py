@@ -48,6 +48,7 @@ from qc_model.ranges import (
 )
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS
 from qc_road.road_parameters import declare_road_parameters
+from qc_tuner.cars import CAR_COSTS, CAR_PARAMETERS, CARS_FORM
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import OBJECTIVES
 from qc_tuner.samplers import SAMPLERS
@@ -112,6 +113,12 @@ def _declare_objective(node, d):
     d('pareto_points', 0, 'ride: also tune this many road-holding weights (log-spaced '
       '0.01 .. 100) and keep the non-dominated set; 0: none', 0, 100)
     node.declare_parameter('roads', Parameter.Type.STRING_ARRAY)
+    node.declare_parameter('cars', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+        description='score every candidate on each of these cars (and every road): entries '
+        f'{CARS_FORM} over the plant\'s parameters {", ".join(CAR_PARAMETERS)}; none: the '
+        'car above alone'))
+    d('car_cost', 'mean', "with cars: mean (over every car and road) or worst (the worst "
+      "car's mean over the roads)", choices=CAR_COSTS)
     node.declare_parameter('validation_seeds', list(DEFAULT_VALIDATION_SEEDS))
 
 

@@ -40,14 +40,14 @@ def tune(node, spinner, settings, options) -> int:
     specs = settings.road_specs()
     objective = settings.objective
     # the ride objective's normaliser, the same number for both backends (offline is exact)
-    passive = {spec.road.profile: passive_metrics(spec) for spec in specs}
+    passive = {spec.label: passive_metrics(spec) for spec in specs}
     pool = None
     if options.backend != 'offline':
         pool = WorkerPool(node, spinner, options.workers, specs[0], log,
                           options.answer_timeout, options.episode_timeout, objective,
                           options.score_from)
         pool.connect(options.connect_timeout)
-        pool.use_road(specs[0], passive[specs[0].road.profile])
+        pool.use_road(specs[0], passive[specs[0].label])
     evaluate = evaluator(pool, specs, objective, passive)
     search = evaluator(None, specs, objective, passive) if options.offline_first \
         else evaluate
@@ -95,7 +95,7 @@ def tune(node, spinner, settings, options) -> int:
 def _announce(settings, options, log) -> None:
     spec, specs = settings.episode, settings.road_specs()
     log(f'tuning {settings.search_space} by {settings.describe_search()} x {len(specs)} '
-        f'road(s) ({", ".join(s.road.profile for s in specs)}), '
+        f'road(s) ({", ".join(s.label for s in specs)}), '
         f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s), objective '
         f'{describe_objective(settings.objective, spec)}, car: '
         f'{spec.realistic.actuator.describe() or "ideal actuator and tyre"}, seed '
@@ -150,7 +150,7 @@ def _measure(spinner, pool, settings, options, result, passive, designs, fits,
     result's ``best_metrics``, ``baselines``, ``baseline_designs``, ``comparison`` and
     ``best_episode``."""
     specs, objective = settings.road_specs(), settings.objective
-    roads = {spec.road.profile: spec for spec in specs}
+    roads = {spec.label: spec for spec in specs}
     measured = measure_designs(designs, roads, measure, 'baseline')
     best = (result['best_gains'], settings.episode.state_convention)
     out = {}
@@ -239,5 +239,5 @@ def _infeasible(objective, specs, result, output) -> str:
         broken.append(f'no_lift_off (best: the dynamic tyre load takes '
                       f'{100 * best.get("lift_off_ratio", math.nan):.0f} % of the static load)')
     return ('no candidate met the limits ' + '; '.join(broken) + ' on road '
-            f'{specs[0].road.profile}: loosen them or widen the search (the tuning, without '
+            f'{specs[0].label}: loosen them or widen the search (the tuning, without '
             f'feasible gains, is in {output})')

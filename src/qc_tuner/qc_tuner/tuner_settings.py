@@ -9,6 +9,7 @@ from qc_model.vehicle import vehicle_from_parameters
 from qc_road.profiles import PROFILES
 from qc_road.road_parameters import road_from_parameters
 from qc_tuner.baselines.skyhook import skyhook_upper
+from qc_tuner.cars import parse_car
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import Objective
 from qc_tuner.offline import modelled_offline
@@ -32,7 +33,7 @@ def read_settings(v: dict):
     spec = _episode_spec(v)
     space = _parameter_space(v)
     objective = Objective(v['objective'], v['road_holding_weight'], v['travel_limit'],
-                          v['force_limit'], v['no_lift_off'])
+                          v['force_limit'], v['no_lift_off'], v['car_cost'])
     for road in v['roads'] or ():
         if road not in PROFILES:
             raise ValueError(f'roads: {road!r} is not allowed; allowed: '
@@ -40,7 +41,8 @@ def read_settings(v: dict):
     settings = TuningSettings(spec, _search_settings(v, space, spec.vehicle), v['runs'],
                               TUNE if space else v['search_space'], objective,
                               tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()),
-                              space, tuple(v['seed_parameters'] or ()), v['sampler'])
+                              space, tuple(v['seed_parameters'] or ()), v['sampler'],
+                              tuple(parse_car(text) for text in v['cars'] or ()))
     if v['pareto_points']:
         weightings(v['pareto_points'])  # names a bad count
         if objective.name != 'ride':

@@ -40,18 +40,20 @@ def check_validation_seeds(seeds, tuning_seed: int) -> str:
 
 
 def validation_roads(specs, seeds) -> dict:
-    """``{label: EpisodeSpec}``: the validation roads of a tuning on ``specs`` (one per road),
-    labelled ``<profile>_seed<seed>`` or ``<profile>_x<factor>``; empty without ``seeds``."""
+    """``{label: EpisodeSpec}``: the validation roads of a tuning on ``specs`` (one per road
+    and car), labelled ``<profile>_seed<seed>`` or ``<profile>_x<factor>`` (then ``@<car>``
+    with several cars); empty without ``seeds``."""
     roads = {}
     if not seeds:
         return roads
     for spec in specs:
-        road = spec.road
+        road, car = spec.road, f'@{spec.car}' if spec.car else ''
         if road.profile in _RANDOM:
             for seed in seeds:
-                roads[f'{road.profile}_seed{seed}'] = replace(spec, road=replace(road, seed=seed))
+                roads[f'{road.profile}_seed{seed}{car}'] = replace(
+                    spec, road=replace(road, seed=seed))
         elif road.profile in _SCALED:
             for factor in AMPLITUDE_FACTORS:
-                roads[f'{road.profile}_x{factor:g}'] = replace(
+                roads[f'{road.profile}_x{factor:g}{car}'] = replace(
                     spec, road=replace(road, amplitude=road.amplitude * factor))
     return roads

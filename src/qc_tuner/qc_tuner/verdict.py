@@ -31,16 +31,18 @@ def passive_metrics(spec) -> dict:
 
 
 def offline_design_cost(specs, objective, passive: dict):
-    """``design_cost`` by the offline backend over ``specs`` (``passive``: ``{road: metrics}``)."""
+    """``design_cost`` by the offline backend over ``specs`` (``passive``: ``{label:
+    metrics}``)."""
     def design_cost(designs):
-        total = np.zeros(len(designs))
+        costs = {spec.label: np.zeros(len(designs)) for spec in specs}
         for convention in {c for _, c in designs}:
             rows = [i for i, (_, c) in enumerate(designs) if c == convention]
             gains = [designs[i][0] for i in rows]
             for spec in specs:
-                total[rows] += offline_costs(replace(spec, state_convention=convention),
-                                             objective, gains, passive[spec.road.profile])
-        return total / len(specs)
+                costs[spec.label][rows] = offline_costs(
+                    replace(spec, state_convention=convention), objective, gains,
+                    passive[spec.label])
+        return objective.combined(costs)
     return design_cost
 
 

@@ -23,6 +23,7 @@ import uuid
 
 from qc_client.sil_client import SilClient, SilError
 from qc_common.spin import single_threaded_blas
+from qc_tuner.cars import CAR_PARAMETERS
 from qc_tuner.dispatch import Batch, TunerError, Worker
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.measuring import Measurer
@@ -130,13 +131,18 @@ class WorkerPool:
     # ---- evaluation -------------------------------------------------------------------------
 
     def use_road(self, spec: EpisodeSpec, passive=None) -> None:
-        """Run the next episodes on ``spec``'s road (the same car and sample time), scored with
-        ``passive``, the passive car's metrics on that road; a worker that does not take the
-        road is dropped."""
+        """Run the next episodes on ``spec``'s road and car (the same sample time), scored with
+        ``passive``, the passive car's metrics there; a worker that does not take them is
+        dropped. The plant's car is set only when it changes (a tuning of several ``cars``)."""
+        wanted = spec.node_parameters()
+        changes = {'road': wanted['road']}
+        if (spec.vehicle, spec.realistic.actuator) != (self.spec.vehicle,
+                                                        self.spec.realistic.actuator):
+            changes['plant'] = {name: wanted['plant'][name] for name in CAR_PARAMETERS}
         for worker in list(self.workers):
             try:
-                worker.client.set_parameters('road', spec.node_parameters()['road'],
-                                             self.answer_timeout)
+                for node_name, values in changes.items():
+                    worker.client.set_parameters(node_name, values, self.answer_timeout)
             except SilError as exc:
                 self.drop(worker, str(exc))
         if not self.workers:
