@@ -108,7 +108,7 @@ def _problem_parts(name, settings, options):
         from qc_tuner.verdict import passive_metrics
 
         specs = settings.road_specs()
-        passive = {spec.road.profile: passive_metrics(spec) for spec in specs}
+        passive = {spec.label: passive_metrics(spec) for spec in specs}
         evaluate = evaluator(None, specs, settings.objective, passive)
         if settings.parameter_space is not None:
             evaluate = _tuned_controller(settings, evaluate)

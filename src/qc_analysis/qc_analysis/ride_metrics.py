@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 __all__ = ['RideMetrics', 'acting_force', 'body_acceleration', 'dynamic_tire_load',
-           'peak_force', 'ride_metrics', 'static_tire_load', 'vibration_dose_value',
+           'peak_force', 'ride_metrics', 'rms', 'static_tire_load', 'vibration_dose_value',
            'wk_transfer_function', 'wk_weighted']
 
 
@@ -58,11 +58,21 @@ def wk_weighted(acceleration, dt: float, axis: int = 0) -> np.ndarray:
                           axis=axis)
 
 
-def vibration_dose_value(weighted_acceleration, dt: float) -> float:
+def vibration_dose_value(weighted_acceleration, dt: float, axis=None):
     """VDV [m/s^1.75]: the fourth root of the time integral of the weighted acceleration's
-    fourth power (ISO 2631-1, 6.3.2)."""
+    fourth power (ISO 2631-1, 6.3.2); a float, or an array over episodes along ``axis``."""
     a = np.asarray(weighted_acceleration, dtype=float)
-    return float((np.sum(a ** 4) * dt) ** 0.25)
+    value = (np.sum(a ** 4, axis=axis) * dt) ** 0.25
+    return float(value) if axis is None else value
+
+
+def rms(values, axis=None):
+    """Root mean square of ``values`` (along ``axis``: an array over episodes); NaN of
+    none."""
+    values = np.asarray(values, dtype=float)
+    if axis is None:
+        return float(np.sqrt(np.mean(np.square(values)))) if values.size else math.nan
+    return np.sqrt(np.mean(np.square(values), axis=axis))
 
 
 def body_acceleration(vehicle, positions, velocities, force) -> np.ndarray:
@@ -118,10 +128,6 @@ def static_tire_load(vehicle) -> float:
     return vehicle.static_tire_load
 
 
-def _rms(values) -> float:
-    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else math.nan
-
-
 @dataclass(frozen=True)
 class RideMetrics:
     """Ride figures of one run, over the whole record.
@@ -172,10 +178,10 @@ def ride_metrics(vehicle, dt: float, positions, velocities, force, options=None)
     static_load = static_tire_load(vehicle)
     p = np.asarray(positions, dtype=float)
     return RideMetrics(
-        rms_body_acceleration=_rms(acceleration),
-        rms_weighted_acceleration=_rms(weighted),
+        rms_body_acceleration=rms(acceleration),
+        rms_weighted_acceleration=rms(weighted),
         vdv=vibration_dose_value(weighted, dt),
-        rms_suspension_travel=_rms(p[:, 0] - p[:, 1]),
-        rms_dynamic_tire_load=_rms(tire_load),
-        dynamic_tire_load_share=_rms(tire_load) / static_load,
+        rms_suspension_travel=rms(p[:, 0] - p[:, 1]),
+        rms_dynamic_tire_load=rms(tire_load),
+        dynamic_tire_load_share=rms(tire_load) / static_load,
         peak_force=peak_force(force))

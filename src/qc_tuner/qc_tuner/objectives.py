@@ -28,7 +28,9 @@ from qc_analysis.ride_metrics import (
     acting_force,
     body_acceleration,
     dynamic_tire_load,
+    rms,
     static_tire_load,
+    vibration_dose_value,
     wk_weighted,
 )
 from qc_model.choices import not_allowed
@@ -95,15 +97,15 @@ def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, forc
         # the linear tyre's load says how near the wheel came to leaving the road (above 1: it
         # did); with lift-off on, the tyre's real load is never below minus the static one
         linear_tyre = dynamic_tire_load(vehicle, p, v) / static
-        tyre = np.maximum(linear_tyre, -1.0) if lift_off else linear_tyre
+        tyre = dynamic_tire_load(vehicle, p, v, lift_off) / static
         travel = np.abs(p[:, 0] - p[:, 1])
         metrics = {
             'itse': itse(time, error, axis=0),
-            'wk_rms': np.sqrt(np.mean(weighted ** 2, axis=0)),
-            'vdv': (np.sum(weighted ** 4, axis=0) * dt) ** 0.25,
+            'wk_rms': rms(weighted, axis=0),
+            'vdv': vibration_dose_value(weighted, dt, axis=0),
             'travel_peak': np.max(travel, axis=0),
-            'travel_rms': np.sqrt(np.mean(travel ** 2, axis=0)),
-            'tyre_load_rms_ratio': np.sqrt(np.mean(tyre ** 2, axis=0)),
+            'travel_rms': rms(travel, axis=0),
+            'tyre_load_rms_ratio': rms(tyre, axis=0),
             'tyre_load_peak_ratio': np.max(np.abs(tyre), axis=0),
             'force_peak': np.max(np.abs(force), axis=0),
             'lift_off_ratio': np.max(-linear_tyre, axis=0),
