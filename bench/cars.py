@@ -42,23 +42,26 @@ def tuned(settings, options, log):
 
 
 def judged(settings, designs):
-    """``{design: [(mean Wk RMS / passive, peak travel [m]) per car]}`` on the validation
-    roads of every car."""
+    """``{design: [(mean Wk RMS / passive on the validation roads, peak travel [m] there,
+    peak travel on the training roads) per car]}``."""
     from qc_tuner.offline import offline_episode_metrics
     from qc_tuner.validation import validation_roads
     from qc_tuner.verdict import passive_metrics
 
     out = {name: [] for name in designs}
     for car in settings.car_specs():
-        roads = validation_roads([replace(car, road=replace(car.road, profile=profile))
-                                  for profile in settings.roads], [9001, 9002, 9003, 9004])
+        training = [replace(car, road=replace(car.road, profile=profile))
+                    for profile in settings.roads]
+        roads = validation_roads(training, [9001, 9002, 9003, 9004])
         for name, gains in designs.items():
             ratios, travel = [], []
             for spec in roads.values():
                 metrics = offline_episode_metrics(spec, gains)
                 ratios.append(metrics['wk_rms'] / passive_metrics(spec)['wk_rms'])
                 travel.append(metrics['travel_peak'])
-            out[name].append((float(np.mean(ratios)), float(np.max(travel))))
+            trained = max(offline_episode_metrics(spec, gains)['travel_peak']
+                          for spec in training)
+            out[name].append((float(np.mean(ratios)), float(np.max(travel)), trained))
     return out
 
 
@@ -86,15 +89,20 @@ def main():
                'comfort LQR fitted on the range': ranged_fits['comfort_lqr']['gains']}
     table = judged(ranged, designs)
     limit = nominal.objective.travel_limit
-    print(f'\non the validation roads (ISO 8608 seeds 9001-9004, pot-hole and bump x 0.8, '
-          f'x 1.2), travel limit {limit} m ({time.monotonic() - started:.0f} s in all):')
+    print(f'\n({time.monotonic() - started:.0f} s in all) peak travel on the training roads '
+          f'(pot-hole, bump, ISO 8608 C), limit {limit} m:')
+    print(f'{"design":40s}' + ''.join(f'{name:>24s}' for name in NAMES))
+    for name, rows in table.items():
+        print(f'{name:40s}' + ''.join(f'{trained:22.4f} {"!" if trained > limit else " "}'
+                                      for _, _, trained in rows))
+    print('\nWk RMS over the passive car\'s on the validation roads (ISO 8608 seeds 9001-9004, '
+          'pot-hole and bump x 0.8, x 1.2), mean; their peak travel:')
     print(f'{"design":40s}' + ''.join(f'{name:>24s}' for name in NAMES) + f'{"worst car":>12s}')
     for name, rows in table.items():
-        cells = ''.join(f'{ratio:10.3f} x, {travel:.3f} m' + ('!' if travel > limit else ' ')
-                        for ratio, travel in rows)
-        print(f'{name:40s}{cells}{max(r for r, _ in rows):10.3f} x')
-    print('(Wk RMS over the passive car\'s on the same car and road, mean over the roads; '
-          'peak travel; ! over the limit)')
+        cells = ''.join(f'{ratio:14.3f} x {travel:.3f} m' for ratio, travel, _ in rows)
+        print(f'{name:40s}{cells}{max(r for r, _, _ in rows):10.3f} x')
+    print('(! breaks the travel limit; on the validation roads a pot-hole 1.2 times as deep takes '
+          'every design past it)')
 
 
 if __name__ == '__main__':
