@@ -9,10 +9,11 @@ parameter file plus ``qc_bringup.sil.TUNING``):
 
 - ``itse``: ``./run.sh``'s tuning: ITSE of z1 - zr on the pot-hole, LQR weights on the
   deflection state, seeded with the plain LQR, peak force within the plain LQRs'; 12 x 15.
-- ``ride``: ``./run.sh --tune ride``'s: Wk RMS / passive on three roads within 0.15 m of travel,
-  the realistic car (2 kN, 10 ms lag, lift-off), the car-scaled gains box, seeded with the
-  fitted skyhook, the fitted comfort LQR and the plain LQR; 16 x 49 (its 4 + 45 refining).
-  Today's pipeline (PSO 16 x 4 then a refining swarm of 45 iterations) is a row of its own.
+- ``ride``: ``./run.sh --tune ride``'s: Wk RMS / passive on three roads within 0.15 m of travel
+  and a command within the actuator's 2 kN, the realistic car (2 kN, 10 ms lag, lift-off), the
+  car-scaled gains box, seeded with the fitted skyhook, the fitted comfort LQR and the plain
+  LQR; 16 x 49. Its earlier pipeline (PSO 16 x 4 then a refining swarm of 45 iterations) is a
+  row of its own.
 - ``tune``: a ``tune`` of two controller parameters, ``/controller:lqr_q_diag[0]`` and
   ``/controller:lqr_r`` (log), on ``itse``'s episode, started from the controller's defaults;
   K is the controller's own design from them (``qc_controller.lqr.lqr_gains``); 10 x 15.
@@ -45,12 +46,12 @@ class Contender:
     label: str
     sampler: str
     population: int = 0     # 0: the problem's
-    refine: int = 0         # iterations of today's refining swarm after the study
+    refine: int = 0         # iterations of the refining swarm after the study (the old ride)
 
 
 CONTENDERS = (Contender('pso', 'pso'), Contender('cmaes', 'cmaes'),
               Contender('cmaes/6', 'cmaes', 6), Contender('random', 'random'))
-RIDE_TODAY = Contender('pso 16x4+45 (today)', 'pso', 16, 45)
+RIDE_TODAY = Contender('pso 16x4+45 (before)', 'pso', 16, 45)
 
 
 def tuner_settings(parameters):

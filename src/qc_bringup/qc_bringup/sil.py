@@ -52,10 +52,14 @@ TUNING = {
     # skyhook and comfort LQR; searched offline (the plant's own numerics), the best confirmed
     # over DDS, judged on roads it never saw; and the trade-off with road holding: three more
     # weightings, the non-dominated ones kept and drawn
-    # (the refinement finds what the whole box's swarm does not: 16 x 4 then 45 refining beat
-    # the best fitted baseline on validation by 1.3-4.2 % over seeds 1-3, 16 x 10 then 15 lost)
-    'ride': {'population': 16, 'iterations': 4, 'refine_iterations': 45, 'objective': 'ride',
-             'travel_limit': 0.15, 'roads': ['pothole', 'bump', 'iso8608'],
+    # (CMA-ES, started at the fitted skyhook: at the same 784 episodes it beat PSO 16 x 4 with
+    # 45 refining iterations, the previous pipeline, by 8.7 % on the median of 10 seeds in
+    # bench/samplers.py; docs/tuning.md)
+    # the command within what the actuator gives (unlimited, CMA-ES finds gains that command
+    # 25 times the 2 kN and ride the saturation)
+    'ride': {'sampler': 'cmaes', 'population': 16, 'iterations': 49, 'objective': 'ride',
+             'travel_limit': 0.15, 'force_limit': RIDE_CAR['force_limit'],
+             'roads': ['pothole', 'bump', 'iso8608'],
              'search_space': 'gains', 'state_convention': 'deflection',
              'seed_designs': ['skyhook', 'comfort_lqr', 'lqr'], 'offline_first': True,
              'pareto_points': 3, **{f'plant.{name}': value for name, value in RIDE_CAR.items()}},
