@@ -52,9 +52,9 @@ TUNING = {
     # skyhook and comfort LQR; searched offline (the plant's own numerics), the best confirmed
     # over DDS, judged on roads it never saw; and the trade-off with road holding: three more
     # weightings, the non-dominated ones kept and drawn
-    # (CMA-ES, started at the fitted skyhook: at the same 784 episodes it beat PSO 16 x 4 with
-    # 45 refining iterations, the previous pipeline, by 8.7 % on the median of 10 seeds in
-    # bench/samplers.py; docs/tuning.md)
+    # (CMA-ES, started at the fitted skyhook: at the same 784 episodes it comes within 1 % of
+    # the best on 9 of 10 seeds of bench/samplers.py, PSO on none, and beats PSO 16 x 4 with 45
+    # refining iterations, the previous pipeline, by 3.8 % on the median; docs/tuning.md)
     # the command within what the actuator gives (unlimited, CMA-ES finds gains that command
     # 25 times the 2 kN and ride the saturation)
     'ride': {'sampler': 'cmaes', 'population': 16, 'iterations': 49, 'objective': 'ride',
