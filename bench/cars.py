@@ -24,14 +24,14 @@ NAMES = ('light 240 kg', 'nominal 300 kg', 'laden 420 kg, 1.5 kN')
 
 def tuned(settings, options, log):
     """(best gains, fits) of the ride tuning on ``settings``, as the tuner runs it offline."""
-    from qc_tuner.runners import evaluator
+    from qc_tuner.backends import OfflineBackend
+    from qc_tuner.offline import passive_metrics
     from qc_tuner.stages import fit_baselines
     from qc_tuner.study import Study, refine
-    from qc_tuner.verdict import passive_metrics
 
     specs = settings.road_specs()
     passive = {spec.label: passive_metrics(spec) for spec in specs}
-    evaluate = evaluator(None, specs, settings.objective, passive)
+    evaluate = OfflineBackend(specs, settings.objective, passive).evaluate
     fits = fit_baselines(settings, options, specs, passive, None, log)
     study = Study(settings, evaluate, log=lambda _: None, fitted=fits)
     first = study.run()
@@ -44,9 +44,8 @@ def tuned(settings, options, log):
 def judged(settings, designs):
     """``{design: [(mean Wk RMS / passive on the validation roads, peak travel [m] there,
     peak travel on the training roads) per car]}``."""
-    from qc_tuner.offline import offline_episode_metrics
+    from qc_tuner.offline import offline_episode_metrics, passive_metrics
     from qc_tuner.validation import validation_roads
-    from qc_tuner.verdict import passive_metrics
 
     out = {name: [] for name in designs}
     for car in settings.car_specs():

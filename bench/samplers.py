@@ -104,13 +104,13 @@ _CACHE = {}
 def _problem_parts(name, settings, options):
     """(evaluate, fits) of a problem, made once per process."""
     if name not in _CACHE:
-        from qc_tuner.runners import evaluator
+        from qc_tuner.backends import OfflineBackend
+        from qc_tuner.offline import passive_metrics
         from qc_tuner.stages import fit_baselines
-        from qc_tuner.verdict import passive_metrics
 
         specs = settings.road_specs()
         passive = {spec.label: passive_metrics(spec) for spec in specs}
-        evaluate = evaluator(None, specs, settings.objective, passive)
+        evaluate = OfflineBackend(specs, settings.objective, passive).evaluate
         if settings.parameter_space is not None:
             evaluate = _tuned_controller(settings, evaluate)
         fits = fit_baselines(settings, options, specs, passive, None, lambda _: None)

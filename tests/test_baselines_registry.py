@@ -14,8 +14,7 @@ from qc_tuner.baselines.base import Baseline, least_cost
 from qc_tuner.comparison import compare
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
-from qc_tuner.offline import offline_episode_metrics
-from qc_tuner.verdict import offline_design_cost, passive_metrics
+from qc_tuner.offline import offline_design_cost, offline_episode_metrics, passive_metrics
 
 CAR = vehicle_preset('table1')
 

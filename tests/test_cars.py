@@ -10,15 +10,14 @@ import pytest
 from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.vehicle import vehicle_preset
 from qc_road.profiles import RoadProfile
+from qc_tuner.backends import OfflineBackend
 from qc_tuner.cars import car_of, combined, parse_car
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import Objective
-from qc_tuner.offline import offline_costs
-from qc_tuner.runners import evaluator
+from qc_tuner.offline import offline_costs, passive_metrics
 from qc_tuner.samplers.pso import PsoSettings
 from qc_tuner.spaces import default_bounds
 from qc_tuner.study import Study, TuningSettings
-from qc_tuner.verdict import passive_metrics
 
 CARS = ('sprung_mass=240.0', 'sprung_mass=420.0,force_limit=1500.0')
 
@@ -77,7 +76,7 @@ def test_a_candidate_costs_the_mean_or_the_worst_cars_mean(car_cost):
     settings = _settings(CARS, car_cost)
     specs = settings.road_specs()
     passive = {spec.label: passive_metrics(spec) for spec in specs}
-    result = Study(settings, evaluator(None, specs, settings.objective, passive),
+    result = Study(settings, OfflineBackend(specs, settings.objective, passive).evaluate,
                    lambda _: None).run()
     assert result['episodes_scored'] == 6 * 3 * 4
     # each episode again, car by car, built here from the preset and the entries

@@ -30,12 +30,17 @@ from qc_tuner.baselines.skyhook import fit_skyhook, skyhook_upper
 from qc_tuner.comparison import compare
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import METRICS, Objective
-from qc_tuner.offline import modelled_offline, offline_metrics, simulate
+from qc_tuner.offline import (
+    modelled_offline,
+    offline_design_cost,
+    offline_metrics,
+    passive_metrics,
+    simulate,
+)
 from qc_tuner.samplers.pso import PAPER_LOWER, PAPER_UPPER, PsoSettings
 from qc_tuner.spaces import default_bounds, gains_of
 from qc_tuner.study import TuningSettings
 from qc_tuner.validation import check_validation_seeds, validation_roads
-from qc_tuner.verdict import offline_design_cost, passive_metrics
 
 CAR = vehicle_preset('table1')
 MODEL = quarter_car(CAR)

@@ -12,12 +12,11 @@ from qc_road.profiles import RoadProfile
 from qc_tuner.baselines.skyhook import fit_skyhook
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
-from qc_tuner.offline import offline_costs
+from qc_tuner.offline import offline_costs, passive_metrics
 from qc_tuner.samplers.pso import PsoSettings
 from qc_tuner.spaces import SEARCH_SPACES, SPACES, default_bounds, gains_of
 from qc_tuner.spaces.base import SearchSpace
 from qc_tuner.study import Study, TuningSettings
-from qc_tuner.verdict import passive_metrics
 
 SPEC = EpisodeSpec(state_convention='deflection', duration=1.0)
 

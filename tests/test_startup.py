@@ -109,7 +109,7 @@ def test_entry_point_turns_bad_input_and_rcl_errors_into_one_line(capsys):
 # imported only when the work needs them, so bad input is refused at once.
 @pytest.mark.parametrize('module, not_yet', [
     ('qc_controller.controller_node', ['control', 'matplotlib']),
-    ('qc_tuner.tuner_node', ['control', 'matplotlib', 'scipy.signal', 'qc_tuner.tuner_run']),
+    ('qc_tuner.tuner_node', ['control', 'matplotlib', 'scipy.signal', 'qc_tuner.pipeline']),
     ('qc_bringup.study', ['qc_analysis.paper_study', 'matplotlib', 'scipy.signal']),
     ('qc_bringup.sil', ['qc_analysis.report', 'matplotlib']),
 ])

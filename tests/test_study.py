@@ -15,12 +15,11 @@ from qc_model.vehicle import PRESETS
 from qc_road.profiles import RoadProfile
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import Objective
-from qc_tuner.offline import offline_costs, offline_itse
+from qc_tuner.offline import offline_costs, offline_itse, passive_metrics
 from qc_tuner.samplers.pso import ParticleSwarm, PsoSettings
 from qc_tuner.spaces import gains_of
 from qc_tuner.spaces.gains import car_gain_bounds
 from qc_tuner.study import Study, TuningSettings
-from qc_tuner.verdict import passive_metrics
 
 
 def itse_evaluator(spec):

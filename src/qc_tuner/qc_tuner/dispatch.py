@@ -9,10 +9,9 @@ import time
 
 from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
-from qc_tuner.objectives import episode_metrics
+from qc_tuner.objectives import received_metrics
 
-__all__ = ['Batch', 'MAX_FAILURES', 'RESEND_SEC', 'TunerError', 'WAKE_SEC', 'Worker',
-           'received_metrics']
+__all__ = ['Batch', 'MAX_FAILURES', 'RESEND_SEC', 'TunerError', 'WAKE_SEC', 'Worker']
 
 RESEND_SEC = 1.0
 """A parameter request unanswered this long is sent again (a request sent while the service
@@ -25,12 +24,6 @@ MAX_FAILURES = 3
 
 class TunerError(RuntimeError):
     """The tuning cannot go on (no worker left, bad settings); the message says why."""
-
-
-def received_metrics(spec, result) -> dict:
-    """``objectives.episode_metrics`` of an episode as received (``SilClient`` EpisodeResult)."""
-    return episode_metrics(spec.vehicle, spec.itse_signal, result.time, result.positions,
-                           result.velocities, result.force, spec.realistic.actuator)
 
 
 @dataclass

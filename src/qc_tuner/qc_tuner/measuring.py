@@ -5,8 +5,7 @@ import math
 
 from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
-from qc_tuner.dispatch import received_metrics
-from qc_tuner.objectives import METRICS
+from qc_tuner.objectives import METRICS, received_metrics
 
 __all__ = ['Measurer']
 

@@ -37,7 +37,7 @@ from qc_model.choices import not_allowed
 from qc_tuner.cars import CAR_COSTS, combined
 
 __all__ = ['METRICS', 'OBJECTIVES', 'Objective', 'PENALTY_BASE', 'episode_metrics',
-           'within_limits']
+           'received_metrics', 'within_limits']
 
 OBJECTIVES = ('itse', 'ride')
 PENALTY_BASE = 1e12
@@ -56,6 +56,13 @@ def within_limits(mean_cost: float, roads: int = 1) -> bool:
     PENALTY_BASE there, so at least PENALTY_BASE / roads in the mean, while a feasible
     candidate's mean is the objective's value, far below."""
     return math.isfinite(mean_cost) and mean_cost < PENALTY_BASE / max(1, roads)
+
+
+def received_metrics(spec, result) -> dict:
+    """``episode_metrics`` of an episode of ``spec`` (an ``EpisodeSpec``) as received over DDS
+    (``qc_client.sil_client.EpisodeResult``)."""
+    return episode_metrics(spec.vehicle, spec.itse_signal, result.time, result.positions,
+                           result.velocities, result.force, spec.realistic.actuator)
 
 
 def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, force,

@@ -10,7 +10,7 @@ then comes from the same ``qc_analysis.itse`` the middleware backend uses, so th
 rounding (the tests hold them to 1e-9).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -19,11 +19,12 @@ from qc_model.conventions import DEFLECTION_TRANSFORM
 from qc_model.discretize import discretize
 from qc_model.exact_step import ExactStep
 from qc_model.model import quarter_car
-from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import episode_metrics
 
-__all__ = ['OfflineEpisodes', 'modelled_offline', 'offline_costs', 'offline_episode_metrics',
-           'offline_itse', 'offline_metrics', 'simulate']
+__all__ = ['OfflineEpisodes', 'modelled_offline', 'offline_costs', 'offline_design_cost',
+           'offline_episode_metrics', 'offline_itse', 'offline_metrics', 'passive_metrics',
+           'simulate']
 
 
 def modelled_offline(spec: EpisodeSpec) -> bool:
@@ -175,3 +176,29 @@ def offline_itse(spec: EpisodeSpec, gains) -> np.ndarray:
             cost = itse(episodes.time, episodes.signal(spec.itse_signal), axis=0)
         costs.append(np.where(episodes.diverged, np.inf, cost))
     return np.concatenate(costs) if costs else np.empty(0)
+
+
+def passive_metrics(spec) -> dict:
+    """The passive car's metrics on ``spec``'s road and car (the ride objective's normaliser),
+    computed offline: with no force the actuator, the sensors and the estimator change
+    nothing, and a wheel that can lift off is modelled as the plant does, so the passive car
+    scores exactly 1 on every road."""
+    car = RealisticSettings(spec.realistic.actuator)
+    return offline_episode_metrics(replace(spec, realistic=car), [0.0] * 4)
+
+
+def offline_design_cost(specs, objective, passive: dict):
+    """``design_cost(designs)``: the tuning's cost (limits included, combined over the cars and
+    roads of ``specs``) of each ``(gains, state_convention)`` of ``designs``, computed offline
+    (``passive``: ``{label: metrics}``), for the fits."""
+    def design_cost(designs):
+        costs = {spec.label: np.zeros(len(designs)) for spec in specs}
+        for convention in {c for _, c in designs}:
+            rows = [i for i, (_, c) in enumerate(designs) if c == convention]
+            gains = [designs[i][0] for i in rows]
+            for spec in specs:
+                costs[spec.label][rows] = offline_costs(
+                    replace(spec, state_convention=convention), objective, gains,
+                    passive[spec.label])
+        return objective.combined(costs)
+    return design_cost

@@ -7,35 +7,32 @@ from dataclasses import replace
 import numpy as np
 
 from qc_tuner.objectives import within_limits
+from qc_tuner.offline import passive_metrics
 from qc_tuner.pareto import dominated_by, non_dominated, normalised_pair, plot_front, weightings
-from qc_tuner.runners import evaluator, measurer
 from qc_tuner.study import Job, Study, refine
 from qc_tuner.validation import validation_roads
-from qc_tuner.verdict import measure_designs, passive_metrics
+from qc_tuner.verdict import measure_designs
 
 __all__ = ['FAMILY_STEPS', 'sweep']
 
 
-def sweep(pool, settings, options, passive, result, fits, log) -> dict:
+def sweep(run, result, fits) -> dict:
     """Tune once per weighting, measure each best on the roads the tuning is judged on (its
     validation roads, else its own), keep the non-dominated set (``pareto``) and draw it
     (``pareto_plot``) beside the baselines and the fitted ones' families on the same roads."""
-    specs = settings.road_specs()
-    measure = measurer(pool)
+    settings, options, specs, log = run.settings, run.options, run.specs, run.log
+    measure = run.backend.measure
     judged = validation_roads(specs, options.validation_seeds) or \
         {spec.label: spec for spec in specs}
-    on = 'validation' if 'validation' in result else 'training'
+    on = 'validation' if result.section('validation') else 'training'
     judged_passive = {label: passive_metrics(spec) for label, spec in judged.items()}
-    families = _feasible(_families(settings, fits), evaluator(
-        None if options.offline_first else pool, specs, settings.objective, passive),
-        len(specs))
+    families = _feasible(_families(settings, fits), run.search.evaluate, len(specs))
     points = []
     for weight in weightings(options.pareto_points):
         weighted = replace(settings, objective=replace(settings.objective,
                                                        road_holding_weight=weight))
         log(f'pareto: tuning with road_holding_weight {weight:.4g}')
-        evaluate = evaluator(None if options.offline_first else pool, specs,
-                              weighted.objective, passive)
+        evaluate = run.search.with_objective(weighted.objective).evaluate
         initial = settings.initial_positions(fits)
         member = _best_member(families, evaluate, settings)
         if member is not None and len(initial) < settings.pso.population:
@@ -54,8 +51,8 @@ def sweep(pool, settings, options, passive, result, fits, log) -> dict:
                            'cost': best['best_cost'], 'metrics': metrics})
     pairs = [normalised_pair(p['metrics'], judged_passive) for p in points]
     front = [points[i] for i in non_dominated(pairs)]
-    measured = result['validation']['metrics'] if on == 'validation' else \
-        {'tuned': result['best_metrics'], **result['baselines']}
+    measured = result.section('validation')['metrics'] if on == 'validation' else \
+        {'tuned': result.section('best_metrics'), **result.section('baselines')}
     baselines = {name: normalised_pair(by_road, judged_passive)
                  for name, by_road in measured.items() if name != 'tuned'}
     swept = {}

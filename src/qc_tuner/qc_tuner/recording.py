@@ -33,7 +33,7 @@ def record_best(spinner, pool, specs, passive, options, result, tuned, run=None)
     """Re-run the best gains on each road on the first worker left while ``record`` records
     its topics; fills ``tuned`` ({road: metrics}); returns the result's ``best_episode``.
     ``run(name, spec, announce=...)``: how the best is run (default: ``pool.measure`` of
-    ``best_gains``; a ``runners.measurer``), returning its metrics."""
+    ``result.best_gains``; ``result``: the ``TuningResult`` so far), returning its metrics."""
     from qc_bag.record import RECORDER_READY
     from qc_client.processes import start_node
 
@@ -63,11 +63,11 @@ def record_best(spinner, pool, specs, passive, options, result, tuned, run=None)
             def announce(client, name=name):
                 client.announce_settings(name, client.node_settings(options.answer_timeout,
                                                                      pool.nodes),
-                                         tuner_best_cost=result['best_cost'],
-                                         seed=result['seed'])
+                                         tuner_best_cost=result.best_cost,
+                                         seed=result.seed)
             pool.use_road(spec, passive[road])
             tuned[road] = run(name, spec, announce=announce) if run is not None else pool.measure(
-                name, result['best_gains'], spec.state_convention, announce)
+                name, result.best_gains, spec.state_convention, announce)
             episodes.append({'name': name, 'road': road, 'itse': tuned[road]['itse']})
     finally:
         recorder.stop()

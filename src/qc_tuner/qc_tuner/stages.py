@@ -1,18 +1,18 @@
-"""The stages every tuning shares, of gains or of node parameters (``tuner_run``,
-``parameter_run``): the baselines fitted, the study started or resumed, the designs to beat,
-the objective in words (ROS-free; episodes run by callables)."""
+"""Stages every tuning shares, of gains or of node parameters (``tuned_gains``,
+``tuned_parameters``): the baselines fitted, the study started or resumed, the designs to beat
+and their record, the objective in words (ROS-free; episodes run by callables)."""
 
 import os
 
 import numpy as np
 
-from qc_tuner.baselines import FITTED, baseline_designs, fit_designs
+from qc_tuner.baselines import FITTED, baseline_designs, design_parameters, fit_designs
 from qc_tuner.dispatch import TunerError
-from qc_tuner.offline import modelled_offline
+from qc_tuner.offline import modelled_offline, offline_design_cost
 from qc_tuner.study import Study
-from qc_tuner.verdict import offline_design_cost
 
-__all__ = ['describe_objective', 'designs_to_beat', 'fit_baselines', 'start_tuning']
+__all__ = ['describe_objective', 'described_designs', 'designs_to_beat', 'fit_baselines',
+           'start_tuning']
 
 
 def fit_baselines(settings, options, specs, passive, measure, log) -> dict:
@@ -65,6 +65,14 @@ def designs_to_beat(settings, fits) -> dict:
                    if convention == 'deflection' or name == 'passive'}
         designs['passive'] = ([0.0] * 4, 'deflection')
     return designs
+
+
+def described_designs(designs, fits) -> dict:
+    """``{name: {gains, state_convention, parameters}}`` of each measured baseline (the
+    fitted ones' parameters as fitted): the result's ``baseline_designs``."""
+    return {name: {'gains': [float(k) for k in gains], 'state_convention': convention,
+                   'parameters': design_parameters(name, fits)}
+            for name, (gains, convention) in designs.items()}
 
 
 def describe_objective(objective, spec) -> str:

@@ -221,8 +221,9 @@ def main(args=None):
         check_outputs(options)
         # what runs the tuning, imported once its parameters passed (python-control, the
         # baselines): bad input is refused without that second of start-up
-        from qc_tuner.parameter_run import resumed_settings, tune_parameters
-        from qc_tuner.tuner_run import tune
+        from qc_tuner.pipeline import tune
+        from qc_tuner.tuned_gains import TunedGains
+        from qc_tuner.tuned_parameters import TunedParameters, resumed_settings
 
         if options.resume and os.path.lexists(options.checkpoint):
             try:  # checked before any work, as every input is
@@ -233,8 +234,8 @@ def main(args=None):
         quiet_half_built_executors()
         spinner = spinner_for(node, make_hot_group())
         interrupts.release()
-        run = tune if settings.parameter_space is None else tune_parameters
-        return run(node, spinner, settings, options)
+        subject = TunedGains() if settings.parameter_space is None else TunedParameters()
+        return tune(node, spinner, settings, options, subject)
     except (TunerError, SilError) as exc:  # a set that stopped answering, no feasible candidate
         print(f'tuner: {exc}', file=sys.stderr)
         return 1

@@ -1,0 +1,174 @@
+"""A tuning of qc_controller's gains (``pipeline.tune``'s subject without ``tune``): the
+baselines fitted first (over DDS where the offline backend does not model the car), the
+search refined and, searched offline first, confirmed over DDS; an infeasible best refused;
+the linear view and the Pareto sweep after the validation."""
+
+import math
+
+import numpy as np
+
+from qc_analysis.linear_response import expected_ride, plot_linear_view
+from qc_tuner.dispatch import TunerError
+from qc_tuner.objectives import within_limits
+from qc_tuner.offline import modelled_offline, offline_episode_metrics
+from qc_tuner.pareto_sweep import sweep
+from qc_tuner.results import write_result
+from qc_tuner.stages import describe_objective, designs_to_beat, fit_baselines
+from qc_tuner.study import Job, refine
+
+__all__ = ['CONFIRMED', 'TunedGains']
+
+CONFIRMED = 8
+"""Candidates of an offline-first search measured over DDS, the best personal bests."""
+
+
+class TunedGains:
+    """What is particular to tuning the four gains K of qc_controller."""
+
+    def values_at_start(self, run):
+        return run.settings
+
+    def fit_baselines(self, run) -> dict:
+        return fit_baselines(run.settings, run.options, run.specs, run.passive,
+                             run.backend.measure, run.log)
+
+    def describe(self, run) -> str:
+        settings, options = run.settings, run.options
+        spec, specs = settings.episode, run.specs
+        return (f'tuning {settings.search_space} by {settings.describe_search()} x '
+                f'{len(specs)} road(s) ({", ".join(s.label for s in specs)}), '
+                f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s), '
+                f'objective {describe_objective(settings.objective, spec)}, car: '
+                f'{spec.realistic.actuator.describe() or "ideal actuator and tyre"}, seed '
+                f'{settings.pso.seed}'
+                + (f', seeded with {", ".join(settings.seed_designs)}'
+                   if settings.seed_designs else '')
+                + f', backend {options.backend}'
+                + (' (searching offline first, the best confirmed over DDS)'
+                   if options.offline_first else ''))
+
+    def after_search(self, run, study, result) -> dict:
+        """The refinement's best where it is better, and the confirmation over DDS."""
+        out, studies = {}, [study]
+        if run.options.refine_iterations:
+            studies.append(refine(run.settings, run.search.evaluate, study,
+                                  run.options.refine_iterations, run.log))
+            out.update(_refined(result, studies[1]))
+        if run.options.offline_first and run.pool is not None:
+            out.update(_confirm(studies, run.backend.evaluate, result, run.log))
+        return out
+
+    def check_found(self, run, result) -> None:
+        if not within_limits(result.best_cost, len(run.specs)):
+            write_result(run.options.output, result.to_dict())
+            raise TunerError(_infeasible(run.settings.objective, run.specs, result,
+                                         run.options.output))
+
+    def designs_to_beat(self, run, fits) -> dict:
+        return designs_to_beat(run.settings, fits)
+
+    def recorded_run(self, run, result):
+        return None  # record_best runs best_gains
+
+    def tuned_measure(self, run, result):
+        gains, convention = result.best_gains, run.settings.episode.state_convention
+        return lambda name, spec: run.backend.measure(name, spec, gains, convention)
+
+    def baseline_measure(self, run):
+        return run.backend.measure
+
+    def after_training(self, run, result) -> dict:
+        return {}
+
+    def measured_by(self, run) -> str:
+        return run.backend.name
+
+    def extras(self, run, result, fits, designs) -> dict:
+        out = _expected(run, designs, result)
+        if run.options.pareto_points:
+            out.update(sweep(run, result, fits))
+        return out
+
+    def summary(self, result) -> list:
+        return []
+
+
+def _refined(result, refinement) -> dict:
+    """The result's best after the refinement, and its own record (``refine``)."""
+    refined = refinement.result()
+    out = {'refine': {name: refined[name] for name in ('best_gains', 'best_cost', 'history',
+                                                       'episodes_scored')}}
+    out['refine']['bounds'] = [list(refinement.settings.pso.lower),
+                               list(refinement.settings.pso.upper)]
+    if refined['best_cost'] < result.best_cost:
+        out.update({name: refined[name] for name in ('best_gains', 'best_cost', 'best_itse')})
+    return out
+
+
+def _confirm(studies, evaluate, result, log) -> dict:
+    """Measure the offline search's best candidates over DDS and keep the best there."""
+    rows = sorted((row for study in studies for row in study.best_candidates(CONFIRMED)),
+                  key=lambda row: row[1])
+    chosen = {}
+    for gains, cost in rows:  # lowest first: each gains with its lowest cost
+        chosen.setdefault(gains, cost)
+    candidates = list(chosen.items())[:CONFIRMED]
+    costs = evaluate([Job(f'confirm_{i}', gains) for i, (gains, _) in enumerate(candidates)])
+    best = int(np.argmin(costs))
+    differences = [abs(cost - offline) / max(abs(offline), 1e-300)
+                   for (_, offline), cost in zip(candidates, costs)
+                   if math.isfinite(cost) and math.isfinite(offline)]
+    largest = max(differences, default=math.nan)
+    log(f'confirmed over DDS: the {len(candidates)} best candidates of the offline search; '
+        f'largest relative difference from their offline cost {largest:.2g}')
+    itse = result.record['objective'] == 'itse'
+    return {'best_gains': list(candidates[best][0]), 'best_cost': float(costs[best]),
+            'best_itse': float(costs[best]) if itse else None,
+            'confirmed': {'candidates': [{'gains': list(gains), 'offline_cost': offline,
+                                          'cost': float(cost)}
+                                         for (gains, offline), cost in zip(candidates, costs)],
+                          'largest_relative_difference': float(largest)}}
+
+
+def _expected(run, designs, result) -> dict:
+    """The PSD method's figures of the tuned gains and the baselines on the ideal car, on the
+    tuning's ISO 8608 class and speed (``expected``), and the linear view's picture."""
+    iso = [spec.road for spec in run.specs if spec.road.profile == 'iso8608']
+    if not iso or not run.options.linear_plot:
+        return {}
+    road, vehicle = iso[0], run.settings.episode.vehicle
+    band = (road.spatial_frequency_min, road.spatial_frequency_max)
+    every = {'tuned': (result.best_gains, run.settings.episode.state_convention), **designs}
+    figures = {}
+    for name, (gains, convention) in every.items():
+        try:
+            figures[name] = expected_ride(vehicle, gains, convention, road.iso_class,
+                                          road.speed, band)
+        except ValueError:  # unstable without the actuator's limit: no finite RMS
+            figures[name] = None
+    stable = {name: every[name] for name, value in figures.items() if value is not None}
+    plot_linear_view(run.options.linear_plot, stable, vehicle)
+    return {'expected': {'iso_class': road.iso_class, 'speed': float(road.speed),
+                         'car': 'ideal (linear: no force limit, lag or lift-off)',
+                         'designs': {name: value and {k: float(v) for k, v in value.items()}
+                                     for name, value in figures.items()}},
+            'linear_plot': run.options.linear_plot}
+
+
+def _infeasible(objective, specs, result, output) -> str:
+    """Why no candidate met the limits, naming them and how close the best came."""
+    best = offline_episode_metrics(specs[0], result.best_gains) \
+        if modelled_offline(specs[0]) else {}
+    broken = []
+    if objective.travel_limit > 0:
+        broken.append(f'travel_limit {objective.travel_limit:g} m (best: peak travel '
+                      f'{best.get("travel_peak", math.nan):.4g} m)')
+    if objective.force_limit > 0:
+        broken.append(f'force_limit {objective.force_limit:g} N (best: peak force '
+                      f'{best.get("force_peak", math.nan):.4g} N)')
+    if objective.no_lift_off:
+        broken.append(f'no_lift_off (best: the dynamic tyre load takes '
+                      f'{100 * best.get("lift_off_ratio", math.nan):.0f} % of the static load)')
+    return ('no candidate met the limits ' + '; '.join(broken) + ' on road '
+            f'{specs[0].label}: loosen them or widen the search (the tuning, without '
+            f'feasible gains, is in {output})')
