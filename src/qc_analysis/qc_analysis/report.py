@@ -31,7 +31,6 @@ import re
 import sys
 
 import numpy as np
-import yaml
 
 from qc_analysis.realistic_metrics import (
     ESTIMATED_STATES,
@@ -41,6 +40,7 @@ from qc_analysis.recorded_episodes import describe_road, read_episodes, recordin
 from qc_analysis.ride_metrics import peak_force
 from qc_analysis.run_analysis import SIGNALS, analyse
 from qc_analysis.tuning_report import tuning_section, verdict_line
+from qc_common.result_file import read_result
 from qc_common.startup import ArgumentParser, check_output, entry_point
 
 __all__ = ['REALISTIC_COLUMNS', 'RIDE_COLUMNS', 'Report', 'build_report', 'main',
@@ -367,12 +367,8 @@ def _tuning_result(bags):
     for bag in bags:
         path = os.path.join(bag, 'tuning.yaml')
         if os.path.isfile(path):
-            try:
-                with open(path, encoding='utf-8') as f:
-                    result = yaml.safe_load(f)
-            except (OSError, yaml.YAMLError) as exc:
-                raise ValueError(f'{path}: not a tuner result ({exc})') from None
-            if isinstance(result, dict) and 'comparison' in result:
+            result = read_result(path)
+            if 'comparison' in result:
                 return result
     return None
 

@@ -1,4 +1,5 @@
-"""The tuner's result file (YAML) and what goes into it besides the tuning itself."""
+"""The tuner's result file (YAML) and what goes into it besides the tuning itself; read by
+``qc_common.result_file.read_result``."""
 
 import importlib.metadata
 import os
@@ -7,6 +8,7 @@ import platform
 import yaml
 
 from qc_common.atomic_file import WriteFailed, atomic_write
+from qc_common.result_file import read_result  # the one reader, below the tuner and the report
 
 __all__ = ['read_result', 'software_versions', 'write_result']
 
@@ -39,15 +41,3 @@ def write_result(path: str, result: dict) -> None:
         f.write('# qc_tuner result: best_gains are K in u = -K x (settings.state_convention)\n')
         yaml.safe_dump(result, f, sort_keys=False, default_flow_style=None, width=100)
 
-
-def read_result(path: str) -> dict:
-    """A result file ``write_result`` wrote; ValueError if it is not one."""
-    try:
-        with open(path, encoding='utf-8') as f:
-            result = yaml.safe_load(f)
-        if not isinstance(result, dict) or (len(result['best_gains'] or ()) != 4
-                                            and not result.get('best_parameters')):
-            raise ValueError('no best_gains or best_parameters')
-    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f'{path!r} is not a tuner result: {exc}') from None
-    return result
