@@ -19,7 +19,7 @@ from qc_client.sil_client import SilClient, SilError
 
 # the main job's topics, as its external recorder takes them
 TOPICS = ('/road_profile', '/state', '/actuator_force', '/episode_status', '/episode_settings',
-          '/actuator_applied', '/sensors', '/state_estimate')
+          '/actuator_applied', '/sensors', '/state_estimate', '/road_lookahead')
 TOPICS_RELATIVE = [t.lstrip('/') for t in TOPICS]
 LQG = {'state_convention': 'deflection', 'lqr_q_diag': [1000.0] * 4, 'lqr_r': 1e-4,
        'state_source': 'estimator'}
@@ -40,8 +40,9 @@ def test_plant_bag_holds_what_the_external_recorder_holds(start_set, start_node,
     from mcap_ros2.reader import read_ros2_messages
 
     plant_bag, external_bag = tmp_path / 'plant_bag', tmp_path / 'external_bag'
+    # with a look-ahead, so that road_lookahead is recorded too
     start_set(road=POTHOLE, plant={'autostart': False, 'duration': 0.6, 'dt': DT,
-                                   'record_bag': str(plant_bag)},
+                                   'lookahead_time': 5 * DT, 'record_bag': str(plant_bag)},
               controller={'gains': LQR_K})
     recorder = start_node('qc_bag', 'record', [*TOPICS, '-o', str(external_bag)])
     node, spinner = ros_node

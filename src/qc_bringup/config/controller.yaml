@@ -1,6 +1,10 @@
 # Parameters of the controller node (qc_controller controller), in any namespace (see road.yaml).
 /**/controller:
   ros__parameters:
+    # state_feedback: u = -K x with these gains; preview_lq: a discrete LQ designed for the
+    # car the plant announces, fed the road ahead, on the cost weighted by ride_weights
+    law: state_feedback
+    ride_weights: [10000.0, 100000.0, 1.0e-05]
     gains: [0.0, 0.0, 0.0, 0.0]
     state_convention: absolute
     vehicle: table1

@@ -25,8 +25,12 @@
     noise_std: [0.0, 0.0, 0.0]
     noise_bias: [0.0, 0.0, 0.0]
     noise_seed: 0
+    # the road shown ahead of the wheel on road_lookahead [s] (0 = off), and its noise [m]
+    lookahead_time: 0.0
+    lookahead_noise_std: 0.0
+    lookahead_noise_seed: 0
     # the plant's own bag (rosbag2, mcap) of what it publishes and takes: '' = off; the main
     # job sets it while it runs its episodes
     record_bag: ''
     record_topics: [road_profile, state, actuator_force, episode_status, episode_settings,
-                    actuator_applied, sensors, state_estimate]
+                    actuator_applied, sensors, state_estimate, road_lookahead]

@@ -6,13 +6,18 @@ episode's name (any text; empty lets the plant choose one), and ended early by o
 ``episode_status`` (``std_msgs/msg/String``, JSON in ``data``)::
 
     {"episode": "run1", "event": "started", "dt": 0.001, "duration": 5.0,
-     "episode_id": "3f2a9c0d1b7e"}
+     "episode_id": "3f2a9c0d1b7e", "car": {...}}
     {"episode": "run1", "event": "finished", "outcome": "done", "steps": 5000, "states": 5001,
      "sim_time": 5.0, "wall_time": 1.42, "reason": "", "time_airborne": 0.0}
 
 A name is at most ``MAX_EPISODE_NAME`` characters: the plant drops a longer start request with
 a warning (the episode running goes on), since names are logged, recorded and reported with
 every episode.
+
+``car`` is the car the plant runs the episode with, so that a controller designs for it
+without being told twice: ``vehicle`` (the six physical parameters), ``force_limit`` [N],
+``actuator_time_constant`` [s], ``tire_lift_off``, ``road_input`` and ``lookahead_steps`` (the
+road samples ahead on ``road_lookahead``); absent from an older plant's report (None).
 
 ``episode_id`` is unique to each start (names may repeat); the road tags its samples for the
 episode with it (``header.frame_id``), so none is taken into another episode.
@@ -63,9 +68,13 @@ class EpisodeStarted:
     duration: float
     episode_id: str
     event: str = 'started'
+    car: dict = None  # what the plant runs the episode with (see the module's docstring)
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self))
+        fields = asdict(self)
+        if self.car is None:
+            del fields['car']
+        return json.dumps(fields)
 
 
 @dataclass(frozen=True)
@@ -100,8 +109,10 @@ def parse_status(text: str):
         fields = json.loads(text)
         event = fields.get('event')
         if event == 'started':
+            car = fields.get('car')
             return EpisodeStarted(str(fields['episode']), float(fields['dt']),
-                                  float(fields['duration']), str(fields['episode_id']))
+                                  float(fields['duration']), str(fields['episode_id']),
+                                  car=car if isinstance(car, dict) else None)
         if event == 'finished':
             return EpisodeFinished(str(fields['episode']), Outcome(fields['outcome']),
                                    int(fields['steps']), int(fields['states']),

@@ -17,6 +17,8 @@ ACTUATOR_FORCE = 'actuator_force'
 ACTUATOR_APPLIED = 'actuator_applied'
 SENSORS = 'sensors'
 STATE_ESTIMATE = 'state_estimate'
+# the road the wheel meets at steps k+1..k+N, from a plant with lookahead_time > 0
+ROAD_LOOKAHEAD = 'road_lookahead'
 START_EPISODE = 'start_episode'
 STOP_EPISODE = 'stop_episode'
 EPISODE_STATUS = 'episode_status'
@@ -31,9 +33,10 @@ STREAM_TAP = 'stream_tap'
 
 EPISODE_TOPICS = (ROAD_PROFILE, STATE, ACTUATOR_FORCE, EPISODE_STATUS, EPISODE_SETTINGS)
 """What a recording of a set's episodes holds (the main job's, the tuner's best episode)."""
-REALISTIC_TOPICS = (ACTUATOR_APPLIED, SENSORS, STATE_ESTIMATE)
-"""What a recording adds when the realistic model is of interest (each published only while
-read: the plant's sensors and applied force, an estimating controller's estimate)."""
+REALISTIC_TOPICS = (ACTUATOR_APPLIED, SENSORS, STATE_ESTIMATE, ROAD_LOOKAHEAD)
+"""What a recording adds when the realistic model is of interest (the plant's sensors and
+applied force and an estimating controller's estimate, each published only while read; the
+plant's look-ahead, published while it is on)."""
 
 
 RECORDED_TOPICS = EPISODE_TOPICS + REALISTIC_TOPICS
@@ -66,6 +69,16 @@ def state_layout() -> JointStateLayout:
 def actuator_layout() -> JointStateLayout:
     """``actuator_force``: effort u [N]."""
     return JointStateLayout(ACTUATOR_NAMES, position=False, velocity=False, effort=True)
+
+
+def lookahead_layout(steps: int) -> JointStateLayout:
+    """``road_lookahead``: positions zr_{k+1} .. zr_{k+N} [m], velocities their zr' [m/s],
+    named ``road+1`` .. ``road+N`` (steps ahead of the stamp)."""
+    return JointStateLayout(lookahead_names(steps), position=True, velocity=True, effort=False)
+
+
+def lookahead_names(steps: int) -> tuple:
+    return tuple(f'road+{j}' for j in range(1, steps + 1))
 
 
 def sensors_layout() -> JointStateLayout:

@@ -16,15 +16,19 @@ from qc_controller.lqg import (
     check_state_source,
 )
 from qc_controller.lqr import check_design_request, lqr_gains
+from qc_controller.preview_feedback import DEFAULT_RIDE_WEIGHTS
+from qc_controller.preview_lq import check_ride_weights
 from qc_model.conventions import CONVENTIONS, parse_convention
 from qc_model.ranges import PROCESS_NOISE_RANGE, ROAD_CORNER_RANGE, check_channels
 from qc_model.vehicle import PRESETS, vehicle_preset
 
-__all__ = ['DESIGN_INPUTS', 'check', 'declare_parameters', 'design_active', 'designed_gains',
-           'filter_settings', 'needs_design', 'set_error', 'start_error']
+__all__ = ['DESIGN_INPUTS', 'LAWS', 'check', 'check_law', 'declare_parameters', 'design_active',
+           'designed_gains', 'filter_settings', 'needs_design', 'set_error', 'start_error']
 
 DESIGN_INPUTS = ('lqr_q_diag', 'lqr_r', 'vehicle', 'state_convention')
 """The parameters a design of K is made from."""
+LAWS = ('state_feedback', 'preview_lq')
+"""How the force is computed: ``u = -K x``, or the preview LQ designed for the plant's car."""
 
 
 def declare_parameters(node) -> None:
@@ -37,6 +41,14 @@ def declare_parameters(node) -> None:
             'diagonal of the LQR state weight Q (4 numbers >= 0); with lqr_r > 0 and any '
             'of these > 0, gains are designed by LQR, else used as given')
     declare(node, 'lqr_r', 0.0, 'LQR force weight R [1/N^2]; 0 = no design', 0.0, 1e12)
+    declare(node, 'law', 'state_feedback', 'how the force is computed: state_feedback '
+            "(u = -K x), or preview_lq (a discrete LQ designed for the car the plant announces, "
+            'its actuator lag a state, its road_lookahead fed forward; weights ride_weights)',
+            choices=LAWS)
+    declare(node, 'ride_weights', list(DEFAULT_RIDE_WEIGHTS),
+            "preview_lq's cost per step, body acceleration^2 + w_travel (z1 - z2)^2 + w_tyre "
+            '(z2 - zr)^2 + w_force u^2: [w_travel 1/s^4, w_tyre 1/s^4, w_force '
+            '(m/s^2)^2/N^2], 3 numbers >= 0')
     declare(node, 'state_source', 'state', 'what x comes from: the plant\'s exact state, '
             'or estimator: a Kalman filter on sensors and the applied force (needs '
             'state_convention deflection: absolute heights cannot be observed)',
@@ -82,7 +94,23 @@ def check(values) -> str:
     if not reason and min(values['lqr_q_diag']) < 0.0:
         reason = f"lqr_q_diag = {list(values['lqr_q_diag'])} must all be >= 0"
     return (reason or check_state_source(values['state_source'], values['state_convention'])
-            or check_channels('sensor_noise', values['sensor_noise'], 0.0, strict=True))
+            or check_channels('sensor_noise', values['sensor_noise'], 0.0, strict=True)
+            or check_law(values))
+
+
+def check_law(values) -> str:
+    """'' or why ``law`` and ``ride_weights`` cannot be used."""
+    reason = check_choice('law', values['law'], LAWS)
+    if reason:
+        return reason
+    try:
+        check_ride_weights(list(values['ride_weights']))
+    except (TypeError, ValueError) as exc:
+        return str(exc)
+    if values['law'] == 'preview_lq' and values['state_source'] != 'state':
+        return (f"law = 'preview_lq' needs state_source = 'state', not "
+                f"{values['state_source']!r}: it feeds back the plant's exact state")
+    return ''
 
 
 def start_error(values, overridden) -> str:

@@ -1,5 +1,6 @@
 """The controller's side of the lock-step: it reads x (the plant's ``state``, or the estimator's
-inputs ``sensors`` and ``actuator_applied``) and answers each step with its ``actuator_force``.
+inputs ``sensors`` and ``actuator_applied``) and answers each step with its ``actuator_force``;
+with the law ``preview_lq``, its inputs are ``qc_controller.preview_loop``'s.
 
 Each answer is on the loop's critical path: messages are taken raw and decoded with the
 project's codec, and the force is written raw. One warning call site per stream, since rclpy
@@ -11,6 +12,7 @@ from qc_common.cdr import decode_expected
 from qc_common.qos import STREAM_PUBLISHER_QOS, STREAM_QOS
 from qc_controller.estimator import estimate_fields
 from qc_controller.lqg import EstimatedFeedback
+from qc_controller.preview_loop import PreviewInputs
 from qc_model.conventions import StateConvention, state_vector
 
 __all__ = ['FeedbackLoop']
@@ -31,21 +33,24 @@ class FeedbackLoop:
         self._estimate_pub = node.create_publisher(
             topics.JOINT_STATE_TYPE, topics.STATE_ESTIMATE, STREAM_PUBLISHER_QOS)
         self._publish_force = rclpy_private.raw_publish(force_pub)
+        self.preview = PreviewInputs(node, hot_group, self._send_force)
         self._estimate_readers = rclpy_private.subscription_count(self._estimate_pub)
-        self._subscriptions, self.source = [], None
+        self._subscriptions, self.source, self.law = [], None, None
         self._sensed = self._applied = None  # the latest (stamp, values) of each
 
-    def read_source(self, source):
-        """Read the topics x comes from with ``source`` (``state`` or ``estimator``) only."""
+    def read_source(self, source, law='state_feedback'):
+        """Read only the topics x comes from with ``source`` (``state`` or ``estimator``), or
+        with the law ``preview_lq`` what it reads (``PreviewInputs``)."""
         for subscription in self._subscriptions:
             self._node.destroy_subscription(subscription)
-        streams = ([(topics.STATE, self._on_state)] if source == 'state' else
-                   [(topics.SENSORS, self._on_sensors),
-                    (topics.ACTUATOR_APPLIED, self._on_applied)])
+        self.preview.read(law == 'preview_lq')
+        streams = [] if law == 'preview_lq' else [(topics.STATE, self._on_state)] \
+            if source == 'state' else [(topics.SENSORS, self._on_sensors),
+                                       (topics.ACTUATOR_APPLIED, self._on_applied)]
         self._subscriptions = [self._node.create_subscription(
             topics.JOINT_STATE_TYPE, topic, callback, STREAM_QOS,
             callback_group=self._hot_group, raw=True) for topic, callback in streams]
-        self.source, self._sensed, self._applied = source, None, None
+        self.source, self.law, self._sensed, self._applied = source, law, None, None
 
     def _on_state(self, data):
         fields, reason = decode_expected(self._state_layout, data, 'state')
@@ -56,7 +61,9 @@ class FeedbackLoop:
 
     def _answer(self, stamp, x):
         k = self.gains
-        force = -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3])
+        self._send_force(stamp, -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3]))
+
+    def _send_force(self, stamp, force):
         self._publish_force(self._force_layout.encode(stamp, effort=(force,)))
 
     # on the estimate: a step is answered once its sensors and applied force are in

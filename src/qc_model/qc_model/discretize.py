@@ -18,7 +18,7 @@ from scipy.linalg import expm
 
 from qc_model.model import StateSpace
 
-__all__ = ['Discretization', 'discretize']
+__all__ = ['Discretization', 'discretize', 'exact_step_matrices']
 
 
 @dataclass(frozen=True)
@@ -46,18 +46,27 @@ def discretize(model: StateSpace, dt: float) -> Discretization:
     >>> d.gamma.shape
     (4, 3)
     """
+    phi, gamma = exact_step_matrices(model.A, model.B, model.E, dt)
+    return Discretization(float(dt), phi, gamma)
+
+
+def exact_step_matrices(A, B, E, dt: float):
+    """``(phi, gamma)`` of ``x' = A x + B u + E [zr, zr']`` of any order n over one sample
+    ``dt`` [s], u held and the road linear: ``x_{k+1} = phi x_k + gamma [u_k, zr_k,
+    zr_{k+1}]`` (``gamma`` ``(n, 3)``). ``discretize`` is this for the quarter car; a design
+    with the actuator's lag as a fifth state calls it on its own matrices."""
     if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
         raise ValueError(f'dt = {dt!r} must be a finite number of seconds > 0')
-    n = 4
+    A, B, E = (np.asarray(m, dtype=float) for m in (A, B, E))
+    n = A.shape[0]
     # Augmented state [x, u, zr, s]: u' = 0, zr' = s, s' = 0, and x' = A x + B u + E [zr, s].
     M = np.zeros((n + 3, n + 3))
-    M[:n, :n] = model.A
-    M[:n, n] = model.B[:, 0]
-    M[:n, n + 1:n + 3] = model.E
+    M[:n, :n] = A
+    M[:n, n] = B.reshape(n)
+    M[:n, n + 1:n + 3] = E
     M[n + 1, n + 2] = 1.0
     F = expm(M * dt)
     phi = F[:n, :n]
     gamma_u, gamma_zr, gamma_s = F[:n, n], F[:n, n + 1], F[:n, n + 2]
     # s = (zr_{k+1} - zr_k) / dt
-    gamma = np.column_stack([gamma_u, gamma_zr - gamma_s / dt, gamma_s / dt])
-    return Discretization(float(dt), phi, gamma)
+    return phi, np.column_stack([gamma_u, gamma_zr - gamma_s / dt, gamma_s / dt])

@@ -25,6 +25,7 @@ TYPES = {
     topics.ROAD_PROFILE: _JOINT_STATE, topics.EPISODE_STATUS: _STRING,
     topics.EPISODE_SETTINGS: _STRING, topics.SENSORS: _JOINT_STATE,
     topics.ACTUATOR_APPLIED: _JOINT_STATE, topics.STATE_ESTIMATE: _JOINT_STATE,
+    topics.ROAD_LOOKAHEAD: _JOINT_STATE,
     topics.START_EPISODE: _STRING, topics.STOP_EPISODE: _STRING,
     topics.ROAD_REQUEST: _STRING, topics.CLOCK: 'rosgraph_msgs/msg/Clock',
     topics.EPISODE_TRAJECTORY: 'std_msgs/msg/Float64MultiArray',

@@ -4,10 +4,13 @@ Step k (sim time ``t_k = k dt``) advances only when both inputs for it are in: t
 force stamped ``t_k`` and the road sample stamped ``t_{k+1}`` (the road's height at the step's
 far end; the road is linear in between). The road sample stamped 0 comes first and completes
 state 0. The road may send its samples ahead of the plant (it previews the road), in order; they
-wait in a bounded queue. The plant node feeds messages in and publishes what this returns.
+wait in a bounded queue. With a look-ahead of N samples, state k is complete only with the road
+of steps k+1..k+N in as well (it is shown with the state, ``lookahead``), so step k waits for
+the sample of step k+N+1. The plant node feeds messages in and publishes what this returns.
 """
 
 import collections
+import itertools
 import math
 
 import numpy as np
@@ -32,17 +35,21 @@ class LockstepEpisode:
         Number of steps to run; None runs until stopped.
     divergence_limit : float
         Largest allowed ``|x_i|`` [m, m/s]; beyond it the episode ends as diverged.
+    lookahead_steps : int
+        N, the road samples beyond step k that complete state k (0: none).
     """
 
     MAX_ROAD_AHEAD = 1024
     """Road samples held beyond the current step at most (a bound on a runaway publisher)."""
 
-    def __init__(self, name: str, stepper: ExactStep, steps, divergence_limit):
+    def __init__(self, name: str, stepper: ExactStep, steps, divergence_limit,
+                 lookahead_steps: int = 0):
         self.name = name
         self.stepper = stepper
         self.dt_ns = round(stepper.dt * 1e9)
         self.steps = steps
         self.divergence_limit = float(divergence_limit)
+        self.lookahead_steps = int(lookahead_steps)
         self.k = 0
         self.x = np.zeros(4)
         self.road = None           # (zr_k, zr'_k) once state k is complete
@@ -59,8 +66,13 @@ class LockstepEpisode:
 
     @property
     def state_ready(self) -> bool:
-        """True once state k (x and the road under the wheel) is known."""
-        return self.road is not None
+        """True once state k (x, the road under the wheel and its look-ahead) is known."""
+        return self.road is not None and len(self._road_ahead) >= self.lookahead_steps
+
+    def lookahead(self):
+        """``(heights, rates)`` of the road at steps k+1 .. k+N [m, m/s] (state k's)."""
+        ahead = list(itertools.islice(self._road_ahead, self.lookahead_steps))
+        return tuple(h for h, _ in ahead), tuple(r for _, r in ahead)
 
     def expected_road_stamp(self) -> int:
         if self.road is None:
@@ -75,8 +87,9 @@ class LockstepEpisode:
             return f'road sample stamped {stamp_ns} ns, expected {expected} ns'
         if self.road is None:
             self.road = (height, rate)
-        elif len(self._road_ahead) >= self.MAX_ROAD_AHEAD:
-            return f'road sample stamped {stamp_ns} ns is more than {self.MAX_ROAD_AHEAD} ahead'
+        elif len(self._road_ahead) >= self.MAX_ROAD_AHEAD + self.lookahead_steps:
+            return (f'road sample stamped {stamp_ns} ns is more than '
+                    f'{self.MAX_ROAD_AHEAD + self.lookahead_steps} ahead')
         else:
             self._road_ahead.append((height, rate))
         return ''
@@ -95,11 +108,12 @@ class LockstepEpisode:
 
     @property
     def has_next_road(self) -> bool:
-        return bool(self._road_ahead)
+        """Whether the road of step k+1 (and its look-ahead, k+2..k+N+1) is in."""
+        return len(self._road_ahead) > self.lookahead_steps
 
     @property
     def step_ready(self) -> bool:
-        return self._force is not None and bool(self._road_ahead)
+        return self._force is not None and self.has_next_road
 
     def advance(self):
         """Integrate step k to k+1; return the Outcome if the episode ended, else None."""

@@ -41,6 +41,8 @@ class PlantOutputs:
         self.state_pub = publisher(joint_state, topics.STATE, STREAM_PUBLISHER_QOS)
         self.sensors_pub = publisher(joint_state, topics.SENSORS, STREAM_PUBLISHER_QOS)
         self._applied_pub = publisher(joint_state, topics.ACTUATOR_APPLIED, STREAM_PUBLISHER_QOS)
+        self._lookahead_pub = publisher(joint_state, topics.ROAD_LOOKAHEAD, STREAM_PUBLISHER_QOS)
+        self._lookahead_layout = topics.lookahead_layout(0)
         self._clock_pub = publisher(topics.CLOCK_TYPE, topics.CLOCK, STREAM_QOS)
         self._status_pub = publisher(String, topics.EPISODE_STATUS, STATUS_PUBLISHER_QOS)
         self.road_request_pub = publisher(String, topics.ROAD_REQUEST, EPISODE_QOS)
@@ -77,6 +79,12 @@ class PlantOutputs:
         if readers or topics.SENSORS in copies.produced:
             self._send(self.sensors_pub, readers, topics.SENSORS,
                        self._sensors_layout.encode(stamp_ns, action.read_sensors()))
+        if action.lookahead is not None:  # before the state: the controller answers on both
+            heights, rates = action.lookahead
+            if len(self._lookahead_layout.names) != len(heights):
+                self._lookahead_layout = topics.lookahead_layout(len(heights))
+            self._publish(self._lookahead_pub, topics.ROAD_LOOKAHEAD,
+                          self._lookahead_layout.encode(stamp_ns, heights, rates))
         state = self._state_layout.encode(stamp_ns, action.positions, action.velocities)
         self._publish_state(state)
         # a late subscriber of /clock gets the next step's

@@ -70,6 +70,15 @@ def declare_plant_parameters(node):
             'sensor bias per sensors channel (same units); 3 finite numbers')
     declare(node, 'noise_seed', 0, 'seed of the sensor noise (each episode starts from it)',
             *NOISE_SEED_RANGE)
+    declare(node, 'lookahead_time', 0.0,
+            'road the plant shows the controller ahead of the wheel on road_lookahead [s] '
+            '(N = round(lookahead_time / dt) samples, at most road_preview); 0 = off',
+            0.0, 60.0)
+    declare(node, 'lookahead_noise_std', 0.0,
+            'std of the noise on each look-ahead height, drawn afresh each step [m] (a '
+            'measured preview); 0 = exact', 0.0, 1.0)
+    declare(node, 'lookahead_noise_seed', 0,
+            'seed of the look-ahead noise (each episode starts from it)', *NOISE_SEED_RANGE)
     declare(node, 'record_bag', '',
             'new rosbag2 (mcap) bag directory the plant records the streams it publishes and '
             "takes into, bytes as on the wire; set while running to start a bag, '' to close "

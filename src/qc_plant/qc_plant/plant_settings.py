@@ -1,6 +1,7 @@
 """What the plant runs an episode with, read from its parameters (ROS-free)."""
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+import math
 
 from qc_model.choices import not_allowed
 from qc_model.exact_step import ActuatorTyreOptions
@@ -45,6 +46,12 @@ class PlantSettings:
         Sensor noise std and bias per ``sensors`` channel [m/s^2, m/s^2, m].
     noise_seed : int
         Seed of each episode's sensor noise.
+    lookahead_time : float
+        Road shown ahead of the wheel on ``road_lookahead`` [s]; 0 = off.
+    lookahead_noise_std : float
+        Std of the noise on each look-ahead height [m].
+    lookahead_noise_seed : int
+        Seed of each episode's look-ahead noise.
     """
 
     vehicle: VehicleParameters
@@ -62,6 +69,9 @@ class PlantSettings:
     noise_std: tuple = (0.0, 0.0, 0.0)
     noise_bias: tuple = (0.0, 0.0, 0.0)
     noise_seed: int = 0
+    lookahead_time: float = 0.0
+    lookahead_noise_std: float = 0.0
+    lookahead_noise_seed: int = 0
 
     def realistic_text(self) -> str:
         """The realistic options that are on, in words ('' if none)."""
@@ -70,6 +80,20 @@ class PlantSettings:
             parts.append(f'sensor noise std {list(self.noise_std)}, bias '
                          f'{list(self.noise_bias)}, seed {self.noise_seed}')
         return ', '.join(parts)
+
+    @property
+    def lookahead_steps(self) -> int:
+        """N: the road samples ahead of step k on ``road_lookahead`` (0: none)."""
+        return round(self.lookahead_time / self.dt)
+
+    def announced_car(self) -> dict:
+        """The car as the plant announces it in an episode's start report
+        (``qc_common.episode.EpisodeStarted.car``)."""
+        options = self.options
+        return {'vehicle': asdict(self.vehicle), 'force_limit': options.force_limit,
+                'actuator_time_constant': options.actuator_time_constant,
+                'tire_lift_off': options.tire_lift_off, 'road_input': self.road_input,
+                'lookahead_steps': self.lookahead_steps}
 
     @property
     def steps(self):
@@ -95,6 +119,7 @@ def settings_from(values: dict) -> PlantSettings:
     if reason:
         raise ValueError(reason)
     options = ActuatorTyreOptions.from_parameters(values)
+    _check_lookahead(values)
     return PlantSettings(vehicle_from_parameters(values), values['vehicle'],
                          round(values['dt'] * 1e9) * 1e-9, values['duration'],
                          values['real_time_factor'], values['input_timeout'],
@@ -103,4 +128,22 @@ def settings_from(values: dict) -> PlantSettings:
                          values['road_force_gain'], options,
                          tuple(float(v) for v in values['noise_std']),
                          tuple(float(v) for v in values['noise_bias']),
-                         int(values['noise_seed']))
+                         int(values['noise_seed']), float(values.get('lookahead_time', 0.0)),
+                         float(values.get('lookahead_noise_std', 0.0)),
+                         int(values.get('lookahead_noise_seed', 0)))
+
+
+def _check_lookahead(values) -> None:
+    lookahead, preview = values.get('lookahead_time', 0.0), values['road_preview']
+    if not (math.isfinite(lookahead) and lookahead >= 0):
+        raise ValueError(f'lookahead_time = {lookahead!r} must be a finite number of seconds '
+                         '>= 0 (0 = off)')
+    steps = round(lookahead / values['dt'])
+    if steps > preview:
+        raise ValueError(f'lookahead_time = {lookahead!r} s is {steps} samples of dt = '
+                         f"{values['dt']!r} s, beyond road_preview = {preview}: at most "
+                         f"{preview * values['dt']:g} s (or raise road_preview)")
+    noise = values.get('lookahead_noise_std', 0.0)
+    if not (math.isfinite(noise) and noise >= 0):
+        raise ValueError(f'lookahead_noise_std = {noise!r} must be a finite number of metres '
+                         '>= 0')

@@ -15,7 +15,10 @@ The rules (contract sections 5-6):
   connected, unless a start request came first.
 - An episode asks the road for ``road_preview`` samples ahead and again when half are used.
   State 0 is published when the road sample stamped 0 is in; step k advances once the force for
-  state k and the road sample for step k+1 are in.
+  state k and the road sample for step k+1 are in. With ``lookahead_time`` (N samples) the road
+  of the N steps after k goes out with state k (``lookahead``, with its noise), so state 0
+  waits for the samples up to N and step k for the one of step k+N+1; the road is asked N
+  samples further ahead.
 - With ``real_time_factor`` > 0 a ready step waits until its wall time (counted from state 0):
   the supervisor holds it and says when (``next_alarm``); the caller waits in its spinner, where
   services and stop requests are still answered.
@@ -31,6 +34,8 @@ from dataclasses import dataclass
 import itertools
 from typing import Callable
 import uuid
+
+import numpy as np
 
 from qc_common.episode import (
     EpisodeFinished,
@@ -66,6 +71,7 @@ class PublishState:
     new: bool = True
     read_sensors: Callable[[], tuple] = None
     applied_force: float = 0.0
+    lookahead: tuple = None  # (heights, rates) of steps k+1..k+N [m, m/s]; None: off
 
 
 @dataclass(frozen=True)
@@ -138,6 +144,8 @@ class EpisodeSupervisor:
         self._wall_start = self._pace_start = self._last_progress = self._next_nudge = 0.0
         self._paced_due = None     # wall time at which a held (ready) step may advance
         self._noise = None         # the running episode's SensorNoise
+        self._lookahead_noise = None  # its look-ahead noise (numpy Generator)
+        self._lookahead = None     # the last state's look-ahead as shown
         self._sensor_error = None  # the noise of the last new state's sensors
         self.collect_trajectories = False  # read when an episode starts
         self._trajectory = None    # the running episode's EpisodeTrajectory, if kept
@@ -174,6 +182,8 @@ class EpisodeSupervisor:
         if reason:
             return [Dropped(reason)]
         if first:
+            if not run.state_ready:  # state 0 waits for its look-ahead
+                return []
             # pace from state 0, not from the start request: a slow handshake (discovery) must
             # not make the paced loop sprint to catch up
             self._last_progress = self._pace_start = now
@@ -263,8 +273,11 @@ class EpisodeSupervisor:
         model = quarter_car(settings.vehicle, settings.road_input, settings.road_force_gain)
         stepper = ExactStep(model, settings.vehicle, settings.dt, settings.options,
                             road_under_tire=settings.road_input == 'displacement')
-        self.run = LockstepEpisode(name, stepper, settings.steps, settings.divergence_limit)
+        self.run = LockstepEpisode(name, stepper, settings.steps, settings.divergence_limit,
+                                   settings.lookahead_steps)
         self._noise = SensorNoise(settings.noise_std, settings.noise_bias, settings.noise_seed)
+        self._lookahead_noise = np.random.default_rng(settings.lookahead_noise_seed)
+        self._lookahead = None
         self._sensor_error = None
         self.run_settings = settings
         self.episode_id = self._new_id()
@@ -274,18 +287,21 @@ class EpisodeSupervisor:
         self._next_nudge = 0.0
         self._wall_start = self._last_progress = now
         began = EpisodeBegan(EpisodeStarted(name, settings.dt, settings.duration,
-                                            self.episode_id), settings)
+                                            self.episode_id, car=settings.announced_car()),
+                             settings)
         actions = self._hand_over()  # the episode before's, without its last force
         self._trajectory = (EpisodeTrajectory(name) if self.collect_trajectories
                             and settings.steps is not None else None)
         return actions + [began] + self._request_road(self.run)
 
     def _request_road(self, run):
-        # Ask for the next road_preview samples once fewer than half of them are left.
-        preview = self.run_settings.road_preview
-        last = run.steps if run.steps is not None else run.k + preview
-        if self._road_requested < last and self._road_requested - run.k < preview // 2 + 1:
-            self._road_requested = min(run.k + preview, last)
+        # Ask for the next road_preview samples (beyond the look-ahead) once fewer than half
+        # of them are left.
+        preview, ahead = self.run_settings.road_preview, run.lookahead_steps
+        last = run.steps + ahead if run.steps is not None else run.k + ahead + preview
+        if self._road_requested < last and \
+                self._road_requested - run.k < ahead + preview // 2 + 1:
+            self._road_requested = min(run.k + ahead + preview, last)
             return [self._road_request(run)]
         return []
 
@@ -324,7 +340,21 @@ class EpisodeSupervisor:
                 self._trajectory.add_state(run.stamp_ns(), positions, velocities)
         error, read_true = self._sensor_error, run.sensor_reader()
         return PublishState(run.stamp_ns(), positions, velocities, new,
-                            lambda: measured(read_true(), error), run.applied_force)
+                            lambda: measured(read_true(), error), run.applied_force,
+                            self._shown_lookahead(run, new))
+
+    def _shown_lookahead(self, run, new):
+        """State k's look-ahead with its noise (a state sent again: the same), or None."""
+        if not run.lookahead_steps:
+            return None
+        if new or self._lookahead is None:
+            heights, rates = run.lookahead()
+            std = self.run_settings.lookahead_noise_std
+            if std > 0:
+                heights = tuple((np.asarray(heights) + self._lookahead_noise.normal(
+                    0.0, std, len(heights))).tolist())
+            self._lookahead = (heights, rates)
+        return self._lookahead
 
     def _finish(self, outcome, reason, now):
         run, self.run = self.run, None

@@ -22,9 +22,9 @@ from qc_model.model import quarter_car
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import episode_metrics
 
-__all__ = ['OfflineEpisodes', 'modelled_offline', 'offline_costs', 'offline_design_cost',
-           'offline_episode_metrics', 'offline_itse', 'offline_metrics', 'passive_metrics',
-           'simulate']
+__all__ = ['LinearLaw', 'OfflineEpisodes', 'modelled_offline', 'offline_costs',
+           'offline_design_cost', 'offline_episode_metrics', 'offline_itse', 'offline_metrics',
+           'law_metrics', 'passive_metrics', 'simulate', 'simulate_law']
 
 
 def modelled_offline(spec: EpisodeSpec) -> bool:
@@ -52,29 +52,71 @@ class OfflineEpisodes:
         return error_signal(name, s[:, 0], s[:, 2], self.road_height[:, None], s[:, 1])
 
 
+@dataclass(frozen=True)
+class LinearLaw:
+    """``p`` linear control laws, ``u_k = -S x_k + r zr_k - a f_k - w_k`` on the absolute state
+    ``x_k``, the road under the wheel ``zr_k`` and the applied force ``f_k`` (the lag's state):
+    fixed gains, and the preview LQ, whose road ahead is the feed-forward ``w``."""
+
+    state_gains: np.ndarray        # S (4, p)
+    road_gain: np.ndarray          # r (p,)
+    applied_gain: np.ndarray       # a (p,): 0 without a lag
+    feedforward: np.ndarray = None  # w (n, p) [N] over the episode's states; None: 0
+
+    @classmethod
+    def of_gains(cls, spec: EpisodeSpec, gains) -> 'LinearLaw':
+        """``u = -K x_c`` in ``spec``'s convention, each row of ``gains`` ``(p, 4)``."""
+        gains = np.asarray(gains, dtype=float).reshape(-1, 4)
+        # x_c = T x - zr e3 (deflection) or x: fold T into K once for all steps
+        if spec.state_convention == 'deflection':
+            return cls((gains @ DEFLECTION_TRANSFORM).T, gains[:, 2], np.zeros(len(gains)))
+        return cls(gains.T, np.zeros(len(gains)), np.zeros(len(gains)))
+
+    @classmethod
+    def of_preview(cls, spec: EpisodeSpec, designs) -> 'LinearLaw':
+        """The preview LQs ``designs`` (``qc_controller.preview_lq.PreviewLQ``) on ``spec``'s
+        road, each seeing its own number of samples ahead exactly (the plant's look-ahead
+        without noise): ``-K (x - zr e) - K_f f`` and the increments ahead fed forward."""
+        level = np.array([1.0, 0.0, 1.0, 0.0])
+        ahead = max((design.lookahead_steps for design in designs), default=0)
+        heights, _ = spec.road.sample(np.arange(spec.steps + 1 + ahead) * spec.dt_ns * 1e-9)
+        increments = np.diff(heights)  # d_k = zr_{k+1} - zr_k
+        state_gains = np.array([design.feedback[:4] for design in designs]).T
+        applied = np.array([design.feedback[4] if design.feedback.size > 4 else 0.0
+                            for design in designs])
+        feedforward = np.zeros((spec.steps + 1, len(designs)))
+        for i, design in enumerate(designs):
+            if design.lookahead_steps:  # w_k = sum_j K_j d_{k+j}
+                feedforward[:, i] = np.correlate(increments, design.preview,
+                                                 'valid')[:spec.steps + 1]
+        return cls(state_gains, level @ state_gains, applied, feedforward)
+
+    def __len__(self) -> int:
+        return self.state_gains.shape[1]
+
+
 def simulate(spec: EpisodeSpec, gains) -> OfflineEpisodes:
     """Run the episode ``spec`` for each row of ``gains`` ``(p, 4)`` (ValueError for a car
     ``modelled_offline`` says it cannot run)."""
+    return simulate_law(spec, LinearLaw.of_gains(spec, gains))
+
+
+def simulate_law(spec: EpisodeSpec, law: LinearLaw) -> OfflineEpisodes:
+    """Run the episode ``spec`` under each of the ``law``'s laws."""
     if not modelled_offline(spec):
         raise ValueError('the offline backend runs the car on its exact state without sensor '
                          f'noise, not {spec.realistic}')
-    gains = np.asarray(gains, dtype=float).reshape(-1, 4)
     time = np.arange(spec.steps + 1) * spec.dt_ns * 1e-9  # the stamps, as the nodes take them
     road_height, road_rate = spec.road.sample(time)
-    # u = -K x_c with x_c = T x - zr e3 (deflection) or x: fold T into K once for all steps
-    if spec.state_convention == 'deflection':
-        state_gains, road_gain = (gains @ DEFLECTION_TRANSFORM).T, gains[:, 2]
-    else:
-        state_gains, road_gain = gains.T, np.zeros(len(gains))
     run = _ideal_episodes if not spec.realistic.actuator.enabled else _actuator_episodes
-    states, forces = run(spec, state_gains, road_gain, road_height)
+    states, forces = run(spec, law, road_height)
     with np.errstate(over='ignore', invalid='ignore'):
         peak = np.abs(states).max(axis=(0, 1))
     return OfflineEpisodes(time, road_height, road_rate, states, forces,
                            ~(peak <= spec.divergence_limit))  # NaN counts as diverged
 
 
-def _ideal_episodes(spec, state_gains, road_gain, road_height):
+def _ideal_episodes(spec, law, road_height):
     """States ``(n, 4, p)`` and forces ``(n, p)`` of the ideal car (the plant's plain step)."""
     step = discretize(quarter_car(spec.vehicle), spec.dt_ns * 1e-9)
     phi, force_column = step.phi, step.gamma[:, :1]
@@ -83,7 +125,8 @@ def _ideal_episodes(spec, state_gains, road_gain, road_height):
     # Column-per-episode layout: one small matrix product and a few row operations per step
     # whatever the number of episodes (a Python loop over steps is unavoidable: each needs the
     # last).
-    p = len(road_gain)
+    state_gains, road_gain, feedforward = law.state_gains, law.road_gain, law.feedforward
+    p = len(law)
     states = np.zeros((spec.steps + 1, 4, p))
     forces = np.empty((spec.steps + 1, p))
     products, push = np.empty((4, p)), np.empty((4, p))
@@ -93,6 +136,8 @@ def _ideal_episodes(spec, state_gains, road_gain, road_height):
             np.multiply(state_gains, x, out=products)
             np.add.reduce(products, axis=0, out=force)
             np.subtract(road_gain * road_height[k], force, out=force)
+            if feedforward is not None:
+                force -= feedforward[k]
             if k == spec.steps:  # the controller answers the last state too
                 break
             following = states[k + 1]
@@ -103,17 +148,22 @@ def _ideal_episodes(spec, state_gains, road_gain, road_height):
     return states, forces
 
 
-def _actuator_episodes(spec, state_gains, road_gain, road_height):
+def _actuator_episodes(spec, law, road_height):
     """The same with the plant's force limit, lag and lift-off (``ExactStep.step_many``)."""
     stepper = ExactStep(quarter_car(spec.vehicle), spec.vehicle, spec.dt_ns * 1e-9,
                         spec.realistic.actuator)
-    p = len(road_gain)
+    state_gains, road_gain, feedforward = law.state_gains, law.road_gain, law.feedforward
+    applied_gain = law.applied_gain
+    p = len(law)
     states = np.zeros((spec.steps + 1, 4, p))
     forces = np.empty((spec.steps + 1, p))
     applied = np.zeros(p)
     with np.errstate(over='ignore', invalid='ignore'):
         for k in range(spec.steps + 1):
-            forces[k] = road_gain * road_height[k] - np.sum(state_gains * states[k], axis=0)
+            forces[k] = (road_gain * road_height[k] - np.sum(state_gains * states[k], axis=0)
+                         - applied_gain * applied)
+            if feedforward is not None:
+                forces[k] -= feedforward[k]
             if k == spec.steps:
                 break
             following, applied = stepper.step_many(states[k], applied, forces[k],
@@ -132,23 +182,27 @@ def offline_metrics(spec: EpisodeSpec, gains) -> dict:
     """``qc_tuner.objectives.episode_metrics`` of the episode for each row of ``gains``
     ``(p, 4)``: ``{name: (p,)}``, and ``diverged`` ``(p,)`` (their metrics are +inf)."""
     gains = np.asarray(gains, dtype=float).reshape(-1, 4)
-    parts = []
-    for start in range(0, len(gains), CHUNK):
-        episodes = simulate(spec, gains[start:start + CHUNK])
-        s = episodes.states
-        zr = np.broadcast_to(episodes.road_height[:, None], s[:, 0].shape)
-        rate = np.broadcast_to(episodes.road_rate[:, None], s[:, 0].shape)
-        metrics = episode_metrics(spec.vehicle, spec.itse_signal, episodes.time,
-                                  np.stack([s[:, 0], s[:, 2], zr], axis=1),
-                                  np.stack([s[:, 1], s[:, 3], rate], axis=1), episodes.force,
-                                  spec.realistic.actuator)
-        metrics = {name: np.where(episodes.diverged, np.inf, value)
-                   for name, value in metrics.items()}
-        metrics['diverged'] = episodes.diverged
-        parts.append(metrics)
+    parts = [law_metrics(spec, LinearLaw.of_gains(spec, gains[start:start + CHUNK]))
+             for start in range(0, len(gains), CHUNK)]
     if not parts:
         return {}
     return {name: np.concatenate([part[name] for part in parts]) for name in parts[0]}
+
+
+def law_metrics(spec: EpisodeSpec, law: LinearLaw) -> dict:
+    """``offline_metrics`` of the episode under each of ``law``'s laws."""
+    episodes = simulate_law(spec, law)
+    s = episodes.states
+    zr = np.broadcast_to(episodes.road_height[:, None], s[:, 0].shape)
+    rate = np.broadcast_to(episodes.road_rate[:, None], s[:, 0].shape)
+    metrics = episode_metrics(spec.vehicle, spec.itse_signal, episodes.time,
+                              np.stack([s[:, 0], s[:, 2], zr], axis=1),
+                              np.stack([s[:, 1], s[:, 3], rate], axis=1), episodes.force,
+                              spec.realistic.actuator)
+    metrics = {name: np.where(episodes.diverged, np.inf, value)
+               for name, value in metrics.items()}
+    metrics['diverged'] = episodes.diverged
+    return metrics
 
 
 def offline_episode_metrics(spec: EpisodeSpec, gains) -> dict:
