@@ -40,7 +40,8 @@ def designs(settings, spec, logs, steps):
 
 def costs(settings, specs, passive, logs, steps):
     """The tuning's cost (limits included, mean over the roads) of each row of ``logs``."""
-    from qc_tuner.offline import LinearLaw, law_metrics
+    from qc_tuner.linear_law import LinearLaw
+    from qc_tuner.offline import law_metrics
 
     per_road = []
     for spec in specs:
@@ -99,7 +100,8 @@ def main():
 
     from qc_bringup.sil import TUNING
     from qc_tuner.baselines import baseline_designs
-    from qc_tuner.offline import LinearLaw, passive_metrics
+    from qc_tuner.linear_law import LinearLaw
+    from qc_tuner.offline import passive_metrics
     from qc_tuner.stages import fit_baselines
     from qc_tuner.validation import validation_roads
 

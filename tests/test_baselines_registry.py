@@ -9,10 +9,17 @@ from qc_controller.lqr import lqr_gains, skyhook_gains
 from qc_model.conventions import parse_convention
 from qc_model.vehicle import vehicle_preset
 from qc_road.profiles import RoadProfile
-from qc_tuner.baselines import BASELINES, FITTED, baseline_designs, design_parameters, fit_designs
+from qc_tuner.baselines import (
+    BASELINES,
+    FITTED,
+    baseline_designs,
+    design_parameters,
+    fit_designs,
+    fitted_for,
+)
 from qc_tuner.baselines.base import Baseline, least_cost
 from qc_tuner.comparison import compare
-from qc_tuner.episode_spec import EpisodeSpec
+from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.objectives import Objective
 from qc_tuner.offline import offline_design_cost, offline_episode_metrics, passive_metrics
 
@@ -30,7 +37,11 @@ def test_the_fixed_baselines_are_designed_for_the_car_by_python_control():
         np.testing.assert_allclose(gains, lqr_gains(CAR, [q] * 4, r,
                                                     parse_convention(convention)), rtol=1e-12)
         assert used == convention
-    assert set(FITTED) == {'skyhook', 'comfort_lqr'}
+    assert set(FITTED) == {'skyhook', 'comfort_lqr', 'discrete_comfort_lqr', 'preview_lq'}
+    # the laws that need a look-ahead are designs to beat only on a car that has one
+    assert set(fitted_for(EpisodeSpec())) == {'skyhook', 'comfort_lqr'}
+    ahead = EpisodeSpec(realistic=RealisticSettings(lookahead_time=0.1))
+    assert set(fitted_for(ahead)) == set(FITTED)
     assert all(BASELINES[name].space for name in BASELINES)
 
 

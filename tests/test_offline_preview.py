@@ -11,7 +11,8 @@ from qc_model.model import quarter_car
 from qc_model.vehicle import vehicle_preset
 from qc_road.profiles import RoadProfile
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
-from qc_tuner.offline import LinearLaw, simulate_law
+from qc_tuner.linear_law import LinearLaw
+from qc_tuner.offline import simulate_law
 
 CAR = vehicle_preset('table1')
 OPTIONS = ActuatorTyreOptions(force_limit=1500.0, actuator_time_constant=0.01,

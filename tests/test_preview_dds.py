@@ -14,12 +14,14 @@ from support.refusals import assert_one_line_refusal
 from support.streams import JointStateStream
 
 from qc_common.episode import Outcome
+from qc_controller.mpc import MpcLaw, MpcLimits
 from qc_controller.preview_lq import design_preview_lq
 from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.vehicle import vehicle_preset
 from qc_road.profiles import RoadProfile
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
-from qc_tuner.offline import LinearLaw, simulate_law
+from qc_tuner.linear_law import LinearLaw
+from qc_tuner.offline import simulate_law
 
 DT = 0.002
 DT_NS = 2_000_000
@@ -27,6 +29,19 @@ AHEAD = 25  # steps: lookahead_time 0.05 s
 WEIGHTS = [2.0e4, 1.0e5, 1.0e-6]
 LAG = 0.01
 ROAD = {'profile': 'iso8608', 'iso_class': 'C', 'speed': 20.0, 'seed': 11, 'start_time': 0.0}
+
+
+def run_episode(ros_node, name, topics):
+    """(client, the episode's result, a stream of each of ``topics`` holding its states')."""
+    streams = [JointStateStream(ros_node, topic) for topic in topics]
+    client = connect(ros_node)
+    for stream in streams:
+        stream.wait_matched()
+    result = client.run_episode(name, timeout_sec=300.0)
+    assert result.outcome is Outcome.DONE, result.status
+    for stream in streams[:2]:  # the look-ahead and the applied force: one per state
+        stream.wait_for(result.status.steps + 1)
+    return client, result, streams
 
 
 def design_car():
@@ -38,17 +53,9 @@ def test_preview_lq_answers_from_the_road_ahead_of_the_announced_car(start_set, 
               plant={'autostart': False, 'dt': DT, 'duration': 0.6, 'sprung_mass': 350.0,
                      'lookahead_time': AHEAD * DT, 'actuator_time_constant': LAG},
               controller={'law': 'preview_lq', 'ride_weights': WEIGHTS})
-    lookahead = JointStateStream(ros_node, 'road_lookahead')
-    road = JointStateStream(ros_node, 'road_profile')
-    applied = JointStateStream(ros_node, 'actuator_applied')
-    client = connect(ros_node)
-    for stream in (lookahead, road, applied):
-        stream.wait_matched()
-    result = client.run_episode('preview', timeout_sec=120.0)
-    assert result.outcome is Outcome.DONE, result.status
+    client, result, (lookahead, applied, road) = run_episode(
+        ros_node, 'preview', ('road_lookahead', 'actuator_applied', 'road_profile'))
     states = result.status.steps + 1
-    lookahead.wait_for(states)
-    applied.wait_for(states)
     road.wait_for(states + AHEAD)
     heights = {stamp: msg.position[0] for stamp, msg in road.by_stamp.items()}
     rates = {stamp: msg.velocity[0] for stamp, msg in road.by_stamp.items()}
@@ -76,6 +83,18 @@ def test_preview_lq_answers_from_the_road_ahead_of_the_announced_car(start_set, 
     received = np.column_stack([result.positions[:, 0], result.velocities[:, 0],
                                 result.positions[:, 1], result.velocities[:, 1]])
     np.testing.assert_allclose(offline.states[:, :, 0], received, rtol=1e-9, atol=1e-12)
+    # weights and law changed while it runs: the next episode is designed with them
+    other = [5.0e3, 2.0e4, 1.0e-5]
+    client.set_parameters('controller', {'ride_weights': other})
+    again = client.run_episode('reweighted', timeout_sec=120.0)
+    assert again.outcome is Outcome.DONE, again.status
+    redesigned = simulate_law(spec, LinearLaw.of_preview(spec, [design_preview_lq(
+        design_car(), DT, other, AHEAD, LAG)]))
+    np.testing.assert_allclose(again.force, redesigned.force[:, 0], rtol=1e-9,
+                               atol=1e-9 * np.abs(again.force).max())
+    client.set_parameters('controller', {'law': 'state_feedback', 'gains': [0.0] * 4})
+    passive = client.run_episode('passive', timeout_sec=120.0)
+    assert passive.outcome is Outcome.DONE and not np.any(passive.force)
 
 
 def run(env, *command):
@@ -83,7 +102,8 @@ def run(env, *command):
 
 
 @pytest.mark.parametrize('executable, argument, names', [
-    ('controller', 'law:=mpc_of_mine', ['law', 'mpc_of_mine', 'preview_lq']),
+    ('controller', 'law:=mpc_of_mine', ['law', 'mpc_of_mine', 'preview_lq', 'mpc']),
+    ('controller', 'mpc_horizon:=0', ['mpc_horizon', '0']),
     ('controller', 'ride_weights:=[1.0, -2.0, 1.0]', ['ride_weights', '-2.0', '>= 0']),
     ('controller', 'ride_weights:=[1.0, 2.0]', ['ride_weights', '[1.0, 2.0]']),
     ('plant', 'lookahead_time:=0.5', ['lookahead_time', 'road_preview = 256'])])
@@ -92,3 +112,29 @@ def test_a_law_or_look_ahead_it_cannot_use_is_refused_at_start(ros_env, executab
     package = f'qc_{executable}'
     proc = run(ros_env, 'ros2', 'run', package, executable, '--ros-args', '-p', argument)
     assert_one_line_refusal(proc, *names)
+
+
+def test_mpc_keeps_a_deep_pot_hole_within_the_travel_limit_over_dds(start_set, ros_node):
+    dt, ahead = 0.004, 50
+    weights = [712.0, 4814.0, 4.6e-6]
+    start_set(road={'profile': 'pothole', 'amplitude': 0.12, 'start_time': 0.5},
+              plant={'autostart': False, 'dt': dt, 'duration': 2.0, 'force_limit': 2000.0,
+                     'actuator_time_constant': LAG, 'tire_lift_off': True,
+                     'lookahead_time': ahead * dt},
+              controller={'law': 'mpc', 'ride_weights': weights, 'mpc_horizon': ahead,
+                          'mpc_travel_limit': 0.15})
+    _, result, (lookahead, applied) = run_episode(ros_node, 'mpc',
+                                                  ('road_lookahead', 'actuator_applied'))
+    states = result.status.steps + 1
+    travel = np.abs(result.positions[:, 0] - result.positions[:, 1])
+    assert travel.max() <= 0.15 and np.abs(result.force).max() <= 2000.0 * (1 + 1e-3)
+    # the same plan, step by step, from what the plant sent: the controller's answers
+    law = MpcLaw(vehicle_preset('table1'), dt, weights, ahead, ahead, LAG,
+                 MpcLimits(2000.0, 0.15, True))
+    replayed = []
+    for k in range(states):
+        (z1, z2, zr), (v1, v2, _) = result.positions[k], result.velocities[k]
+        replayed.append(law.force((z1, v1, z2, v2), zr,
+                                  lookahead.by_stamp[k * round(dt * 1e9)].position,
+                                  applied.by_stamp[k * round(dt * 1e9)].effort[0]))
+    np.testing.assert_allclose(result.force, replayed, rtol=1e-9, atol=1e-6)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from qc_controller.lqr import skyhook_gains
+from qc_controller.preview_lq import design_preview_lq
 from qc_road.profiles import RoadProfile
 from qc_tuner.baselines.skyhook import fit_skyhook
 from qc_tuner.episode_spec import EpisodeSpec
@@ -21,7 +22,10 @@ from qc_tuner.study import Study, TuningSettings
 SPEC = EpisodeSpec(state_convention='deflection', duration=1.0)
 
 
-@pytest.mark.parametrize('name', SEARCH_SPACES)
+GAIN_SPACES = [name for name in SEARCH_SPACES if SPACES[name].record_key == 'gains']
+
+
+@pytest.mark.parametrize('name', GAIN_SPACES)
 def test_every_space_maps_its_box_to_gains_that_stabilise(name):
     space = SPACES[name]
     lower, upper = (np.asarray(b, float) for b in default_bounds(name, SPEC.vehicle, 'ride'))
@@ -33,18 +37,34 @@ def test_every_space_maps_its_box_to_gains_that_stabilise(name):
         assert np.isfinite(gains).all()
 
 
+def test_the_ride_weights_space_sets_the_preview_law_with_designs_that_solve():
+    space = SPACES['ride_weights']
+    lower, upper = (np.asarray(b, float) for b in default_bounds('ride_weights', SPEC.vehicle))
+    rows = lower + np.random.default_rng(3).random((6, 3)) * (upper - lower)
+    for row, candidate in zip(rows, space.candidates(rows, SPEC)):
+        weights = candidate.parameters['controller']['ride_weights']
+        assert candidate.parameters['controller']['law'] == 'preview_lq'
+        np.testing.assert_allclose(weights, 10.0 ** row, rtol=1e-12)
+        assert candidate.gains == () and space.best_gains(row, SPEC) is None
+        design = design_preview_lq(SPEC.vehicle, SPEC.dt, weights, 25, 0.01)
+        assert np.isfinite(design.feedback).all()
+    assert list(space.best_parameters(rows[0])) == ['/controller:ride_weights']
+
+
 @pytest.mark.parametrize('name', SEARCH_SPACES)
 def test_every_seed_a_space_holds_is_a_position_of_it(name):
     space = SPACES[name]
     fits = {'skyhook': {'gains': list(skyhook_gains(1500.0)), 'parameters': {'damping': 1500.0}},
             'comfort_lqr': {'gains': [1.0, 2.0, 3.0, 4.0], 'parameters': {
                 'travel_weight': 1e3, 'tyre_weight': 1e5, 'force_weight': 1e-6}}}
+    for law in ('preview_lq', 'discrete_comfort_lqr'):
+        fits[law] = {'parameters': {'w_travel': 1e3, 'w_tyre': 1e9, 'w_force': 1e-6}}
     for design in space.seeds:
         position = space.seed_position(design, SPEC, fits.get(design))
         assert len(position) == space.dimensions and all(map(math.isfinite, position))
     lower, upper = default_bounds(name, SPEC.vehicle, 'ride')
     settings = TuningSettings(SPEC, PsoSettings(lower=lower, upper=upper,
-                                                population=len(space.seeds), seed=1),
+                                                population=max(1, len(space.seeds)), seed=1),
                               search_space=name, objective=Objective('ride'),
                               seed_designs=space.seeds)
     assert len(settings.initial_positions(fits)) == len(space.seeds)

@@ -51,14 +51,21 @@ def tuning_section(result: dict) -> str:
               f'| peak force [N] | limits broken |', '|---|---|---:|---:|---:|---:|---:|---|']
     designs = result.get('baseline_designs', {})
     for name in cost:
-        design = _design(designs.get(name)) if name != 'tuned' else 'tuned gains'
+        design = _design(designs.get(name)) if name != 'tuned' else 'tuned'
         lines.append(f"| {name} | {design} | {cost[name]:.4g} "
                      f"| {_percent(cost[name], cost['passive'])} "
                      f"| {_percent(cost[name], cost[best])} "
                      f"| {training['cost'].get(name, math.nan):.4g} | {peaks[name]:.0f} "
                      f"| {', '.join(broken.get(name, [])) or 'none'} |")
-    gains = ', '.join(f'{k:.5g}' for k in result['best_gains'])
-    lines += ['', f"Tuned K = [{gains}] on the `{settings.get('state_convention', '?')}` state."]
+    law = (result.get('best_parameters') or {}).get('/controller:ride_weights')
+    if law:
+        weights = ', '.join(f'{w:.4g}' for w in law)
+        lines += ['', f"Tuned: law `preview_lq` with ride_weights [{weights}], "
+                  f"{settings.get('plant', {}).get('lookahead_time', 0):g} s of look-ahead."]
+    elif result.get('best_gains'):
+        gains = ', '.join(f'{k:.5g}' for k in result['best_gains'])
+        lines += ['', f"Tuned K = [{gains}] on the `{settings.get('state_convention', '?')}` "
+                  'state.']
     expected = result.get('expected')
     if expected:
         lines += ['', f"Expected on the ideal car on ISO 8608 class {expected['iso_class']} at "
@@ -93,6 +100,9 @@ def _design(design) -> str:
     parameters = design.get('parameters') or {}
     if not parameters:
         return 'K = 0' if not any(design.get('gains', [])) else 'fixed gains'
+    if design.get('law'):
+        return 'preview_lq ' + ', '.join(f'{name} {value:.4g}'
+                                         for name, value in parameters.items())
     return ', '.join(f'{name} {value:.4g}' for name, value in parameters.items())
 
 

@@ -2,9 +2,13 @@
 /**/controller:
   ros__parameters:
     # state_feedback: u = -K x with these gains; preview_lq: a discrete LQ designed for the
-    # car the plant announces, fed the road ahead, on the cost weighted by ride_weights
+    # car the plant announces, fed the road ahead, on the cost weighted by ride_weights; mpc:
+    # the same cost over mpc_horizon steps within the car's limits (OSQP)
     law: state_feedback
     ride_weights: [10000.0, 100000.0, 1.0e-05]
+    # mpc: the same cost over a horizon [steps], within a travel limit [m] (0 = none)
+    mpc_horizon: 50
+    mpc_travel_limit: 0.15
     gains: [0.0, 0.0, 0.0, 0.0]
     state_convention: absolute
     vehicle: table1

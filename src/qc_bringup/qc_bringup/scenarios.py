@@ -42,10 +42,10 @@ ROADS = {
 }
 
 _NO_DESIGN = {'lqr_q_diag': [0.0] * 4, 'lqr_r': 0.0}
-_ON_STATE = {'state_source': 'state'}
+_ON_STATE = {'state_source': 'state', 'law': 'state_feedback'}
 
 PLANT_IDEAL = {'force_limit': 0.0, 'actuator_time_constant': 0.0, 'tire_lift_off': False,
-               'noise_std': [0.0] * 3, 'noise_bias': [0.0] * 3}
+               'noise_std': [0.0] * 3, 'noise_bias': [0.0] * 3, 'lookahead_time': 0.0}
 """The plant's realistic options, all off: the car every case runs on unless it says."""
 
 SENSOR_NOISE = list(DEFAULT_SENSOR_NOISE)
@@ -76,10 +76,16 @@ TUNED = 'tuned'
 """The controller the main job's tuning step finds (``--tune``): PSO-tuned gains as given."""
 
 
-def tuned_controller(gains, state_convention: str, plant: dict = None) -> ControllerCase:
-    """The ``tuned`` case: ``gains`` (from a tuner result) on ``state_convention``, on the car
-    it was tuned for (``plant``: the result's plant settings; their actuator and tyre)."""
-    actuator = {name: (plant or {})[name] for name in ('force_limit', 'actuator_time_constant',
-                                                       'tire_lift_off') if name in (plant or {})}
+def tuned_controller(gains, state_convention: str, plant: dict = None,
+                     ride_weights=None) -> ControllerCase:
+    """The ``tuned`` case: ``gains`` (from a tuner result) on ``state_convention``, or with
+    ``ride_weights`` law preview_lq, on the car it was tuned for (``plant``: the result's plant
+    settings; their actuator, tyre and look-ahead)."""
+    car = {name: (plant or {})[name] for name in ('force_limit', 'actuator_time_constant',
+                                                  'tire_lift_off', 'lookahead_time')
+           if name in (plant or {})}
+    if ride_weights is not None:
+        return ControllerCase(TUNED, {**_NO_DESIGN, **_ON_STATE, 'law': 'preview_lq',
+                                      'ride_weights': [float(w) for w in ride_weights]}, car)
     return ControllerCase(TUNED, {**_NO_DESIGN, **_ON_STATE, 'gains': [float(k) for k in gains],
-                                  'state_convention': state_convention}, actuator)
+                                  'state_convention': state_convention}, car)

@@ -63,6 +63,17 @@ TUNING = {
              'search_space': 'gains', 'state_convention': 'deflection',
              'seed_designs': ['skyhook', 'comfort_lqr', 'lqr'], 'offline_first': True,
              'pareto_points': 3, **{f'plant.{name}': value for name, value in RIDE_CAR.items()}},
+    # the same car, roads and limits with 0.2 s of the road ahead shown to the controller: the
+    # preview LQ's ride_weights (law preview_lq) by CMA-ES started at the fitted preview LQ,
+    # searched offline, the best confirmed over DDS, judged against every baseline (the
+    # preview LQ without look-ahead among them) on roads it never saw: docs/controllers.md
+    'preview': {'sampler': 'cmaes', 'population': 8, 'iterations': 12, 'objective': 'ride',
+                'travel_limit': 0.15, 'force_limit': RIDE_CAR['force_limit'],
+                'roads': ['pothole', 'bump', 'iso8608'], 'search_space': 'ride_weights',
+                'state_convention': 'deflection',
+                'seed_designs': ['preview_lq', 'discrete_comfort_lqr'], 'offline_first': True,
+                'plant.lookahead_time': 0.2,
+                **{f'plant.{name}': value for name, value in RIDE_CAR.items()}},
 }
 FORCE_LIMITED = ('short',)
 """Tunings whose force limit is the largest peak force of the plain LQR designs."""
@@ -84,7 +95,8 @@ def _parse_args(argv):
                         help='tuning step first: short (ITSE under the plain LQR\'s peak force, '
                              "12 x 15, default), paper (the paper's box and 20 x 50), ride "
                              '(ISO 2631-1 comfort on pothole, bump and ISO 8608 class C within '
-                             '0.15 m of travel, with a Pareto front) or none')
+                             '0.15 m of travel, with a Pareto front), preview (the same with '
+                             "0.2 s of the road ahead: the preview LQ's weights) or none")
     parser.add_argument('--tune-population', type=int_option('--tune-population', 1, 100000),
                         default=None,
                         help="particles (default: the --tune choice's)")
@@ -308,15 +320,24 @@ def _tune(args, spinner, log_dir):
                        f'{tuner.log_path}')
     result = read_result(output)
     what = 'ITSE' if result['objective'] == 'itse' else f'{result["objective"]} cost'
-    print(f'tuned: {what} {result["best_cost"]:.6g}, K = '
-          f'[{", ".join(f"{k:.6g}" for k in result["best_gains"])}]; measured over DDS:',
-          flush=True)
+    law = (result.get('best_parameters') or {}).get('/controller:ride_weights')
+    tuned = (f'law preview_lq, ride_weights = [{", ".join(f"{w:.4g}" for w in law)}]' if law
+             else f'K = [{", ".join(f"{k:.6g}" for k in result["best_gains"])}]')
+    print(f'tuned: {what} {result["best_cost"]:.6g}, {tuned}; measured over DDS:', flush=True)
     for line in verdict_lines(result):
         print(f'  {line}', flush=True)
     print('', flush=True)
     return result, tuned_controller(result['best_gains'],
                                     result['settings']['state_convention'],
-                                    result['settings'].get('plant'))
+                                    result['settings'].get('plant'), law)
+
+
+def _law_text(controller: dict) -> str:
+    """What the controller ran, as an episode line says it."""
+    if controller.get('law') == 'preview_lq':
+        weights = ', '.join(f'{w:.4g}' for w in controller['ride_weights'])
+        return f'preview_lq, ride_weights = [{weights}]'
+    return f'K = [{", ".join(f"{k:.5g}" for k in controller["gains"])}]'
 
 
 def _lqr_peak_force() -> float:
@@ -420,9 +441,7 @@ def main(argv=None):
                 client.announce_settings(name, settings, command_line=command_line,
                                          road_case=road_name, controller_case=controller_name)
                 result = client.run_episode(name)
-                gains = settings['controller']['gains']
-                print(_episode_line(name, result, f'K = [{", ".join(f"{k:.5g}" for k in gains)}]'),
-                      flush=True)
+                print(_episode_line(name, result, _law_text(settings['controller'])), flush=True)
         # the recorder takes what is still queued, then closes the bag
         if recorder.stop() != 0:
             print(f'sil: the recorder failed; its output is in {recorder.log_path}',

@@ -6,9 +6,11 @@ request, so ``ros2 param get controller gains`` shows what is applied
 (``qc_controller.controller_parameters``).
 
 ``law`` says how the force is computed: ``state_feedback`` (the default, ``u = -K x`` as above)
-or ``preview_lq``, a discrete LQ designed for the car the plant announces in each episode's start
+``preview_lq``, a discrete LQ designed for the car the plant announces in each episode's start
 report, with its actuator lag as a state and the plant's ``road_lookahead`` fed forward, on the
-cost weighted by ``ride_weights`` (``qc_controller.preview_feedback``).
+cost weighted by ``ride_weights``, or ``mpc``, the same cost over ``mpc_horizon`` steps on OSQP
+within the car's force limit, ``mpc_travel_limit`` and no planned lift-off
+(``qc_controller.preview_feedback``).
 
 ``state_source`` says what x is: ``state``, the plant's exact state (each ``state`` message is
 answered), or ``estimator``: a steady-state Kalman filter's estimate from ``sensors`` and
@@ -79,16 +81,17 @@ class ControllerNode(Node):
         loop.gains = tuple(float(k) for k in values['gains'])
         loop.convention = parse_convention(values['state_convention'])
         loop.estimator.configure(*parameters.filter_settings(values))  # from the next episode
-        loop.preview.feedback.configure(values['ride_weights'])
+        loop.preview.feedback.configure(values['ride_weights'], parameters.law_settings(values))
         source, law = values['state_source'], values['law']
         if (source, law) != (loop.source, loop.law):
             loop.read_source(source, law)
         estimated = (f' estimated by a Kalman filter (process noise {values["process_noise"]:g} '
                      f'm^2/s, sensor noise {list(values["sensor_noise"])})'
                      if source == 'estimator' else '')
-        if law == 'preview_lq':
-            self.get_logger().info(f'preview_lq with ride_weights {list(values["ride_weights"])}'
-                                   ', designed for the car each episode starts on')
+        if law in parameters.DESIGNING_LAWS:
+            self.get_logger().info(f'{law} with ride_weights {list(values["ride_weights"])}'
+                                   f'{parameters.law_settings(values).describe()}, designed '
+                                   'for the car each episode starts on')
             return
         self.get_logger().info(f'u = -K x with K = {list(loop.gains)}, '
                                f'x in {loop.convention.value} coordinates' + estimated)

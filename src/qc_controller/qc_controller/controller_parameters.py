@@ -5,6 +5,8 @@
 designed ``gains`` added (``with_designed_gains``), so what ``ros2 param get`` shows is applied.
 """
 
+import math
+
 from rclpy.parameter import Parameter
 
 from qc_common.params import check_choice, check_finite_array, declare
@@ -16,19 +18,28 @@ from qc_controller.lqg import (
     check_state_source,
 )
 from qc_controller.lqr import check_design_request, lqr_gains
-from qc_controller.preview_feedback import DEFAULT_RIDE_WEIGHTS
+from qc_controller.preview_feedback import (
+    DEFAULT_MPC_HORIZON,
+    DEFAULT_MPC_TRAVEL_LIMIT,
+    DEFAULT_RIDE_WEIGHTS,
+    LawSettings,
+)
 from qc_controller.preview_lq import check_ride_weights
 from qc_model.conventions import CONVENTIONS, parse_convention
 from qc_model.ranges import PROCESS_NOISE_RANGE, ROAD_CORNER_RANGE, check_channels
 from qc_model.vehicle import PRESETS, vehicle_preset
 
-__all__ = ['DESIGN_INPUTS', 'LAWS', 'check', 'check_law', 'declare_parameters', 'design_active',
-           'designed_gains', 'filter_settings', 'needs_design', 'set_error', 'start_error']
+__all__ = ['DESIGNING_LAWS', 'DESIGN_INPUTS', 'LAWS', 'check', 'check_law', 'declare_parameters',
+           'design_active', 'designed_gains', 'filter_settings', 'law_settings', 'needs_design',
+           'set_error', 'start_error']
 
 DESIGN_INPUTS = ('lqr_q_diag', 'lqr_r', 'vehicle', 'state_convention')
 """The parameters a design of K is made from."""
-LAWS = ('state_feedback', 'preview_lq')
-"""How the force is computed: ``u = -K x``, or the preview LQ designed for the plant's car."""
+LAWS = ('state_feedback', 'preview_lq', 'mpc')
+"""How the force is computed: ``u = -K x``, or the preview LQ or the MPC designed for the
+plant's car."""
+DESIGNING_LAWS = ('preview_lq', 'mpc')
+"""The laws that design for the car the plant announces (``qc_controller.preview_feedback``)."""
 
 
 def declare_parameters(node) -> None:
@@ -42,9 +53,15 @@ def declare_parameters(node) -> None:
             'of these > 0, gains are designed by LQR, else used as given')
     declare(node, 'lqr_r', 0.0, 'LQR force weight R [1/N^2]; 0 = no design', 0.0, 1e12)
     declare(node, 'law', 'state_feedback', 'how the force is computed: state_feedback '
-            "(u = -K x), or preview_lq (a discrete LQ designed for the car the plant announces, "
-            'its actuator lag a state, its road_lookahead fed forward; weights ride_weights)',
-            choices=LAWS)
+            "(u = -K x), preview_lq (a discrete LQ designed for the car the plant announces, "
+            'its actuator lag a state, its road_lookahead fed forward; weights ride_weights) '
+            'or mpc (the same cost over mpc_horizon steps on OSQP, within the car\'s force '
+            'limit, mpc_travel_limit and no planned lift-off)', choices=LAWS)
+    declare(node, 'mpc_horizon', DEFAULT_MPC_HORIZON, "mpc's horizon [steps] (the road ahead "
+            'beyond the look-ahead is level)', 1, 10000)
+    declare(node, 'mpc_travel_limit', DEFAULT_MPC_TRAVEL_LIMIT,
+            "the suspension travel |z1 - z2| mpc plans within [m] (a soft limit); 0 = none",
+            0.0, 10.0)
     declare(node, 'ride_weights', list(DEFAULT_RIDE_WEIGHTS),
             "preview_lq's cost per step, body acceleration^2 + w_travel (z1 - z2)^2 + w_tyre "
             '(z2 - zr)^2 + w_force u^2: [w_travel 1/s^4, w_tyre 1/s^4, w_force '
@@ -107,9 +124,15 @@ def check_law(values) -> str:
         check_ride_weights(list(values['ride_weights']))
     except (TypeError, ValueError) as exc:
         return str(exc)
-    if values['law'] == 'preview_lq' and values['state_source'] != 'state':
-        return (f"law = 'preview_lq' needs state_source = 'state', not "
+    if values['law'] in DESIGNING_LAWS and values['state_source'] != 'state':
+        return (f"law = {values['law']!r} needs state_source = 'state', not "
                 f"{values['state_source']!r}: it feeds back the plant's exact state")
+    horizon = values['mpc_horizon']
+    if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+        return f'mpc_horizon = {horizon!r} must be a whole number of steps >= 1'
+    travel = values['mpc_travel_limit']
+    if not (math.isfinite(travel) and travel >= 0):
+        return f'mpc_travel_limit = {travel!r} must be a finite number of metres >= 0 (0: none)'
     return ''
 
 
@@ -129,6 +152,12 @@ def set_error(values, names) -> str:
     if 'lqr_q_diag' in set(names):
         return check_design_request(values['lqr_q_diag'], values['lqr_r']) or ''
     return ''
+
+
+def law_settings(values) -> LawSettings:
+    """What the designing laws design from the car (``qc_controller.preview_feedback``)."""
+    return LawSettings(values['law'], int(values['mpc_horizon']),
+                       float(values['mpc_travel_limit']))
 
 
 def filter_settings(values) -> tuple:

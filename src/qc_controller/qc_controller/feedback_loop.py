@@ -1,6 +1,6 @@
 """The controller's side of the lock-step: it reads x (the plant's ``state``, or the estimator's
 inputs ``sensors`` and ``actuator_applied``) and answers each step with its ``actuator_force``;
-with the law ``preview_lq``, its inputs are ``qc_controller.preview_loop``'s.
+with the laws ``preview_lq`` and ``mpc``, its inputs are ``qc_controller.preview_loop``'s.
 
 Each answer is on the loop's critical path: messages are taken raw and decoded with the
 project's codec, and the force is written raw. One warning call site per stream, since rclpy
@@ -40,11 +40,12 @@ class FeedbackLoop:
 
     def read_source(self, source, law='state_feedback'):
         """Read only the topics x comes from with ``source`` (``state`` or ``estimator``), or
-        with the law ``preview_lq`` what it reads (``PreviewInputs``)."""
+        with the laws ``preview_lq`` and ``mpc`` what they read (``PreviewInputs``)."""
         for subscription in self._subscriptions:
             self._node.destroy_subscription(subscription)
-        self.preview.read(law == 'preview_lq')
-        streams = [] if law == 'preview_lq' else [(topics.STATE, self._on_state)] \
+        designing = law in ('preview_lq', 'mpc')
+        self.preview.read(designing)
+        streams = [] if designing else [(topics.STATE, self._on_state)] \
             if source == 'state' else [(topics.SENSORS, self._on_sensors),
                                        (topics.ACTUATOR_APPLIED, self._on_applied)]
         self._subscriptions = [self._node.create_subscription(

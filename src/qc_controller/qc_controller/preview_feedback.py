@@ -1,6 +1,7 @@
-"""The ``preview_lq`` law's side of the lock-step, ROS-free: each step's ``state``, its
-``road_lookahead`` (with a look-ahead) and ``actuator_applied`` (with a lag) paired by stamp and
-answered with the preview LQ (``qc_controller.preview_lq``) designed for the car the plant
+"""The side of the lock-step of the laws that design for the plant's car (``preview_lq``,
+``mpc``), ROS-free: each step's ``state``, its ``road_lookahead`` (with a look-ahead) and
+``actuator_applied`` (with a lag) paired by stamp and answered with the preview LQ
+(``qc_controller.preview_lq``) or the MPC (``qc_controller.mpc``) designed for the car the plant
 announced in the episode's start report (``qc_common.episode.EpisodeStarted.car``).
 
 A design is made when an episode starts on a car, sample time or look-ahead not designed for
@@ -9,15 +10,44 @@ logged. Until a start report is seen there is no design: the step waits for it (
 state 0 travel on different topics).
 """
 
+from dataclasses import dataclass
+
 from qc_controller.preview_lq import check_ride_weights, design_preview_lq
 from qc_model.vehicle import VehicleParameters
 
-__all__ = ['DEFAULT_RIDE_WEIGHTS', 'PreviewFeedback']
+__all__ = ['DEFAULT_RIDE_WEIGHTS', 'LawSettings', 'PreviewFeedback']
 
+DEFAULT_MPC_HORIZON, DEFAULT_MPC_TRAVEL_LIMIT = 50, 0.15
+"""The MPC's horizon [steps] (0.2 s at the tuner's 4 ms) and travel limit [m]."""
 DEFAULT_RIDE_WEIGHTS = (1.0e4, 1.0e5, 1.0e-5)
 """[w_travel 1/s^4, w_tyre 1/s^4, w_force (m/s^2)^2/N^2]: a comfort-leaning start."""
 _PENDING_KEPT = 64
 """Steps held at most while their other parts are awaited (older ones are dropped)."""
+
+
+@dataclass(frozen=True)
+class LawSettings:
+    """Which law designs from the announced car: ``preview_lq``, or ``mpc`` over ``horizon``
+    steps within ``travel_limit`` [m] (0: none) and the car's force limit and tyre."""
+
+    name: str = 'preview_lq'
+    horizon: int = DEFAULT_MPC_HORIZON
+    travel_limit: float = DEFAULT_MPC_TRAVEL_LIMIT
+
+    def design(self, car: dict, dt: float, ride_weights):
+        vehicle, steps = VehicleParameters(**car['vehicle']), int(car['lookahead_steps'])
+        lag = float(car['actuator_time_constant'])
+        if self.name != 'mpc':
+            return design_preview_lq(vehicle, dt, ride_weights, steps, lag)
+        from qc_controller.mpc import MpcLaw, MpcLimits
+
+        limits = MpcLimits(float(car['force_limit']), self.travel_limit,
+                           bool(car['tire_lift_off']))
+        return MpcLaw(vehicle, dt, ride_weights, self.horizon, steps, lag, limits)
+
+    def describe(self) -> str:
+        return '' if self.name != 'mpc' else (
+            f', horizon {self.horizon} steps, travel limit {self.travel_limit:g} m')
 
 
 class PreviewFeedback:
@@ -26,7 +56,8 @@ class PreviewFeedback:
     def __init__(self, log=print, error=print):
         self._log, self._error = log, error
         self.ride_weights = DEFAULT_RIDE_WEIGHTS
-        self.design = None          # the PreviewLQ in use (None: answer 0 N)
+        self.law = LawSettings()
+        self.design = None          # the PreviewLQ or MpcLaw in use (None: answer 0 N)
         self._designed_for = None   # what ``design`` was made for
         self._started = None        # the last start report's (car, dt)
         self._seen_start = False    # any start report
@@ -34,9 +65,16 @@ class PreviewFeedback:
         self._last_stamp = None     # of the last step answered [ns]
         self._pending = {}          # stamp -> {'state': .., 'lookahead': .., 'applied': ..}
 
-    def configure(self, ride_weights) -> None:
-        """New weights (ValueError naming bad ones): from now if an episode's car is known."""
+    def reset(self) -> None:
+        """Forget the steps and episodes seen (the law is switched on again)."""
+        self._seen_start = self._fresh = False
+        self._last_stamp, self._pending = None, {}
+
+    def configure(self, ride_weights, law: 'LawSettings' = None) -> None:
+        """New weights (ValueError naming bad ones) and law: from now if an episode's car is
+        known."""
         self.ride_weights = check_ride_weights(ride_weights)
+        self.law = law or LawSettings()
         if self._started is not None:
             self._redesign(*self._started)
 
@@ -45,6 +83,11 @@ class PreviewFeedback:
         steps that waited for it. A report without a car is an older plant's: nothing to
         design from, and the answer is 0 N."""
         self._seen_start = self._fresh = True
+        fallbacks = getattr(self.design, 'fallbacks', 0)
+        if fallbacks:  # the MPC's last episode
+            self._error(f'mpc: {fallbacks} step(s) of the last episode took the preview LQ '
+                        '(a solve that failed or was late)')
+            self.design.fallbacks = 0
         if started.car is None:
             self._error(f'episode {started.episode!r}: the plant announces no car; '
                         'preview_lq cannot design, answering 0 N')
@@ -52,8 +95,8 @@ class PreviewFeedback:
         else:
             self._started = (started.car, started.dt)
             self._redesign(started.car, started.dt)
-        if self._last_stamp is not None:  # what is left of the episode before is stale
-            self._pending = {0: self._pending[0]} if 0 in self._pending else {}
+        # the steps waiting are this episode's (a report may come after its first steps, on
+        # another topic); a step's parts come again each episode and replace any left over
         answered = []
         for stamp in sorted(self._pending):
             parts = self._pending.get(stamp, {})
@@ -64,22 +107,23 @@ class PreviewFeedback:
 
     def _redesign(self, car, dt) -> None:
         key = (repr(sorted(car.get('vehicle', {}).items())), car.get('actuator_time_constant'),
-               car.get('lookahead_steps'), dt, self.ride_weights)
+               car.get('lookahead_steps'), car.get('force_limit'), car.get('tire_lift_off'), dt,
+               self.ride_weights, self.law)
         if key == self._designed_for:
             return
+        name = self.law.name
         try:
-            self.design = design_preview_lq(
-                VehicleParameters(**car['vehicle']), dt, self.ride_weights,
-                int(car['lookahead_steps']), float(car['actuator_time_constant']))
+            self.design = self.law.design(car, dt, self.ride_weights)
         except (TypeError, KeyError, ValueError) as exc:
             self.design, self._designed_for = None, key
-            self._error(f'preview_lq: no design for the announced car ({exc}); answering 0 N')
+            self._error(f'{name}: no design for the announced car ({exc}); answering 0 N')
             return
         self._designed_for = key
-        self._log(f'preview_lq designed for dt {dt:g} s, {car["lookahead_steps"]} road samples '
+        feedback = getattr(self.design, 'fallback', self.design).feedback
+        self._log(f'{name} designed for dt {dt:g} s, {car["lookahead_steps"]} road samples '
                   f'ahead, actuator lag {car["actuator_time_constant"]:g} s, ride_weights '
-                  f'{list(self.ride_weights)}, car {car["vehicle"]}: K = '
-                  f'{[round(float(k), 3) for k in self.design.feedback]}')
+                  f'{list(self.ride_weights)}{self.law.describe()}, car {car["vehicle"]}: K = '
+                  f'{[round(float(k), 3) for k in feedback]}')
 
     def needs(self) -> tuple:
         """The parts a step needs besides its state, with the design in use."""

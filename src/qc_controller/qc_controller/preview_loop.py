@@ -36,6 +36,7 @@ class PreviewInputs:
         self._subscriptions = []
         if not on:
             return
+        self.feedback.reset()
         self._subscriptions = [self._node.create_subscription(
             topics.JOINT_STATE_TYPE, topic, callback, STREAM_QOS, callback_group=self._hot_group,
             raw=True) for topic, callback in ((topics.ROAD_LOOKAHEAD, self._on_lookahead),

@@ -42,11 +42,14 @@ LEVEL = np.array([1.0, 0.0, 1.0, 0.0])
 
 def check_ride_weights(ride_weights) -> tuple:
     """``(w_travel, w_tyre, w_force)`` as floats; ValueError naming what is wrong."""
-    values = tuple(ride_weights) if isinstance(ride_weights, (list, tuple, np.ndarray)) \
-        else (ride_weights,)
+    try:  # a list, a tuple, an array (rclpy gives array('d'))
+        values = tuple(ride_weights)
+    except TypeError:
+        values = (ride_weights,)
     if len(values) != 3 or any(isinstance(v, bool) or not isinstance(v, numbers.Real)
                                or not math.isfinite(v) or v < 0 for v in values):
-        raise ValueError(f'ride_weights = {list(values)!r} must be 3 finite numbers >= 0: '
+        shown = [float(v) if isinstance(v, numbers.Real) else v for v in values]
+        raise ValueError(f'ride_weights = {shown!r} must be 3 finite numbers >= 0: '
                          '[w_travel 1/s^4, w_tyre 1/s^4, w_force (m/s^2)^2/N^2]')
     return tuple(float(v) for v in values)
 
@@ -97,6 +100,14 @@ class PreviewLQ:
     preview: np.ndarray         # K_j (N,): on the road's next N increments [N/m]
     lag_time_constant: float    # the lag it was designed for [s]; 0 = none
 
+    def __post_init__(self):
+        # sum_j K_j (h_{j+1} - h_j) as one product with the heights h_0 .. h_N
+        gains = self.preview
+        weights = np.zeros(gains.size + 1)
+        weights[:-1] -= gains
+        weights[1:] += gains
+        object.__setattr__(self, '_height_weights', weights)
+
     @property
     def lookahead_steps(self) -> int:
         return int(self.preview.size)
@@ -105,14 +116,22 @@ class PreviewLQ:
         """The command [N] from the absolute state ``[z1, z1', z2, z2']``, the road under the
         wheel now and the next ``lookahead_steps`` road heights [m] (missing ones: the road
         level beyond the last known), and with a lag the applied force [N]."""
-        relative = np.asarray(state, dtype=float)[:4] - road_now * LEVEL
+        z1, z1_rate, z2, z2_rate = state[:4]
+        feedback = self.feedback
+        u = -(feedback[0] * (z1 - road_now) + feedback[1] * z1_rate
+              + feedback[2] * (z2 - road_now) + feedback[3] * z2_rate)
         if self.lag_time_constant > 0:
-            relative = np.append(relative, applied)
+            u -= feedback[4] * applied
+        steps = self.preview.size
+        if not steps:
+            return float(u)
+        if len(lookahead) >= steps:  # the plant's look-ahead: one product
+            return float(u - self._height_weights[0] * road_now
+                         - self._height_weights[1:] @ np.asarray(lookahead[:steps], float))
         heights = np.concatenate([[road_now], np.asarray(lookahead, dtype=float)])
-        increments = np.zeros(self.preview.size)
-        known = min(self.preview.size, heights.size - 1)
-        increments[:known] = np.diff(heights[:known + 1])
-        return float(-self.feedback @ relative - self.preview @ increments)
+        increments = np.zeros(steps)  # fewer: the road level beyond the last
+        increments[:heights.size - 1] = np.diff(heights)
+        return float(u - self.preview @ increments)
 
 
 def design_preview_lq(vehicle: VehicleParameters, dt: float, ride_weights,

@@ -71,8 +71,8 @@ class LockstepEpisode:
 
     def lookahead(self):
         """``(heights, rates)`` of the road at steps k+1 .. k+N [m, m/s] (state k's)."""
-        ahead = list(itertools.islice(self._road_ahead, self.lookahead_steps))
-        return tuple(h for h, _ in ahead), tuple(r for _, r in ahead)
+        heights, rates = zip(*itertools.islice(self._road_ahead, self.lookahead_steps))
+        return heights, rates
 
     def expected_road_stamp(self) -> int:
         if self.road is None:

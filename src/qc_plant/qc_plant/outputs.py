@@ -50,6 +50,7 @@ class PlantOutputs:
                                          TRAJECTORY_QOS)
         # what every step calls, without the publishers' Python layer (rclpy_private)
         self._publish_state = rclpy_private.raw_publish(self.state_pub)
+        self._publish_lookahead = rclpy_private.raw_publish(self._lookahead_pub)
         self._readers = {pub: rclpy_private.subscription_count(pub)
                          for pub in (self._applied_pub, self.sensors_pub, self._clock_pub)}
 
@@ -83,8 +84,10 @@ class PlantOutputs:
             heights, rates = action.lookahead
             if len(self._lookahead_layout.names) != len(heights):
                 self._lookahead_layout = topics.lookahead_layout(len(heights))
-            self._publish(self._lookahead_pub, topics.ROAD_LOOKAHEAD,
-                          self._lookahead_layout.encode(stamp_ns, heights, rates))
+            shown = self._lookahead_layout.encode(stamp_ns, heights, rates)
+            self._publish_lookahead(shown)
+            if copies.sinks:
+                copies.keep(topics.ROAD_LOOKAHEAD, shown)
         state = self._state_layout.encode(stamp_ns, action.positions, action.velocities)
         self._publish_state(state)
         # a late subscriber of /clock gets the next step's

@@ -3,13 +3,13 @@
 ``qc_tuner.workers``). The study, the fits, the validation and the Pareto sweep see only
 ``evaluate`` and ``measure``."""
 
-from dataclasses import replace
 import itertools
 from typing import Protocol
 
 import numpy as np
 
-from qc_tuner.offline import offline_costs, offline_episode_metrics
+from qc_tuner.baselines.preview_lq import PREVIEW_LQ, is_law, law_design_of
+from qc_tuner.offline import design_metrics, offline_design_cost
 
 __all__ = ['Backend', 'MiddlewareBackend', 'OfflineBackend', 'backend_for']
 
@@ -40,12 +40,19 @@ class OfflineBackend:
         self.specs, self.objective, self.passive = specs, objective, passive
 
     def evaluate(self, jobs) -> np.ndarray:
-        gains = [job.gains for job in jobs]
-        return self.objective.combined({spec.label: offline_costs(
-            spec, self.objective, gains, self.passive[spec.label]) for spec in self.specs})
+        convention = self.specs[0].state_convention
+        designs = [(job.gains, convention) if law_design_of(job.parameters) is None
+                   else (law_design_of(job.parameters), PREVIEW_LQ) for job in jobs]
+        if any(job.parameters is not None and design[1] != PREVIEW_LQ
+               for job, design in zip(jobs, designs)):
+            raise ValueError('the offline backend sets gains or a law of qc_controller, not '
+                             'node parameters (tune)')
+        return offline_design_cost(self.specs, self.objective, self.passive)(designs)
 
     def measure(self, name, spec, gains, convention) -> dict:
-        return offline_episode_metrics(replace(spec, state_convention=convention), gains)
+        """``Backend.measure``; ``gains`` may be a law design
+        (``qc_tuner.baselines.preview_lq``)."""
+        return design_metrics(spec, gains, convention)
 
     def with_objective(self, objective) -> 'OfflineBackend':
         return OfflineBackend(self.specs, objective, self.passive)
@@ -79,6 +86,10 @@ class MiddlewareBackend:
             self.pool.use_road(spec, None)  # no evaluation scores against it: measure only
         # a name used once (the plant keeps the last status of each on a latched topic)
         name = f'{name}#{next(self._count)}'
+        if requests is None and is_law(convention):
+            # a law baseline, on the plant's numerics (the same to 1e-9 as over DDS,
+            # tests/test_preview_dds.py): a blind one sees less than the plant shows
+            return design_metrics(spec, gains, convention)
         if requests is not None:
             return self.pool.measure_parameters(name, requests, announce)
         return self.pool.measure(name, gains, convention, announce)

@@ -101,6 +101,10 @@ def verdict_lines(result) -> list:
     lines.append(f'tuned {point} (cost {result["best_cost"]:.6g}); on the '
                  f'{on} roads {format_change(change)} against the best baseline ({best}), '
                  f'{format_change(comparison["vs_passive_percent"])} against passive')
+    if 'best_without_lookahead' in comparison:  # a law that sees the road ahead
+        lines.append(f'on the {on} roads '
+                     f'{format_change(comparison["vs_best_without_lookahead_percent"])} against '
+                     f'the best design without look-ahead ({comparison["best_without_lookahead"]})')
     training = comparison.get('training')
     if training is not None:
         lines.append(f'on the training roads {format_change(training["vs_best_baseline_percent"])}'

@@ -57,6 +57,8 @@ class RealisticSettings:
         The filter's sensor noise std per channel.
     road_corner_frequency : float
         The filter's road model corner [rad/s].
+    lookahead_time : float
+        The road the plant shows ahead of the wheel [s] (``road_lookahead``); 0: none.
     """
 
     actuator: ActuatorTyreOptions = ActuatorTyreOptions()
@@ -67,6 +69,7 @@ class RealisticSettings:
     process_noise: float = DEFAULT_PROCESS_NOISE
     sensor_noise: tuple = DEFAULT_SENSOR_NOISE
     road_corner_frequency: float = DEFAULT_ROAD_CORNER
+    lookahead_time: float = 0.0
 
     def __post_init__(self):
         # named as the tuner's parameters are, so a refusal says what to change
@@ -80,7 +83,8 @@ class RealisticSettings:
                   or check_channels('controller.sensor_noise', self.sensor_noise, 0.0,
                                     strict=True)
                   or check_range('controller.road_corner_frequency',
-                                 self.road_corner_frequency, ROAD_CORNER_RANGE))
+                                 self.road_corner_frequency, ROAD_CORNER_RANGE)
+                  or check_range('plant.lookahead_time', self.lookahead_time, (0.0, 60.0)))
         if reason:
             raise ValueError(reason)
 
@@ -90,11 +94,19 @@ class RealisticSettings:
         return (not self.actuator.enabled and not any(self.noise_std) and not any(self.noise_bias)
                 and self.state_source == 'state')
 
+    @property
+    def modelled_offline(self) -> bool:
+        """True if the offline backend runs this car as the plant does: any actuator and tyre
+        options and look-ahead, but no sensor noise and the exact state (no estimator)."""
+        return (not any(self.noise_std) and not any(self.noise_bias)
+                and self.state_source == 'state')
+
     def node_parameters(self) -> dict:
         """``{'plant': {...}, 'controller': {...}}`` parameters that set this car up."""
         return {
             'plant': {**asdict(self.actuator), 'noise_std': list(self.noise_std),
-                      'noise_bias': list(self.noise_bias), 'noise_seed': self.noise_seed},
+                      'noise_bias': list(self.noise_bias), 'noise_seed': self.noise_seed,
+                      'lookahead_time': self.lookahead_time},
             'controller': {'state_source': self.state_source,
                            'process_noise': self.process_noise,
                            'sensor_noise': list(self.sensor_noise),
@@ -191,8 +203,10 @@ class EpisodeSpec:
             'plant': {'vehicle': self.vehicle_preset, **vehicle, 'dt': self.dt,
                       'duration': self.duration, 'divergence_limit': self.divergence_limit,
                       **realistic['plant']},
-            # lqr_r = 0: the tuner's gains are used as given, never redesigned
+            # lqr_r = 0: the tuner's gains are used as given, never redesigned; u = -K x
+            # unless a candidate sets another law
             'controller': {'state_convention': self.state_convention, 'lqr_r': 0.0,
+                           'law': 'state_feedback',
                            'vehicle': self.vehicle_preset, **realistic['controller']},
         }
 

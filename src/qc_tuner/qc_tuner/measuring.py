@@ -31,8 +31,10 @@ class Measurer:
             ``diverged`` (whose metrics are +inf).
         """
         client = self._measuring_client()
+        # u = -K x, whatever law a candidate measured before left set
         client.set_parameters('controller', {'gains': [float(k) for k in gains],
-                                             'state_convention': state_convention},
+                                             'state_convention': state_convention,
+                                             'law': 'state_feedback'},
                               self.pool.answer_timeout)
         try:
             return self._run_measured(client, name, announce)

@@ -15,23 +15,22 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from qc_analysis.itse import error_signal, itse
-from qc_model.conventions import DEFLECTION_TRANSFORM
 from qc_model.discretize import discretize
 from qc_model.exact_step import ExactStep
 from qc_model.model import quarter_car
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
+from qc_tuner.linear_law import LinearLaw
 from qc_tuner.objectives import episode_metrics
 
-__all__ = ['LinearLaw', 'OfflineEpisodes', 'modelled_offline', 'offline_costs',
-           'offline_design_cost', 'offline_episode_metrics', 'offline_itse', 'offline_metrics',
-           'law_metrics', 'passive_metrics', 'simulate', 'simulate_law']
+__all__ = ['OfflineEpisodes', 'design_costs', 'design_metrics', 'law_metrics',
+           'modelled_offline', 'offline_costs', 'offline_design_cost', 'offline_episode_metrics',
+           'offline_itse', 'offline_metrics', 'passive_metrics', 'simulate', 'simulate_law']
 
 
 def modelled_offline(spec: EpisodeSpec) -> bool:
     """True if the offline backend runs ``spec``'s car as the plant does: any actuator and
     tyre options, but no sensor noise and the exact state (no estimator)."""
-    real = spec.realistic
-    return not any(real.noise_std) and not any(real.noise_bias) and real.state_source == 'state'
+    return spec.realistic.modelled_offline
 
 
 @dataclass(frozen=True)
@@ -50,49 +49,6 @@ class OfflineEpisodes:
         """Error signal ``name`` (``qc_analysis.itse``), ``(n, p)``."""
         s = self.states
         return error_signal(name, s[:, 0], s[:, 2], self.road_height[:, None], s[:, 1])
-
-
-@dataclass(frozen=True)
-class LinearLaw:
-    """``p`` linear control laws, ``u_k = -S x_k + r zr_k - a f_k - w_k`` on the absolute state
-    ``x_k``, the road under the wheel ``zr_k`` and the applied force ``f_k`` (the lag's state):
-    fixed gains, and the preview LQ, whose road ahead is the feed-forward ``w``."""
-
-    state_gains: np.ndarray        # S (4, p)
-    road_gain: np.ndarray          # r (p,)
-    applied_gain: np.ndarray       # a (p,): 0 without a lag
-    feedforward: np.ndarray = None  # w (n, p) [N] over the episode's states; None: 0
-
-    @classmethod
-    def of_gains(cls, spec: EpisodeSpec, gains) -> 'LinearLaw':
-        """``u = -K x_c`` in ``spec``'s convention, each row of ``gains`` ``(p, 4)``."""
-        gains = np.asarray(gains, dtype=float).reshape(-1, 4)
-        # x_c = T x - zr e3 (deflection) or x: fold T into K once for all steps
-        if spec.state_convention == 'deflection':
-            return cls((gains @ DEFLECTION_TRANSFORM).T, gains[:, 2], np.zeros(len(gains)))
-        return cls(gains.T, np.zeros(len(gains)), np.zeros(len(gains)))
-
-    @classmethod
-    def of_preview(cls, spec: EpisodeSpec, designs) -> 'LinearLaw':
-        """The preview LQs ``designs`` (``qc_controller.preview_lq.PreviewLQ``) on ``spec``'s
-        road, each seeing its own number of samples ahead exactly (the plant's look-ahead
-        without noise): ``-K (x - zr e) - K_f f`` and the increments ahead fed forward."""
-        level = np.array([1.0, 0.0, 1.0, 0.0])
-        ahead = max((design.lookahead_steps for design in designs), default=0)
-        heights, _ = spec.road.sample(np.arange(spec.steps + 1 + ahead) * spec.dt_ns * 1e-9)
-        increments = np.diff(heights)  # d_k = zr_{k+1} - zr_k
-        state_gains = np.array([design.feedback[:4] for design in designs]).T
-        applied = np.array([design.feedback[4] if design.feedback.size > 4 else 0.0
-                            for design in designs])
-        feedforward = np.zeros((spec.steps + 1, len(designs)))
-        for i, design in enumerate(designs):
-            if design.lookahead_steps:  # w_k = sum_j K_j d_{k+j}
-                feedforward[:, i] = np.correlate(increments, design.preview,
-                                                 'valid')[:spec.steps + 1]
-        return cls(state_gains, level @ state_gains, applied, feedforward)
-
-    def __len__(self) -> int:
-        return self.state_gains.shape[1]
 
 
 def simulate(spec: EpisodeSpec, gains) -> OfflineEpisodes:
@@ -243,16 +199,26 @@ def passive_metrics(spec) -> dict:
 
 def offline_design_cost(specs, objective, passive: dict):
     """``design_cost(designs)``: the tuning's cost (limits included, combined over the cars and
-    roads of ``specs``) of each ``(gains, state_convention)`` of ``designs``, computed offline
-    (``passive``: ``{label: metrics}``), for the fits."""
+    roads of ``specs``) of each ``(gains, state_convention)`` or law design of ``designs``,
+    computed offline (``passive``: ``{label: metrics}``), for the fits and the offline
+    backend."""
     def design_cost(designs):
-        costs = {spec.label: np.zeros(len(designs)) for spec in specs}
-        for convention in {c for _, c in designs}:
-            rows = [i for i, (_, c) in enumerate(designs) if c == convention]
-            gains = [designs[i][0] for i in rows]
-            for spec in specs:
-                costs[spec.label][rows] = offline_costs(
-                    replace(spec, state_convention=convention), objective, gains,
-                    passive[spec.label])
-        return objective.combined(costs)
+        designs = list(designs)
+        return objective.combined({spec.label: design_costs(
+            spec, objective, designs, passive[spec.label]) for spec in specs})
     return design_cost
+
+
+def design_costs(spec: EpisodeSpec, objective, designs, passive=None) -> np.ndarray:
+    """The cost of each design of ``designs`` on ``spec`` (``Objective.cost``)."""
+    costs = [objective.cost(law_metrics(spec, LinearLaw.of_designs(
+        spec, designs[start:start + CHUNK])), passive)
+        for start in range(0, len(designs), CHUNK)]
+    return np.concatenate([np.asarray(c, dtype=float) for c in costs]) if costs \
+        else np.empty(0)
+
+
+def design_metrics(spec: EpisodeSpec, design, convention) -> dict:
+    """``offline_episode_metrics`` of one design, gains or a law, as floats."""
+    metrics = law_metrics(spec, LinearLaw.of_designs(spec, [(design, convention)]))
+    return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}

@@ -6,20 +6,21 @@ import os
 
 import numpy as np
 
-from qc_tuner.baselines import FITTED, baseline_designs, design_parameters, fit_designs
+from qc_tuner.baselines import baseline_designs, design_parameters, fit_designs, fitted_for
+from qc_tuner.baselines.preview_lq import is_law
 from qc_tuner.dispatch import TunerError
 from qc_tuner.offline import modelled_offline, offline_design_cost
 from qc_tuner.study import Study
 
-__all__ = ['describe_objective', 'described_designs', 'designs_to_beat', 'fit_baselines',
-           'start_tuning']
+__all__ = ['DesignTuning', 'describe_objective', 'described_designs', 'designs_to_beat',
+           'fit_baselines', 'start_tuning']
 
 
 def fit_baselines(settings, options, specs, passive, measure, log) -> dict:
     """The fitted designs the tuning needs: its seeds, and for ``ride`` every baseline."""
     names = set(settings.fitted_seeds)
     if settings.objective.name == 'ride':
-        names |= set(FITTED)
+        names |= set(fitted_for(settings.episode))
     if not names:
         return {}
     if modelled_offline(settings.episode):
@@ -70,9 +71,50 @@ def designs_to_beat(settings, fits) -> dict:
 def described_designs(designs, fits) -> dict:
     """``{name: {gains, state_convention, parameters}}`` of each measured baseline (the
     fitted ones' parameters as fitted): the result's ``baseline_designs``."""
-    return {name: {'gains': [float(k) for k in gains], 'state_convention': convention,
-                   'parameters': design_parameters(name, fits)}
+    return {name: {**({'law': gains.described()} if is_law(convention) else
+                       {'gains': [float(k) for k in gains]}),
+                   'state_convention': convention, 'parameters': design_parameters(name, fits)}
             for name, (gains, convention) in designs.items()}
+
+
+class DesignTuning:
+    """What a tuning of qc_controller's design (its gains, or its law) does as a gains tuning
+    does (``tuned_gains``, ``tuned_law``): no values at start, the baselines fitted first and
+    measured where the design is."""
+
+    what = ''  # what the log says is tuned
+
+    def values_at_start(self, run):
+        return run.settings
+
+    def fit_baselines(self, run) -> dict:
+        return fit_baselines(run.settings, run.options, run.specs, run.passive,
+                             run.backend.measure, run.log)
+
+    def designs_to_beat(self, run, fits) -> dict:
+        return designs_to_beat(run.settings, fits)
+
+    def baseline_measure(self, run):
+        return run.backend.measure
+
+    def after_training(self, run, result) -> dict:
+        return {}
+
+    def describe(self, run) -> str:
+        settings, options = run.settings, run.options
+        spec, specs = settings.episode, run.specs
+        ahead = spec.realistic.lookahead_time
+        return (f'tuning {self.what or settings.search_space} by {settings.describe_search()} x '
+                f'{len(specs)} road(s) ({", ".join(s.label for s in specs)}), '
+                f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s), '
+                f'objective {describe_objective(settings.objective, spec)}, car: '
+                f'{spec.realistic.actuator.describe() or "ideal actuator and tyre"}'
+                + (f', {ahead:g} s of look-ahead' if ahead else '') + f', seed {settings.pso.seed}'
+                + (f', seeded with {", ".join(settings.seed_designs)}'
+                   if settings.seed_designs else '')
+                + f', backend {options.backend}'
+                + (' (searching offline first, the best confirmed over DDS)'
+                   if options.offline_first else ''))
 
 
 def describe_objective(objective, spec) -> str:

@@ -49,12 +49,12 @@ REFINE_SPAN = 0.01
 """The refinement's box: the best position +- max(|position|, this share of the range)."""
 
 
-SEED_DESIGNS = ('lqr', 'passive', 'skyhook', 'comfort_lqr')
+SEED_DESIGNS = ('lqr', 'passive', 'skyhook', 'comfort_lqr', 'preview_lq', 'discrete_comfort_lqr')
 """Known designs that may seed the sampler's first candidates: ``lqr`` (Q = DESIGN_Q I,
 R = DESIGN_R of ``qc_tuner.baselines.plain_lqr`` in the tuning's state convention, the plain LQR the
-tuning must beat), ``passive`` (K = 0), and the fitted ``skyhook`` and ``comfort_lqr``: fitted
-to the tuning's objective first (``qc_tuner.baselines``). Each space says which it holds
-(``SearchSpace.seeds``)."""
+tuning must beat), ``passive`` (K = 0), and the fitted ``skyhook``, ``comfort_lqr`` and (of
+``ride_weights``) ``preview_lq`` and ``discrete_comfort_lqr``: fitted to the tuning's objective
+first (``qc_tuner.baselines``). Each space says which it holds (``SearchSpace.seeds``)."""
 
 
 @dataclass(frozen=True)
@@ -410,10 +410,11 @@ class Study:
         iteration, over all runs), each run's own, every setting and every scored episode."""
         best = self._best_run()
         space = self.settings.parameter_space
-        tuned = {} if space is None else {
-            'best_parameters': space.described(best.best_position),
-            'best_values': space.values_of(best.best_position),
-            'start_values': space.base_values()}
+        described = self.space.best_parameters(best.best_position)
+        tuned = {} if described is None else {'best_parameters': described}
+        if space is not None:
+            tuned.update({'best_values': space.values_of(best.best_position),
+                          'start_values': space.base_values()})
         runs = [{'run': run, 'seed': sampler.settings.seed,
                  'best_gains': self._best_gains(sampler), 'best_position':
                  [float(v) for v in sampler.best_position],

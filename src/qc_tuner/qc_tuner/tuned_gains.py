@@ -8,12 +8,13 @@ import math
 import numpy as np
 
 from qc_analysis.linear_response import expected_ride, plot_linear_view
+from qc_tuner.baselines.preview_lq import is_law
 from qc_tuner.dispatch import TunerError
 from qc_tuner.objectives import within_limits
 from qc_tuner.offline import modelled_offline, offline_episode_metrics
 from qc_tuner.pareto_sweep import sweep
 from qc_tuner.results import write_result
-from qc_tuner.stages import describe_objective, designs_to_beat, fit_baselines
+from qc_tuner.stages import DesignTuning
 from qc_tuner.study import Job, refine
 
 __all__ = ['CONFIRMED', 'TunedGains']
@@ -22,30 +23,8 @@ CONFIRMED = 8
 """Candidates of an offline-first search measured over DDS, the best personal bests."""
 
 
-class TunedGains:
+class TunedGains(DesignTuning):
     """What is particular to tuning the four gains K of qc_controller."""
-
-    def values_at_start(self, run):
-        return run.settings
-
-    def fit_baselines(self, run) -> dict:
-        return fit_baselines(run.settings, run.options, run.specs, run.passive,
-                             run.backend.measure, run.log)
-
-    def describe(self, run) -> str:
-        settings, options = run.settings, run.options
-        spec, specs = settings.episode, run.specs
-        return (f'tuning {settings.search_space} by {settings.describe_search()} x '
-                f'{len(specs)} road(s) ({", ".join(s.label for s in specs)}), '
-                f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s), '
-                f'objective {describe_objective(settings.objective, spec)}, car: '
-                f'{spec.realistic.actuator.describe() or "ideal actuator and tyre"}, seed '
-                f'{settings.pso.seed}'
-                + (f', seeded with {", ".join(settings.seed_designs)}'
-                   if settings.seed_designs else '')
-                + f', backend {options.backend}'
-                + (' (searching offline first, the best confirmed over DDS)'
-                   if options.offline_first else ''))
 
     def after_search(self, run, study, result) -> dict:
         """The refinement's best where it is better, and the confirmation over DDS."""
@@ -64,21 +43,12 @@ class TunedGains:
             raise TunerError(_infeasible(run.settings.objective, run.specs, result,
                                          run.options.output))
 
-    def designs_to_beat(self, run, fits) -> dict:
-        return designs_to_beat(run.settings, fits)
-
     def recorded_run(self, run, result):
         return None  # record_best runs best_gains
 
     def tuned_measure(self, run, result):
         gains, convention = result.best_gains, run.settings.episode.state_convention
         return lambda name, spec: run.backend.measure(name, spec, gains, convention)
-
-    def baseline_measure(self, run):
-        return run.backend.measure
-
-    def after_training(self, run, result) -> dict:
-        return {}
 
     def measured_by(self, run) -> str:
         return run.backend.name
@@ -138,7 +108,8 @@ def _expected(run, designs, result) -> dict:
         return {}
     road, vehicle = iso[0], run.settings.episode.vehicle
     band = (road.spatial_frequency_min, road.spatial_frequency_max)
-    every = {'tuned': (result.best_gains, run.settings.episode.state_convention), **designs}
+    every = {'tuned': (result.best_gains, run.settings.episode.state_convention),
+             **{name: design for name, design in designs.items() if not is_law(design[1])}}
     figures = {}
     for name, (gains, convention) in every.items():
         try:

@@ -144,6 +144,9 @@ def _declare_episode(node, d):
     d('plant.actuator_time_constant', 0.0, 'lag of the applied force [s]; 0: none',
       *ACTUATOR_TIME_CONSTANT_RANGE)
     d('plant.tire_lift_off', False, 'the tyre force never pulls: the wheel may leave the road')
+    d('plant.lookahead_time', 0.0, 'road the plant shows ahead of the wheel [s] (its '
+      'lookahead_time; what law preview_lq and search_space ride_weights feed forward); 0: none',
+      0.0, 60.0)
     d('plant.noise_std', list(real.noise_std), 'sensor noise std per channel [m/s^2, '
       'm/s^2, m]')
     d('plant.noise_bias', list(real.noise_bias), 'sensor bias per channel')
@@ -223,6 +226,7 @@ def main(args=None):
         # baselines): bad input is refused without that second of start-up
         from qc_tuner.pipeline import tune
         from qc_tuner.tuned_gains import TunedGains
+        from qc_tuner.tuned_law import TunedLaw
         from qc_tuner.tuned_parameters import TunedParameters, resumed_settings
 
         if options.resume and os.path.lexists(options.checkpoint):
@@ -234,7 +238,8 @@ def main(args=None):
         quiet_half_built_executors()
         spinner = spinner_for(node, make_hot_group())
         interrupts.release()
-        subject = TunedGains() if settings.parameter_space is None else TunedParameters()
+        subject = TunedParameters() if settings.parameter_space is not None else \
+            TunedLaw() if settings.search_space == 'ride_weights' else TunedGains()
         return tune(node, spinner, settings, options, subject)
     except (TunerError, SilError) as exc:  # a set that stopped answering, no feasible candidate
         print(f'tuner: {exc}', file=sys.stderr)

@@ -43,6 +43,11 @@ def read_settings(v: dict):
                               tuple(v['roads'] or ()), tuple(v['seed_designs'] or ()),
                               space, tuple(v['seed_parameters'] or ()), v['sampler'],
                               tuple(parse_car(text) for text in v['cars'] or ()))
+    if v['search_space'] == 'ride_weights' and (v['pareto_points'] or
+                                                v['controller.state_source'] != 'state'):
+        raise ValueError("search_space = 'ride_weights' tunes law preview_lq, which feeds back "
+                         'the exact state (controller.state_source state) and sweeps no '
+                         f"Pareto front (pareto_points 0, not {v['pareto_points']})")
     if v['pareto_points']:
         weightings(v['pareto_points'])  # names a bad count
         if objective.name != 'ride':
@@ -59,7 +64,8 @@ def _episode_spec(v) -> EpisodeSpec:
                             v['plant.tire_lift_off']),
         tuple(v['plant.noise_std']), tuple(v['plant.noise_bias']), v['plant.noise_seed'],
         v['controller.state_source'], v['controller.process_noise'],
-        tuple(v['controller.sensor_noise']), v['controller.road_corner_frequency'])
+        tuple(v['controller.sensor_noise']), v['controller.road_corner_frequency'],
+        v['plant.lookahead_time'])
     spec = EpisodeSpec(v['vehicle'], vehicle_from_parameters(v),
                        road_from_parameters(v, 'road.'),
                        v['dt'], v['duration'], v['state_convention'], v['itse_signal'],

@@ -35,8 +35,9 @@ class TuningResult:
 
     @property
     def best_parameters(self) -> Optional[dict]:
-        """A ``tune`` search's best, ``{node:parameter: value}`` (None for gains)."""
-        return self.record.get('best_parameters')
+        """The best's ``{'/NODE:PARAM': value}`` of a search that sets parameters (``tune``,
+        ``ride_weights``; a later stage's if it replaced the study's), None for gains."""
+        return self.sections.get('best_parameters', self.record.get('best_parameters'))
 
     def section(self, name: str, default=None):
         return self.sections.get(name, default)

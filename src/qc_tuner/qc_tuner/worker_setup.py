@@ -20,6 +20,8 @@ def set_up_parameters(spec, controller: str, space) -> dict:
         values.pop(entry.parameter, None)
         if entry.node == 'controller' and entry.parameter.startswith('lqr_'):
             values.pop('lqr_r', None)
+        if entry.node == 'controller' and entry.parameter == 'ride_weights':
+            values.pop('law', None)  # the law the user set them for
     return wanted
 
 

@@ -14,13 +14,15 @@ from qc_tuner.baselines.base import Baseline
 from qc_tuner.baselines.comfort_lqr import ComfortLqr
 from qc_tuner.baselines.passive import Passive
 from qc_tuner.baselines.plain_lqr import PlainLqr
+from qc_tuner.baselines.preview_lq import PreviewDesign, PreviewLq
 from qc_tuner.baselines.skyhook import Skyhook
 
 __all__ = ['BASELINES', 'FITTED', 'LQR_BASELINES', 'Baseline', 'baseline_designs',
-           'design_parameters', 'fit_designs']
+           'design_parameters', 'fit_designs', 'fitted_for']
 
 BASELINES = {baseline.name: baseline for baseline in (
-    Passive(), PlainLqr('absolute'), PlainLqr('deflection'), Skyhook(), ComfortLqr())}
+    Passive(), PlainLqr('absolute'), PlainLqr('deflection'), Skyhook(), ComfortLqr(),
+    PreviewLq(sees_ahead=False), PreviewLq(sees_ahead=True))}
 FITTED = tuple(name for name, baseline in BASELINES.items() if baseline.fitted)
 """The fitted baselines (the seed designs among them are fitted before a tuning that they
 seed)."""
@@ -29,13 +31,19 @@ LQR_BASELINES = tuple(name for name, baseline in BASELINES.items()
 """The plain LQRs: ``compare`` names the better one (``best_lqr``)."""
 
 
+def fitted_for(spec) -> tuple:
+    """The fitted baselines that are designs to beat on ``spec``'s car."""
+    return tuple(name for name in FITTED if BASELINES[name].applies(spec))
+
+
 def baseline_designs(vehicle, fitted: dict = None) -> dict:
     """``{name: (gains (4,), state_convention)}`` of the fixed BASELINES for ``vehicle``, and
     of the ``fitted`` ones (``{name: fit}``, ``fit_designs``), if any."""
     designs = {name: (baseline.design(vehicle), baseline.state_convention)
                for name, baseline in BASELINES.items() if not baseline.fitted}
     for name, fit in (fitted or {}).items():
-        designs[name] = (list(fit['gains']), fit['state_convention'])
+        designs[name] = (fit['gains'] if isinstance(fit['gains'], PreviewDesign)
+                         else list(fit['gains']), fit['state_convention'])
     return designs
 
 

@@ -20,6 +20,11 @@ class Baseline:
     fitted = False
     parameters = {}  # a fixed design's (a fitted one's are its fit's)
 
+    def applies(self, spec) -> bool:
+        """Whether it is a design to beat on ``spec``'s car (a law needing what the car
+        lacks is not)."""
+        return True
+
     def design(self, vehicle) -> list:
         raise NotImplementedError(f'{self.name} is fitted: call fit')
 

@@ -17,10 +17,12 @@ from qc_tuner.spaces.base import SearchSpace
 from qc_tuner.spaces.comfort_lqr import ComfortLqrSpace
 from qc_tuner.spaces.gains import GainsSpace
 from qc_tuner.spaces.lqr_weights import LqrWeightsSpace
+from qc_tuner.spaces.ride_weights import RideWeightsSpace
 
 __all__ = ['SEARCH_SPACES', 'SPACES', 'default_bounds', 'gains_of', 'space_named']
 
-SPACES = {space.name: space for space in (GainsSpace(), LqrWeightsSpace(), ComfortLqrSpace())}
+SPACES = {space.name: space for space in (GainsSpace(), LqrWeightsSpace(), ComfortLqrSpace(),
+                                          RideWeightsSpace())}
 SEARCH_SPACES = tuple(SPACES)
 """The ``search_space`` choices (``tune`` is set by the tuner's ``tune`` parameter instead)."""
 

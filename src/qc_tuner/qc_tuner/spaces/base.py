@@ -48,6 +48,11 @@ class SearchSpace:
         """The gains of one position (None where the space sets no gains)."""
         return [float(k) for k in self.gains(np.asarray(position, float)[None, :], spec)[0]]
 
+    def best_parameters(self, position):
+        """``{'/NODE:PARAM': value}`` a position sets, for the result (None: it sets gains
+        only)."""
+        return None
+
     def describe(self, position, spec) -> str:
         """One position as the progress line names it."""
         return f'K = [{", ".join(f"{k:.6g}" for k in self.best_gains(position, spec))}]'

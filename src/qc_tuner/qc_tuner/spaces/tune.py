@@ -28,6 +28,9 @@ class TuneSpace(SearchSpace):
     def best_gains(self, position, spec):
         return None  # the tuned nodes' parameters, not gains (``best_parameters``)
 
+    def best_parameters(self, position) -> dict:
+        return self.parameter_space.described(position)
+
     def describe(self, position, spec) -> str:
         space = self.parameter_space
         return ', '.join(f'{entry.key} = {value:.6g}'
