@@ -30,7 +30,8 @@ ROSDEP_KEYS = {
     'matplotlib': 'python3-matplotlib',
 }
 # installed by ./setup.sh from PyPI: rosdep has no key for them
-WITHOUT_ROSDEP_KEY = {'control', 'mcap', 'mcap_ros2', 'foxglove', 'threadpoolctl', 'cma'}
+WITHOUT_ROSDEP_KEY = {'control', 'mcap', 'mcap_ros2', 'foxglove', 'threadpoolctl', 'cma',
+                      'osqp'}
 
 
 def _sources(package):

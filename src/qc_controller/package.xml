@@ -11,9 +11,11 @@
   <exec_depend>qc_common</exec_depend>
   <exec_depend>qc_road</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- rosdep has no key for python-control (control): ./setup.sh installs it from PyPI -->
+  <!-- rosdep has no key for python-control (control) or OSQP (osqp, the mpc law): ./setup.sh
+       installs them from PyPI -->
 
   <test_depend>python3-pytest</test_depend>
 
