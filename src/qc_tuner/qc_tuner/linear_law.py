@@ -84,13 +84,14 @@ class LinearLaw:
     @classmethod
     def joined(cls, laws, states: int) -> 'LinearLaw':
         """The laws of ``laws`` side by side (``states``: the episode's, for the
-        feed-forward)."""
+        feed-forward; None, as the episode loop's fast path wants it, when no law has one)."""
         def feedforward(law):
             return law.feedforward if law.feedforward is not None else np.zeros((states, len(law)))
+        fed = any(law.feedforward is not None for law in laws)
         return cls(np.concatenate([law.state_gains for law in laws], axis=1),
                    np.concatenate([law.road_gain for law in laws]),
                    np.concatenate([law.applied_gain for law in laws]),
-                   np.concatenate([feedforward(law) for law in laws], axis=1))
+                   np.concatenate([feedforward(law) for law in laws], axis=1) if fed else None)
 
     def __len__(self) -> int:
         return self.state_gains.shape[1]

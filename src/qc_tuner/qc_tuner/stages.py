@@ -2,6 +2,7 @@
 ``tuned_parameters``): the baselines fitted, the study started or resumed, the designs to beat
 and their record, the objective in words (ROS-free; episodes run by callables)."""
 
+import math
 import os
 
 import numpy as np
@@ -12,8 +13,31 @@ from qc_tuner.dispatch import TunerError
 from qc_tuner.offline import modelled_offline, offline_design_cost
 from qc_tuner.study import Study
 
-__all__ = ['DesignTuning', 'describe_objective', 'described_designs', 'designs_to_beat',
-           'fit_baselines', 'start_tuning']
+__all__ = ['CONFIRMED', 'DesignTuning', 'confirm_over_dds', 'describe_objective',
+           'described_designs', 'designs_to_beat', 'fit_baselines', 'start_tuning']
+
+CONFIRMED = 8
+"""How many of an offline search's best candidates are measured over DDS before the best is
+chosen."""
+
+
+def confirm_over_dds(rows, evaluate, log):
+    """The ``CONFIRMED`` distinct candidates of least offline cost among ``rows`` ``(candidate,
+    offline cost)``, measured by ``evaluate(candidates)`` over DDS: ``(candidates, costs, best,
+    largest)``: ``[(candidate, offline cost)]``, their costs there, the index of the least and
+    the largest relative difference between the two costs."""
+    chosen = {}
+    finite = [row for row in rows if math.isfinite(row[1])] or list(rows)
+    for candidate, cost in sorted(finite, key=lambda row: row[1]):  # each with its lowest cost
+        chosen.setdefault(candidate, cost)
+    candidates = list(chosen.items())[:CONFIRMED]
+    costs = evaluate([candidate for candidate, _ in candidates])
+    largest = max((abs(cost - offline) / max(abs(offline), 1e-300)
+                   for (_, offline), cost in zip(candidates, costs)
+                   if math.isfinite(cost) and math.isfinite(offline)), default=math.nan)
+    log(f'confirmed over DDS: the {len(candidates)} best candidates of the offline search; '
+        f'largest relative difference from their offline cost {largest:.2g}')
+    return candidates, costs, int(np.argmin(costs)), float(largest)
 
 
 def fit_baselines(settings, options, specs, passive, measure, log) -> dict:

@@ -5,8 +5,6 @@ the linear view and the Pareto sweep after the validation."""
 
 import math
 
-import numpy as np
-
 from qc_analysis.linear_response import expected_ride, plot_linear_view
 from qc_tuner.baselines.preview_lq import is_law
 from qc_tuner.dispatch import TunerError
@@ -14,12 +12,10 @@ from qc_tuner.objectives import within_limits
 from qc_tuner.offline import modelled_offline, offline_episode_metrics
 from qc_tuner.pareto_sweep import sweep
 from qc_tuner.results import write_result
-from qc_tuner.stages import DesignTuning
+from qc_tuner.stages import CONFIRMED, DesignTuning, confirm_over_dds
 from qc_tuner.study import Job, refine
 
-__all__ = ['CONFIRMED', 'TunedGains']
-
-CONFIRMED = 8
+__all__ = ['TunedGains']
 """Candidates of an offline-first search measured over DDS, the best personal bests."""
 
 
@@ -77,27 +73,17 @@ def _refined(result, refinement) -> dict:
 
 def _confirm(studies, evaluate, result, log) -> dict:
     """Measure the offline search's best candidates over DDS and keep the best there."""
-    rows = sorted((row for study in studies for row in study.best_candidates(CONFIRMED)),
-                  key=lambda row: row[1])
-    chosen = {}
-    for gains, cost in rows:  # lowest first: each gains with its lowest cost
-        chosen.setdefault(gains, cost)
-    candidates = list(chosen.items())[:CONFIRMED]
-    costs = evaluate([Job(f'confirm_{i}', gains) for i, (gains, _) in enumerate(candidates)])
-    best = int(np.argmin(costs))
-    differences = [abs(cost - offline) / max(abs(offline), 1e-300)
-                   for (_, offline), cost in zip(candidates, costs)
-                   if math.isfinite(cost) and math.isfinite(offline)]
-    largest = max(differences, default=math.nan)
-    log(f'confirmed over DDS: the {len(candidates)} best candidates of the offline search; '
-        f'largest relative difference from their offline cost {largest:.2g}')
+    rows = [row for study in studies for row in study.best_candidates(CONFIRMED)]
+    candidates, costs, best, largest = confirm_over_dds(
+        rows, lambda gains: evaluate([Job(f'confirm_{i}', g) for i, g in enumerate(gains)]),
+        log)
     itse = result.record['objective'] == 'itse'
     return {'best_gains': list(candidates[best][0]), 'best_cost': float(costs[best]),
             'best_itse': float(costs[best]) if itse else None,
             'confirmed': {'candidates': [{'gains': list(gains), 'offline_cost': offline,
                                           'cost': float(cost)}
                                          for (gains, offline), cost in zip(candidates, costs)],
-                          'largest_relative_difference': float(largest)}}
+                          'largest_relative_difference': largest}}
 
 
 def _expected(run, designs, result) -> dict:

@@ -1,9 +1,11 @@
 """What every baseline is: a design a suspension engineer would try first, fixed or fitted to
 the tuning's objective, that the tuned one must beat (ROS-free)."""
 
+import itertools
+
 import numpy as np
 
-__all__ = ['Baseline', 'least_cost']
+__all__ = ['Baseline', 'fit_on_grid', 'least_cost']
 
 
 class Baseline:
@@ -39,3 +41,16 @@ def least_cost(cost, candidates, design):
     costs = np.asarray(cost([design(c) for c in candidates]), dtype=float)
     index = int(np.argmin(np.where(np.isnan(costs), np.inf, costs)))
     return candidates[index], float(costs[index])
+
+
+def fit_on_grid(cost, design, grid: dict, points: int = 5):
+    """The point of ``grid`` (``{axis: (low, high)}``) whose ``design`` has the least ``cost``
+    and that cost: ``points`` per axis, then 3 per axis at a third of the grid's step around
+    the best (the finer look keeps the coarse best if none beats it)."""
+    axes = [np.linspace(low, high, points) for low, high in grid.values()]
+    steps = [(high - low) / (points - 1) for low, high in grid.values()]
+    best = least_cost(cost, list(itertools.product(*axes)), design)
+    around = [np.array([-1.0, 0.0, 1.0]) * step / 3.0 + centre
+              for centre, step in zip(best[0], steps)]
+    return min([best, least_cost(cost, list(itertools.product(*around)), design)],
+               key=lambda pair: pair[1])

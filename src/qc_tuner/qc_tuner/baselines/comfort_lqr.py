@@ -1,12 +1,8 @@
 """Hrovat's comfort LQR (``qc_controller.lqr.comfort_lqr_gains``): rho1, rho2 and r fitted by
 a log-spaced grid, then a finer one around its best."""
 
-import itertools
-
-import numpy as np
-
 from qc_controller.lqr import comfort_lqr_gains
-from qc_tuner.baselines.base import Baseline, least_cost
+from qc_tuner.baselines.base import Baseline, fit_on_grid
 
 __all__ = ['COMFORT_LQR_GRID', 'ComfortLqr', 'fit_comfort_lqr']
 
@@ -23,15 +19,8 @@ def fit_comfort_lqr(vehicle, cost, points: int = 5) -> dict:
     decade-range axis, then 3 per axis at a third of the grid's step around the best):
     ``{'gains', 'state_convention', 'parameters': {'travel_weight', 'tyre_weight',
     'force_weight'}, 'cost'}``."""
-    axes = [np.linspace(low, high, points) for low, high in COMFORT_LQR_GRID.values()]
-    steps = [(high - low) / (points - 1) for low, high in COMFORT_LQR_GRID.values()]
-    best, best_cost = least_cost(cost, list(itertools.product(*axes)),
-                                 lambda logs: _comfort(vehicle, logs))
-    around = [np.array([-1.0, 0.0, 1.0]) * step / 3.0 + centre
-              for centre, step in zip(best, steps)]
-    best, best_cost = min([(best, best_cost), least_cost(
-        cost, list(itertools.product(*around)), lambda logs: _comfort(vehicle, logs))],
-        key=lambda pair: pair[1])
+    best, best_cost = fit_on_grid(cost, lambda logs: _comfort(vehicle, logs),
+                                  COMFORT_LQR_GRID, points)
     gains, _ = _comfort(vehicle, best)
     return {'gains': [float(k) for k in gains], 'state_convention': 'deflection',
             'parameters': {name: float(10.0 ** value)

@@ -8,11 +8,8 @@ look-ahead). Fitted offline only: a law is measured on the plant's numerics."""
 
 from dataclasses import dataclass
 import functools
-import itertools
 
-import numpy as np
-
-from qc_tuner.baselines.base import Baseline, least_cost
+from qc_tuner.baselines.base import Baseline, fit_on_grid
 from qc_tuner.baselines.comfort_lqr import COMFORT_LQR_GRID
 
 __all__ = ['PREVIEW_LQ', 'PreviewDesign', 'PreviewLq', 'fit_preview_lq', 'is_law',
@@ -73,20 +70,13 @@ def law_design_of(parameters: dict):
     return PreviewDesign(tuple(float(w) for w in controller['ride_weights']))
 
 
-
 def fit_preview_lq(cost, sees_ahead: bool, points: int = 5) -> dict:
     """The ride_weights of the least ``cost`` over ``COMFORT_LQR_GRID`` (``points`` per axis,
     then 3 per axis at a third of its step around the best), as ``fit_comfort_lqr`` fits."""
-    axes = [np.linspace(low, high, points) for low, high in COMFORT_LQR_GRID.values()]
-    steps = [(high - low) / (points - 1) for low, high in COMFORT_LQR_GRID.values()]
 
     def design(logs):
         return PreviewDesign(tuple(float(10.0 ** v) for v in logs), sees_ahead), PREVIEW_LQ
-    best, best_cost = least_cost(cost, list(itertools.product(*axes)), design)
-    around = [np.array([-1.0, 0.0, 1.0]) * step / 3.0 + centre
-              for centre, step in zip(best, steps)]
-    best, best_cost = min([(best, best_cost), least_cost(
-        cost, list(itertools.product(*around)), design)], key=lambda pair: pair[1])
+    best, best_cost = fit_on_grid(cost, design, COMFORT_LQR_GRID, points)
     chosen, _ = design(best)
     return {'gains': chosen, 'state_convention': PREVIEW_LQ,
             'parameters': dict(zip(('w_travel', 'w_tyre', 'w_force'), chosen.ride_weights)),
