@@ -6,11 +6,12 @@ rate with each law, over DDS, in one run.
    and 10 s of ISO 8608 class C at 20 m/s: median and p99 [ms], steps that fell back to the
    preview LQ, peak travel against the 0.15 m it plans within.
 2. One node set over DDS (dt 1 ms, the main job's): steps/s of ``state_feedback`` without
-   look-ahead (the baseline, measured first and last), ``preview_lq`` with 0.2 s of look-ahead
-   (200 samples) and ``mpc`` at 4 ms with 0.2 s (50 samples), each as the ratio to the baseline
-   measured in the same run; each node's resident memory after each law's episodes.
+   look-ahead (the baseline), ``preview_lq`` without and with 0.2 s of
+   look-ahead (200 samples) and ``mpc`` at 4 ms with 0.2 s (50 samples), each as the ratio to
+   the baseline and to the preview LQ without look-ahead, measured in the same run; each
+   node's resident memory after the first and the last round (flat: nothing grows).
 
-    python bench/mpc_cost.py [--episodes 3]    # about 2 min here
+    python bench/mpc_cost.py [--episodes 7]    # about 75 s here
 """
 
 import argparse
@@ -64,22 +65,24 @@ def solve_times():
 
 LAWS = [  # (name, dt [s], plant, controller)
     ('state_feedback, no look-ahead', 0.001, {}, {'law': 'state_feedback'}),
+    ('preview_lq, no look-ahead', 0.001, {}, {'law': 'preview_lq', 'ride_weights': WEIGHTS}),
     ('preview_lq, 0.2 s ahead (200 samples)', 0.001, {'lookahead_time': 0.2},
      {'law': 'preview_lq', 'ride_weights': WEIGHTS}),
     ('mpc, 0.2 s ahead (50 samples at 4 ms)', 0.004, {'lookahead_time': 0.2},
      {'law': 'mpc', 'ride_weights': WEIGHTS, 'mpc_horizon': 50}),
-    ('state_feedback, no look-ahead (again)', 0.001, {}, {'law': 'state_feedback'}),
 ]
 
 
 def loop_rates(episodes, env, log_dir):
-    """``[(law, [steps/s], {node: RSS MiB})]`` over one node set."""
+    """``({law: [steps/s]}, [{node: RSS MiB} after each round])`` over one node set, the laws
+    taken in turn in each of ``episodes`` rounds (a drift of the machine's speed falls on all
+    alike)."""
     from qc_client.processes import SetProcesses
     from qc_client.sil_client import SilClient
     from qc_common.spin import make_hot_group, spinner_for
 
     road, _ = ROADS['ISO 8608 C, 20 m/s']
-    out = []
+    rates, memory = {name: [] for name, *_ in LAWS}, []
     with SetProcesses(road=road, plant={'autostart': False, **CAR},
                       controller={'gains': [0.0, 2000.0, 0.0, 0.0],
                                   'state_convention': 'deflection'},
@@ -91,29 +94,29 @@ def loop_rates(episodes, env, log_dir):
         client = SilClient(node, spinner, collect=False)
         try:
             client.wait_until_connected(30.0)
-            for name, dt, plant, controller in LAWS:
-                client.set_parameters('plant', {'dt': dt, 'duration': 2000 * dt,
-                                                'lookahead_time': plant.get('lookahead_time',
-                                                                            0.0)})
-                client.set_parameters('controller', controller)
-                client.run_episode(f'warm {name}', 600.0)  # the new subscriptions matched
-                rates = []
-                for i in range(episodes):
+            for i in range(episodes):
+                for name, dt, plant, controller in LAWS:
+                    client.set_parameters('plant', {
+                        'dt': dt, 'duration': 2000 * dt,
+                        'lookahead_time': plant.get('lookahead_time', 0.0)})
+                    client.set_parameters('controller', controller)
+                    client.run_episode(f'warm {name}', 600.0)  # the new subscriptions matched
                     status = client.run_episode(f'{name} {i}', 600.0).status
-                    rates.append(status.steps / status.wall_time)
-                memory = {n.name: rss_mib(n.process.pid) for n in nodes.nodes}
-                out.append((name, rates, memory))
-                print(f'  {name}: {statistics.median(rates):.0f} steps/s', flush=True)
+                    rates[name].append(status.steps / status.wall_time)
+                memory.append({n.name: rss_mib(n.process.pid) for n in nodes.nodes})
+                print(f'  round {i + 1} of {episodes}: ' + ', '.join(
+                    f'{rates[name][-1]:.0f}' for name, *_ in LAWS) + ' steps/s', flush=True)
         finally:
             spinner.shutdown()
             node.destroy_node()
             rclpy.shutdown(context=context)
-    return out
+    return rates, memory
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--episodes', type=int, default=3, help='episodes per law (2000 steps)')
+    parser.add_argument('--episodes', type=int, default=7,
+                        help='rounds: one episode (2000 steps) of each law per round')
     args = parser.parse_args()
     started = time.monotonic()
     print('the MPC in the loop of the exact step (horizon 50, the realistic car):', flush=True)
@@ -124,14 +127,17 @@ def main():
               flush=True)
     log_dir, env = bench_environment('qc_bench_mpc_', '71')
     print('the lock-step over DDS (ISO 8608 C, the realistic car):', flush=True)
-    rows = loop_rates(args.episodes, env, log_dir)
-    baseline = statistics.median(rows[0][1] + rows[-1][1])
-    print('\n| law | steps/s (median) | / state_feedback | RSS road, plant, controller [MiB] |\n'
-          '|---|---:|---:|---|')
-    for name, rates, memory in rows:
-        rate = statistics.median(rates)
-        print(f'| {name} | {rate:.0f} | {rate / baseline:.2f} | '
-              + ', '.join(f'{memory[n]:.0f}' for n in sorted(memory)) + ' |')
+    rates, memory = loop_rates(args.episodes, env, log_dir)
+    names = [name for name, *_ in LAWS]
+    baseline = statistics.median(rates[names[0]])
+    without = statistics.median(rates[names[1]])  # the preview LQ's own, with no look-ahead
+    print('\n| law | steps/s (median) | / state_feedback | / preview_lq without look-ahead |\n'
+          '|---|---:|---:|---:|')
+    for name in names:
+        rate = statistics.median(rates[name])
+        print(f'| {name} | {rate:.0f} | {rate / baseline:.2f} | {rate / without:.2f} |')
+    print('resident memory [MiB] after the first and the last round: ' + ', '.join(
+        f'{node} {memory[0][node]:.0f} -> {memory[-1][node]:.0f}' for node in sorted(memory[0])))
     print(f'{time.monotonic() - started:.0f} s in all')
 
 

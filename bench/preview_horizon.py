@@ -4,8 +4,11 @@ ride``'s realistic car (2 kN, 10 ms lag, a wheel that can lift off; its three tr
 CMA-ES (pycma, log10 box, on the training roads, the tuning's own cost with its limits), then
 judged on the validation roads neither saw: mean Wk RMS over the passive car's, peak travel and
 peak command. Beside it, in the same run, the designs an engineer fits without look-ahead (the
-tuner's fitted skyhook and comfort LQR, on the same roads and limits). Offline: the plant's own
-numerics, the same to 1e-9 as over DDS (``tests/test_preview_dds.py``).
+tuner's fitted skyhook and comfort LQR, on the same roads and limits), and the MPC (``law:
+mpc``, OSQP) with the preview LQ's fitted weights at each look-ahead (its horizon the look-ahead,
+50 steps without one; within 0.15 m of travel and the 2 kN command, no lift-off planned), run
+step by step in the loop of the plant's exact step. Offline: the plant's own numerics, the same
+to 1e-9 as over DDS (``tests/test_preview_dds.py``).
 
     python bench/preview_horizon.py [--quick] [--plot docs/preview_horizon.png]
 """
@@ -89,10 +92,47 @@ def judged(specs, made_for):
     return float(np.mean(ratios)), float(np.max(travel)), float(np.max(force))
 
 
+def mpc_judged(specs, weights, steps):
+    """``judged`` of the MPC of ``weights`` seeing ``steps`` ahead, each road run step by step
+    through the plant's exact step (the MPC is no linear law: no vectorised episodes)."""
+    from qc_controller.mpc import MpcLaw, MpcLimits
+    from qc_model.exact_step import ExactStep
+    from qc_model.model import quarter_car
+    from qc_tuner.objectives import episode_metrics
+    from qc_tuner.offline import passive_metrics
+
+    ratios, travel, force = [], [], []
+    for spec in specs:
+        car, options = spec.vehicle, spec.realistic.actuator
+        law = MpcLaw(car, spec.dt, weights, steps or 50, steps, options.actuator_time_constant,
+                     MpcLimits(options.force_limit, 0.15, options.tire_lift_off))
+        n = round(spec.duration / spec.dt)
+        times = np.arange(n + 1 + steps) * spec.dt
+        heights, rates = spec.road.sample(times)
+        stepper = ExactStep(quarter_car(car), car, spec.dt, options)
+        x, applied, states, forces = np.zeros(4), 0.0, [], []
+        for k in range(n + 1):
+            u = law.force(x, heights[k], heights[k + 1:k + 1 + steps], applied)
+            states.append(x)
+            forces.append(u)
+            if k < n:
+                result = stepper.step(x, applied, u, heights[k], heights[k + 1])
+                x, applied = result.state, result.applied_force
+        s = np.array(states)
+        metrics = episode_metrics(car, spec.itse_signal, times[:n + 1],
+                                  np.stack([s[:, 0], s[:, 2], heights[:n + 1]], axis=1),
+                                  np.stack([s[:, 1], s[:, 3], rates[:n + 1]], axis=1),
+                                  np.array(forces), options)
+        ratios.append(metrics['wk_rms'] / passive_metrics(spec)['wk_rms'])
+        travel.append(metrics['travel_peak'])
+        force.append(metrics['force_peak'])
+    return float(np.mean(ratios)), float(np.max(travel)), float(np.max(force))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--quick', action='store_true',
-                        help='fewer fits (about 25 s; the full run about 75 s)')
+                        help='fewer fits (about 40 s; the full run about 2 min)')
     parser.add_argument('--plot', default='', help='PNG of ride against look-ahead')
     args = parser.parse_args()
     sys.path.insert(0, HERE)
@@ -132,13 +172,18 @@ def main():
         print(f'{rows[-1][0]}: training cost {cost:.4f}, ride_weights '
               f'{[float(f"{w:.3g}") for w in weights]}; {time.monotonic() - started:.0f} s',
               flush=True)
+        rows.append((f'mpc {lookahead:g} s (horizon {steps or 50})', weights,
+                     mpc_judged(validation, weights, steps)))
+        print(f'{rows[-1][0]}: validation {rows[-1][2][0]:.3f} x passive, peak travel '
+              f'{rows[-1][2][1]:.3f} m; {time.monotonic() - started:.0f} s', flush=True)
     report(rows, args.plot)
     print(f'{time.monotonic() - started:.0f} s in all; validation roads: '
           f'{", ".join(roads)}')
 
 
 def report(rows, plot):
-    best_blind = min(row[2][0] for row in rows if '(fitted' in row[0] or ' 0 s ' in row[0])
+    best_blind = min(row[2][0] for row in rows
+                     if '(fitted' in row[0] or row[0].startswith('preview_lq 0 s '))
     print('\n| design | ride_weights | validation Wk RMS / passive | vs best without look-ahead '
           '| peak travel [m] | peak command [N] |\n|---|---|---|---|---|---|')
     for name, weights, (ride, travel, force) in rows:
@@ -153,7 +198,10 @@ def report(rows, plot):
         preview = [(float(name.split()[1]), ride) for name, _, (ride, _, _) in rows
                    if name.startswith('preview_lq')]
         figure, axis = plt.subplots(figsize=(6, 4))
+        mpc = [(float(name.split()[1]), ride) for name, _, (ride, _, _) in rows
+               if name.startswith('mpc')]
         axis.plot(*zip(*preview), 'o-', label='preview_lq, weights fitted at each')
+        axis.plot(*zip(*mpc), 's--', label='mpc, the same weights, within 0.15 m')
         for name, _, (ride, _, _) in rows:
             if '(fitted' in name:
                 axis.axhline(ride, linestyle='--', color='grey')

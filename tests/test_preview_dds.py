@@ -2,7 +2,8 @@
 road's own samples bit for bit, and the controller's law preview_lq answers each step with the
 preview LQ of the car the plant announced (its lag fed from actuator_applied), as computed
 here and as the tuner's offline backend runs it; bad settings refused with one line at
-start."""
+start; the controller reports on episode_status the steps its law answered and those the
+MPC left to the preview LQ."""
 
 from dataclasses import replace
 import subprocess
@@ -138,3 +139,65 @@ def test_mpc_keeps_a_deep_pot_hole_within_the_travel_limit_over_dds(start_set, r
                                   lookahead.by_stamp[k * round(dt * 1e9)].position,
                                   applied.by_stamp[k * round(dt * 1e9)].effort[0]))
     np.testing.assert_allclose(result.force, replayed, rtol=1e-9, atol=1e-6)
+
+
+def test_the_controller_reports_on_episode_status_the_steps_the_mpc_left_to_preview_lq(
+        start_set, ros_node):
+    """The law's own report after the plant's end report: every step answered, and with a
+    time limit no solve can meet, every one by the preview LQ."""
+    dt, ahead = 0.004, 10
+    start_set(plant={'autostart': False, 'dt': dt, 'duration': 0.2, 'force_limit': 2000.0,
+                     'actuator_time_constant': LAG, 'lookahead_time': ahead * dt},
+              controller={'law': 'mpc', 'ride_weights': WEIGHTS, 'mpc_horizon': ahead})
+    reports = StatusReports(ros_node)
+    client = connect(ros_node)
+    reports.wait_matched(2)  # the plant's and the controller's
+    result = client.run_episode('on time', timeout_sec=120.0)
+    assert result.outcome is Outcome.DONE, result.status
+    on_time = reports.wait_for_law_report('on time')
+    assert (on_time.law, on_time.steps, on_time.fallbacks) == ('mpc', result.status.states, 0)
+    client.set_parameters('controller', {'mpc_time_limit': 1e-9})
+    _, result, (lookahead, applied) = run_episode(ros_node, 'late',
+                                                  ('road_lookahead', 'actuator_applied'))
+    late = reports.wait_for_law_report('late')
+    assert late.steps == late.fallbacks == result.status.states
+    assert late.episode_id != on_time.episode_id
+    # every force then is the preview LQ's, from what the plant sent
+    design = design_preview_lq(vehicle_preset('table1'), dt, WEIGHTS, ahead, LAG)
+    stamps = [k * round(dt * 1e9) for k in range(result.status.states)]
+    replayed = [design.force((z1, v1, z2, v2), zr, lookahead.by_stamp[t].position,
+                             applied.by_stamp[t].effort[0])
+                for ((z1, z2, zr), (v1, v2, _)), t in zip(
+                    zip(result.positions, result.velocities), stamps)]
+    np.testing.assert_allclose(result.force, replayed, rtol=1e-9, atol=1e-6)
+
+
+class StatusReports:
+    """The law reports on ``episode_status``, as a user's node reads them."""
+
+    def __init__(self, ros_node):
+        from std_msgs.msg import String
+
+        from qc_common.qos import STATUS_PUBLISHER_QOS
+
+        self.node, self.spinner = ros_node
+        self.reports = []
+        self.subscription = self.node.create_subscription(
+            String, 'episode_status', self._on_status, STATUS_PUBLISHER_QOS)
+
+    def _on_status(self, msg):
+        from qc_common.episode import LawReport, parse_status
+
+        status = parse_status(msg.data)
+        if isinstance(status, LawReport):
+            self.reports.append(status)
+
+    def wait_matched(self, publishers):
+        assert self.spinner.spin_until(
+            lambda: self.subscription.get_publisher_count() >= publishers, 10.0)
+
+    def wait_for_law_report(self, episode):
+        def found():
+            return next((r for r in self.reports if r.episode == episode), None)
+        assert self.spinner.spin_until(lambda: found() is not None, 20.0), self.reports
+        return found()

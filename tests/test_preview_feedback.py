@@ -81,3 +81,26 @@ def test_a_plant_that_announces_no_car_gets_0_n_and_a_reason():
     law.on_started(EpisodeStarted('old', DT, 1.0, 'id'))
     assert law.take(0, 'state', STATE) == 0.0
     assert len(errors) == 1 and 'announces no car' in errors[0]
+
+
+def test_the_end_report_gives_the_laws_own_count_of_steps_and_fallbacks():
+    from qc_common.episode import EpisodeFinished, LawReport, Outcome, parse_status
+    from qc_controller.preview_feedback import LawSettings
+
+    law, errors = feedback()
+    # a solve may take a microsecond at most: every step is late and takes the preview LQ
+    law.configure(list(WEIGHTS), LawSettings('mpc', horizon=5, travel_limit=0.1,
+                                             time_limit=1e-9))
+    law.on_started(started('m'))
+    forces = [law.take(k, part, value) for k in range(4)
+              for part, value in (('lookahead', AHEAD), ('applied', 50.0), ('state', STATE))]
+    answered = [f for f in forces if f is not None]
+    assert len(answered) == 4
+    assert answered[0] == pytest.approx(expected(), rel=1e-12)  # the preview LQ's force
+    other = EpisodeFinished('another', Outcome.DONE, 3, 4, 0.006, 0.1)
+    assert law.on_finished(other) is None
+    report = law.on_finished(EpisodeFinished('m', Outcome.DONE, 3, 4, 0.006, 0.1))
+    assert report == LawReport('m', 'id', 'mpc', 4, 4)
+    assert parse_status(report.to_json()) == report
+    assert any('4 of 4 steps' in e for e in errors)
+    assert law.on_finished(EpisodeFinished('m', Outcome.DONE, 3, 4, 0.006, 0.1)) is None

@@ -2,9 +2,9 @@
 shows the road ahead (``plant.lookahead_time``). Over DDS every candidate's cost equals the
 offline backend's for the same weights (the plant's numerics, the law on the road ahead), the
 result names the weights as ``best_parameters``, the law baselines join the others, the headline
-says how the tuned law does against the best design without look-ahead, and the worker's
-controller is left on the tuned law; offline the same run gives the same costs; bad input
-exits 2 with one line."""
+says how the tuned law does against the best design without look-ahead and reports the MPC of
+the same weights beside it, and the worker's controller is left on the tuned law; offline the
+same run gives the same costs; bad input exits 2 with one line."""
 
 import subprocess
 
@@ -67,6 +67,15 @@ def test_the_preview_law_is_tuned_over_dds_as_offline(start_set, ros_node, start
     comparison = result['comparison']
     assert comparison['best_without_lookahead'] not in ('preview_lq', 'tuned')
     assert 'against the best design without look-ahead' in tuner.log()
+    # the MPC of the same weights beside it, over the look-ahead (0.1 s at the tuning's dt)
+    mpc = result['mpc']
+    assert mpc['parameters']['law'] == 'mpc'
+    assert mpc['parameters']['mpc_horizon'] == round(0.1 / result['settings']['dt'])
+    np.testing.assert_allclose(mpc['parameters']['ride_weights'], weights, rtol=1e-12)
+    assert set(mpc['metrics']) == {'bump'} and mpc['metrics']['bump']['outcome'] == 'done'
+    assert mpc['travel_peak'] == mpc['metrics']['bump']['travel_peak'] > 0
+    assert np.isfinite(mpc['cost']) and mpc['cost'] != comparison['cost']['tuned']
+    assert 'mpc with the same ride_weights' in tuner.log()
     node, spinner = ros_node
     client = SilClient(node, spinner, '/w0', collect=False)
     client.wait_until_connected(20.0)

@@ -48,6 +48,27 @@ def test_encoding_is_what_rclpy_reads(layout, fields, stamp_ns):
     assert read_stamp_ns(data) == stamp_ns
 
 
+@pytest.mark.parametrize('steps', [1, 3, 200])
+def test_a_look_ahead_as_arrays_is_what_rclpy_writes_and_reads(steps):
+    rng = np.random.default_rng(steps)
+    heights, rates = rng.normal(0, 0.01, steps), rng.normal(0, 0.1, steps)
+    layout = topics.lookahead_layout(steps)
+    data = layout.encode_arrays(12_345_678_901, heights, rates)
+    msg = deserialize_message(data, JointState)
+    assert msg.header.stamp.sec == 12 and msg.header.stamp.nanosec == 345_678_901
+    assert tuple(msg.name) == layout.names and list(msg.effort) == []
+    assert list(msg.position) == list(heights) and list(msg.velocity) == list(rates)
+    stamp, position, velocity, effort = layout.decode_arrays(data)
+    assert stamp == 12_345_678_901 and effort.size == 0
+    assert list(position) == list(heights) and list(velocity) == list(rates)
+    # what rclpy writes (its own padding), another N, cut short: left to the full decoder, as
+    # ``decode`` leaves them
+    written = serialize_message(msg)
+    assert layout.decode_arrays(written) is None and layout.decode(written) is None
+    assert topics.lookahead_layout(steps + 1).decode_arrays(data) is None
+    assert layout.decode_arrays(data[:-8]) is None
+
+
 def test_decoding_what_rclpy_writes():
     msg = JointState(name=['a', 'bb', 'ccc'], position=[1.0, 2.0], velocity=[],
                      effort=[math.inf, -0.0, 5.0, 6.0])

@@ -6,9 +6,11 @@
     # the same cost over mpc_horizon steps within the car's limits (OSQP)
     law: state_feedback
     ride_weights: [10000.0, 100000.0, 1.0e-05]
-    # mpc: the same cost over a horizon [steps], within a travel limit [m] (0 = none)
+    # mpc: the same cost over a horizon [steps], within a travel limit [m] (0 = none); a
+    # solve longer than mpc_time_limit [s] (0 = none) takes preview_lq for that step
     mpc_horizon: 50
     mpc_travel_limit: 0.15
+    mpc_time_limit: 0.0
     gains: [0.0, 0.0, 0.0, 0.0]
     state_convention: absolute
     vehicle: table1

@@ -28,6 +28,8 @@ __all__ = ['DecodedJointState', 'JointStateLayout', 'all_finite', 'decode_expect
 _CDR_LE = b'\x00\x01\x00\x00'
 _CDR_BE = b'\x00\x00\x00\x00'
 _HEADER = 4
+_STAMP = struct.Struct('<iI')  # builtin_interfaces/Time: sec, nanosec
+_EMPTY = np.zeros(0)
 _ARRAYS = ('position', 'velocity', 'effort')
 
 
@@ -123,6 +125,11 @@ class JointStateLayout:
         self._constants = tuple(constants)
         self._pick_constants = operator.itemgetter(*constant_at)
         self._slices = tuple(s or slice(0, 0) for s in slices)  # an absent array unpacks as ()
+        # where each constant lies: before the stamp, before each array, after the last
+        self._constant_spans = ((0, _HEADER),) + tuple(
+            (offsets[i] - len(constant), offsets[i])
+            for constant, i in zip(constants[1:], self._present)) + (
+            (len(self._template) - len(constants[-1]), len(self._template)),)
 
     def encode(self, stamp_ns: int, position=(), velocity=(), effort=()) -> bytes:
         """Return the CDR bytes of one message stamped ``stamp_ns`` (nanoseconds, >= 0)."""
@@ -137,6 +144,29 @@ class JointStateLayout:
         for i, array in enumerate(present):
             values += (*arrays[array], c[2 + i])
         return self._wire.pack(*head, *values)
+
+    def encode_arrays(self, stamp_ns: int, position=(), velocity=(), effort=()) -> bytes:
+        """``encode`` with the arrays as float64 numpy arrays, their bytes copied whole (a
+        look-ahead of hundreds of values in a few microseconds)."""
+        c, arrays = self._constants, (position, velocity, effort)
+        parts = [c[0], _STAMP.pack(stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)]
+        for constant, i in zip(c[1:], self._present):
+            parts += (constant, np.ascontiguousarray(arrays[i], dtype='<f8').tobytes())
+        parts.append(c[len(self._present) + 1])
+        return b''.join(parts)
+
+    def decode_arrays(self, data: bytes):
+        """``decode`` with the arrays as read-only float64 numpy arrays over ``data``, or None
+        if ``data`` is not a message of exactly this layout."""
+        if len(data) != len(self._template) or any(
+                data[start:end] != constant
+                for (start, end), constant in zip(self._constant_spans, self._constants)):
+            return None
+        seconds, nanoseconds = _STAMP.unpack_from(data, _HEADER)
+        arrays, n = [_EMPTY] * 3, len(self.names)
+        for i in self._present:
+            arrays[i] = np.frombuffer(data, dtype='<f8', count=n, offset=self._offsets[i])
+        return (seconds * 1_000_000_000 + nanoseconds, *arrays)
 
     def decode(self, data: bytes):
         """``(stamp_ns, position, velocity, effort)`` of a message of exactly this layout, or

@@ -26,6 +26,15 @@ episode with it (``header.frame_id``), so none is taken into another episode.
 (k = 0 .. steps, so ``steps + 1``, less a last state that overflowed and so was not published).
 ``time_airborne`` is the sim time the wheel spent off the road [s] (0 unless the plant's
 ``tire_lift_off`` is on; a report without it, from an older plant, reads as None: unknown).
+
+A controller whose law designs for the car (``preview_lq``, ``mpc``) adds its own report on
+``episode_status`` once the plant's end report is in, for the steps it answered::
+
+    {"episode": "run1", "event": "law", "episode_id": "3f2a9c0d1b7e", "law": "mpc",
+     "steps": 5001, "fallbacks": 0}
+
+``fallbacks``: the steps whose MPC solve failed or was late (``mpc_time_limit``), answered by
+the preview LQ instead (0 for ``preview_lq``).
 """
 
 from dataclasses import asdict, dataclass
@@ -33,8 +42,8 @@ import enum
 import json
 import math
 
-__all__ = ['MAX_EPISODE_NAME', 'EpisodeFinished', 'EpisodeSettings', 'EpisodeStarted', 'Outcome',
-           'RoadRequest', 'episode_name_error', 'parse_road_request', 'parse_settings',
+__all__ = ['MAX_EPISODE_NAME', 'EpisodeFinished', 'EpisodeSettings', 'EpisodeStarted', 'LawReport',
+           'Outcome', 'RoadRequest', 'episode_name_error', 'parse_road_request', 'parse_settings',
            'parse_status']
 
 MAX_EPISODE_NAME = 200
@@ -97,8 +106,24 @@ class EpisodeFinished:
         return json.dumps(fields)
 
 
+@dataclass(frozen=True)
+class LawReport:
+    """A controller's account of an episode it answered with a law designed for the car:
+    ``steps`` answered, ``fallbacks`` of them by the preview LQ in the MPC's place."""
+
+    episode: str
+    episode_id: str
+    law: str
+    steps: int
+    fallbacks: int
+    event: str = 'law'
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self))
+
+
 def parse_status(text: str):
-    """Parse an ``episode_status`` payload into EpisodeStarted or EpisodeFinished.
+    """Parse an ``episode_status`` payload into EpisodeStarted, EpisodeFinished or LawReport.
 
     Raises
     ------
@@ -119,10 +144,13 @@ def parse_status(text: str):
                                    float(fields['sim_time']),
                                    float(fields['wall_time']), str(fields.get('reason', '')),
                                    _seconds_or_none(fields.get('time_airborne')))
+        if event == 'law':
+            return LawReport(str(fields['episode']), str(fields['episode_id']),
+                             str(fields['law']), int(fields['steps']), int(fields['fallbacks']))
     except (TypeError, KeyError, AttributeError, ValueError, OverflowError) as exc:
         raise ValueError(f'malformed episode status {text!r}: {exc}') from None
     raise ValueError(f'episode status {text!r} has unknown event {event!r}; '
-                     "allowed: 'started', 'finished'")
+                     "allowed: 'started', 'finished', 'law'")
 
 
 def _seconds_or_none(value):

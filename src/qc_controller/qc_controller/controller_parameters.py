@@ -62,6 +62,9 @@ def declare_parameters(node) -> None:
     declare(node, 'mpc_travel_limit', DEFAULT_MPC_TRAVEL_LIMIT,
             "the suspension travel |z1 - z2| mpc plans within [m] (a soft limit); 0 = none",
             0.0, 10.0)
+    declare(node, 'mpc_time_limit', 0.0, "the longest an mpc solve may take [s]; a later one "
+            'is dropped and that step takes preview_lq (counted in the law report on '
+            'episode_status); 0 = no limit', 0.0, 10.0)
     declare(node, 'ride_weights', list(DEFAULT_RIDE_WEIGHTS),
             "preview_lq's cost per step, body acceleration^2 + w_travel (z1 - z2)^2 + w_tyre "
             '(z2 - zr)^2 + w_force u^2: [w_travel 1/s^4, w_tyre 1/s^4, w_force '
@@ -133,6 +136,9 @@ def check_law(values) -> str:
     travel = values['mpc_travel_limit']
     if not (math.isfinite(travel) and travel >= 0):
         return f'mpc_travel_limit = {travel!r} must be a finite number of metres >= 0 (0: none)'
+    late = values['mpc_time_limit']
+    if not (math.isfinite(late) and late >= 0):
+        return f'mpc_time_limit = {late!r} must be a finite number of seconds >= 0 (0: none)'
     return ''
 
 
@@ -157,7 +163,7 @@ def set_error(values, names) -> str:
 def law_settings(values) -> LawSettings:
     """What the designing laws design from the car (``qc_controller.preview_feedback``)."""
     return LawSettings(values['law'], int(values['mpc_horizon']),
-                       float(values['mpc_travel_limit']))
+                       float(values['mpc_travel_limit']), float(values['mpc_time_limit']))
 
 
 def filter_settings(values) -> tuple:

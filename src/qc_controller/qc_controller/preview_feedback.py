@@ -6,12 +6,15 @@ announced in the episode's start report (``qc_common.episode.EpisodeStarted.car`
 
 A design is made when an episode starts on a car, sample time or look-ahead not designed for
 yet, or after ``ride_weights`` change, and kept while they stay; what it was designed for is
-logged. Until a start report is seen there is no design: the step waits for it (the report and
-state 0 travel on different topics).
+logged. When the plant reports the episode's end, ``on_finished`` gives the law's own report of
+it (``qc_common.episode.LawReport``: the steps answered, those the MPC left to the preview LQ).
+Until a start report is seen there is no design: the step waits for it (the report and state 0
+travel on different topics).
 """
 
 from dataclasses import dataclass
 
+from qc_common.episode import LawReport
 from qc_controller.preview_lq import check_ride_weights, design_preview_lq
 from qc_model.vehicle import VehicleParameters
 
@@ -33,6 +36,7 @@ class LawSettings:
     name: str = 'preview_lq'
     horizon: int = DEFAULT_MPC_HORIZON
     travel_limit: float = DEFAULT_MPC_TRAVEL_LIMIT
+    time_limit: float = 0.0  # the longest a solve may take [s]; 0: none
 
     def design(self, car: dict, dt: float, ride_weights):
         vehicle, steps = VehicleParameters(**car['vehicle']), int(car['lookahead_steps'])
@@ -43,11 +47,13 @@ class LawSettings:
 
         limits = MpcLimits(float(car['force_limit']), self.travel_limit,
                            bool(car['tire_lift_off']))
-        return MpcLaw(vehicle, dt, ride_weights, self.horizon, steps, lag, limits)
+        return MpcLaw(vehicle, dt, ride_weights, self.horizon, steps, lag, limits,
+                      self.time_limit)
 
     def describe(self) -> str:
         return '' if self.name != 'mpc' else (
-            f', horizon {self.horizon} steps, travel limit {self.travel_limit:g} m')
+            f', horizon {self.horizon} steps, travel limit {self.travel_limit:g} m'
+            + (f', solves within {self.time_limit:g} s' if self.time_limit > 0 else ''))
 
 
 class PreviewFeedback:
@@ -64,6 +70,8 @@ class PreviewFeedback:
         self._fresh = False         # a start report came since the last state 0 answered
         self._last_stamp = None     # of the last step answered [ns]
         self._pending = {}          # stamp -> {'state': .., 'lookahead': .., 'applied': ..}
+        self._episode = None        # the start report of the episode being answered
+        self._answered = self._fallbacks = 0  # its steps, and those the MPC fell back on
 
     def reset(self) -> None:
         """Forget the steps and episodes seen (the law is switched on again)."""
@@ -83,11 +91,7 @@ class PreviewFeedback:
         steps that waited for it. A report without a car is an older plant's: nothing to
         design from, and the answer is 0 N."""
         self._seen_start = self._fresh = True
-        fallbacks = getattr(self.design, 'fallbacks', 0)
-        if fallbacks:  # the MPC's last episode
-            self._error(f'mpc: {fallbacks} step(s) of the last episode took the preview LQ '
-                        '(a solve that failed or was late)')
-            self.design.fallbacks = 0
+        self._episode, self._answered, self._fallbacks = started, 0, 0
         if started.car is None:
             self._error(f'episode {started.episode!r}: the plant announces no car; '
                         'preview_lq cannot design, answering 0 N')
@@ -104,6 +108,21 @@ class PreviewFeedback:
             if force is not None:
                 answered.append((stamp, force))
         return answered
+
+    def on_finished(self, finished):
+        """The plant's end report of an episode: the law's ``LawReport`` of it (once), or None
+        if it is not the episode answered."""
+        started = self._episode
+        if started is None or finished.episode != started.episode:
+            return None
+        self._episode = None
+        report = LawReport(started.episode, started.episode_id, self.law.name, self._answered,
+                           self._fallbacks)
+        if report.fallbacks:
+            self._error(f'mpc: {report.fallbacks} of {report.steps} steps of episode '
+                        f'{report.episode!r} took the preview LQ (a solve that failed or was '
+                        'late)')
+        return report
 
     def _redesign(self, car, dt) -> None:
         key = (repr(sorted(car.get('vehicle', {}).items())), car.get('actuator_time_constant'),
@@ -152,8 +171,13 @@ class PreviewFeedback:
         self._last_stamp = stamp
         if stamp == 0:
             self._fresh = False
-        if self.design is None:
+        self._answered += 1
+        design = self.design
+        if design is None:
             return 0.0
         (z1, z2, road_now), (z1_rate, z2_rate, _) = parts['state']
-        return self.design.force((z1, z1_rate, z2, z2_rate), road_now,
-                                 parts.get('lookahead', ()), parts.get('applied', 0.0))
+        before = getattr(design, 'fallbacks', 0)
+        force = design.force((z1, z1_rate, z2, z2_rate), road_now, parts.get('lookahead', ()),
+                             parts.get('applied', 0.0))
+        self._fallbacks += getattr(design, 'fallbacks', 0) - before
+        return force

@@ -1,14 +1,16 @@
 """The ``preview_lq`` law's topics: ``state``, ``road_lookahead`` and ``actuator_applied`` taken
 raw, and the plant's start reports (the car it runs), handed to ``PreviewFeedback``, which
-pairs them by stamp; each whole step's force goes to ``send(stamp, force)``."""
+pairs them by stamp; each whole step's force goes to ``send(stamp, force)``. After the plant's
+end report of an episode, the law's own (``LawReport``) goes out on ``episode_status``."""
 
+import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import String
 
 from qc_common import topics
 from qc_common.cdr import decode_expected, decode_joint_state
-from qc_common.episode import EpisodeStarted, parse_status
-from qc_common.qos import EPISODE_QOS, STREAM_QOS
+from qc_common.episode import EpisodeFinished, EpisodeStarted, parse_status
+from qc_common.qos import EPISODE_QOS, STATUS_PUBLISHER_QOS, STREAM_QOS
 from qc_controller.preview_feedback import PreviewFeedback
 
 __all__ = ['PreviewInputs']
@@ -29,6 +31,7 @@ class PreviewInputs:
         self._state_layout, self._force_layout = topics.state_layout(), topics.actuator_layout()
         self._lookahead_layout = topics.lookahead_layout(0)
         self._subscriptions = []
+        self._report_pub = None
 
     def read(self, on: bool) -> None:
         for subscription in self._subscriptions:
@@ -37,6 +40,9 @@ class PreviewInputs:
         if not on:
             return
         self.feedback.reset()
+        if self._report_pub is None:
+            self._report_pub = self._node.create_publisher(String, topics.EPISODE_STATUS,
+                                                           STATUS_PUBLISHER_QOS)
         self._subscriptions = [self._node.create_subscription(
             topics.JOINT_STATE_TYPE, topic, callback, STREAM_QOS, callback_group=self._hot_group,
             raw=True) for topic, callback in ((topics.ROAD_LOOKAHEAD, self._on_lookahead),
@@ -56,6 +62,10 @@ class PreviewInputs:
         self._take(fields[0], 'state', (fields[1], fields[2]))
 
     def _on_lookahead(self, data):
+        # hundreds of heights: read as an array over the bytes where the layout is the last one
+        fields = self._lookahead_layout.decode_arrays(data)
+        if fields is not None and np.isfinite(fields[1]).all() and np.isfinite(fields[2]).all():
+            return self._take(fields[0], 'lookahead', fields[1])
         fields, reason = decode_expected(self._lookahead_layout, data, 'road_lookahead')
         if fields is None:  # another N than the last: the layout of this one
             try:
@@ -83,6 +93,10 @@ class PreviewInputs:
         if isinstance(status, EpisodeStarted):
             for stamp, force in self.feedback.on_started(status):
                 self._send(stamp, force)
+        elif isinstance(status, EpisodeFinished):
+            report = self.feedback.on_finished(status)
+            if report is not None:
+                self._report_pub.publish(String(data=report.to_json()))
 
     def _take(self, stamp, part, value):
         force = self.feedback.take(stamp, part, value)

@@ -99,6 +99,7 @@ class PreviewLQ:
     feedback: np.ndarray        # K (n,): on [z1, z1', z2, z2'] above the road (, f)
     preview: np.ndarray         # K_j (N,): on the road's next N increments [N/m]
     lag_time_constant: float    # the lag it was designed for [s]; 0 = none
+    cost_to_go: np.ndarray      # P (n, n): the DARE's solution, x' P x from here on
 
     def __post_init__(self):
         # sum_j K_j (h_{j+1} - h_j) as one product with the heights h_0 .. h_N
@@ -159,4 +160,4 @@ def design_preview_lq(vehicle: VehicleParameters, dt: float, ride_weights,
     for j in range(lookahead_steps):  # K_j = scale^-1 G_u' (A_c')^j P G_d
         preview[j] = np.linalg.solve(scale, g_u.T @ column).item()
         column = closed_transposed @ column
-    return PreviewLQ(float(dt), K.reshape(-1), preview, float(lag_time_constant))
+    return PreviewLQ(float(dt), K.reshape(-1), preview, float(lag_time_constant), P)

@@ -9,8 +9,6 @@ of steps k+1..k+N in as well (it is shown with the state, ``lookahead``), so ste
 the sample of step k+N+1. The plant node feeds messages in and publishes what this returns.
 """
 
-import collections
-import itertools
 import math
 
 import numpy as np
@@ -18,7 +16,37 @@ import numpy as np
 from qc_common.episode import Outcome
 from qc_model.exact_step import ExactStep
 
-__all__ = ['LockstepEpisode']
+__all__ = ['LockstepEpisode', 'RoadAhead']
+
+
+class RoadAhead:
+    """The road samples in, not yet reached, ``(zr_j, zr'_j)`` for j = k+1, k+2, ...: a ring of
+    at most ``capacity``, so that a look-ahead of them is two numpy takes, not a walk."""
+
+    def __init__(self, capacity: int):
+        self._ring = np.zeros((2, max(int(capacity), 1)))
+        self._first = self._size = 0
+
+    def __len__(self) -> int:
+        return self._size
+
+    def append(self, height: float, rate: float) -> None:
+        ring = self._ring
+        if self._size == ring.shape[1]:
+            raise IndexError(f'the road ahead holds {ring.shape[1]} samples at most')
+        ring[:, (self._first + self._size) % ring.shape[1]] = height, rate
+        self._size += 1
+
+    def popleft(self) -> tuple:
+        height, rate = self._ring[:, self._first]
+        self._first = (self._first + 1) % self._ring.shape[1]
+        self._size -= 1
+        return float(height), float(rate)
+
+    def window(self, start: int, count: int):
+        """``(heights, rates)`` arrays of the ``count`` samples from the ``start``-th on."""
+        at = np.arange(self._first + start, self._first + start + count)
+        return self._ring.take(at, axis=1, mode='wrap')
 
 
 class LockstepEpisode:
@@ -53,7 +81,7 @@ class LockstepEpisode:
         self.k = 0
         self.x = np.zeros(4)
         self.road = None           # (zr_k, zr'_k) once state k is complete
-        self._road_ahead = collections.deque()  # (zr_j, zr'_j) for j = k+1, k+2, ...
+        self._road_ahead = RoadAhead(self.MAX_ROAD_AHEAD + self.lookahead_steps)
         self._force = None         # u_k
         self.applied_force = 0.0   # the force applied just before t_k (the lag's state) [N]
         self.accelerations = None  # (z1'', z2'') just before t_k [m/s^2], None: ideal, not
@@ -69,9 +97,12 @@ class LockstepEpisode:
         """True once state k (x, the road under the wheel and its look-ahead) is known."""
         return self.road is not None and len(self._road_ahead) >= self.lookahead_steps
 
-    def lookahead(self):
-        """``(heights, rates)`` of the road at steps k+1 .. k+N [m, m/s] (state k's)."""
-        heights, rates = zip(*itertools.islice(self._road_ahead, self.lookahead_steps))
+    def lookahead(self, later: int = 0):
+        """``(heights, rates)`` of the road at steps k+1 .. k+N [m, m/s] (state k's), or of
+        state k+``later``'s (None while its road is not all in)."""
+        if len(self._road_ahead) < self.lookahead_steps + later:
+            return None
+        heights, rates = self._road_ahead.window(later, self.lookahead_steps)
         return heights, rates
 
     def expected_road_stamp(self) -> int:
@@ -91,7 +122,7 @@ class LockstepEpisode:
             return (f'road sample stamped {stamp_ns} ns is more than '
                     f'{self.MAX_ROAD_AHEAD + self.lookahead_steps} ahead')
         else:
-            self._road_ahead.append((height, rate))
+            self._road_ahead.append(height, rate)
         return ''
 
     def offer_force(self, stamp_ns: int, force: float) -> str:

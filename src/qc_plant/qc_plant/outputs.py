@@ -53,6 +53,7 @@ class PlantOutputs:
         self._publish_lookahead = rclpy_private.raw_publish(self._lookahead_pub)
         self._readers = {pub: rclpy_private.subscription_count(pub)
                          for pub in (self._applied_pub, self.sensors_pub, self._clock_pub)}
+        self._raw = {pub: rclpy_private.raw_publish(pub) for pub in self._readers}
 
     def keep(self, name, data):
         """Copy the serialized bytes of a message the plant took on ``name``."""
@@ -81,13 +82,7 @@ class PlantOutputs:
             self._send(self.sensors_pub, readers, topics.SENSORS,
                        self._sensors_layout.encode(stamp_ns, action.read_sensors()))
         if action.lookahead is not None:  # before the state: the controller answers on both
-            heights, rates = action.lookahead
-            if len(self._lookahead_layout.names) != len(heights):
-                self._lookahead_layout = topics.lookahead_layout(len(heights))
-            shown = self._lookahead_layout.encode(stamp_ns, heights, rates)
-            self._publish_lookahead(shown)
-            if copies.sinks:
-                copies.keep(topics.ROAD_LOOKAHEAD, shown)
+            self.publish_lookahead(action)
         state = self._state_layout.encode(stamp_ns, action.positions, action.velocities)
         self._publish_state(state)
         # a late subscriber of /clock gets the next step's
@@ -99,10 +94,20 @@ class PlantOutputs:
             copies.keep(topics.STATE, state)
             copies.write_pending()
 
+    def publish_lookahead(self, action):
+        """``road_lookahead`` of the step stamped ``action.stamp_ns``."""
+        heights, rates = action.lookahead
+        if len(self._lookahead_layout.names) != len(heights):
+            self._lookahead_layout = topics.lookahead_layout(len(heights))
+        shown = self._lookahead_layout.encode_arrays(action.stamp_ns, heights, rates)
+        self._publish_lookahead(shown)
+        if self._copies.sinks:
+            self._copies.keep(topics.ROAD_LOOKAHEAD, shown)
+
     def _send(self, publisher, readers, name, data):
         """Publish serialized ``data`` on ``name`` if it has ``readers``; copy it."""
         if readers:
-            publisher.publish(data)
+            self._raw[publisher](data)
         if self._copies.sinks:
             self._copies.keep(name, data)
 

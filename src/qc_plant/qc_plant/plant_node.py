@@ -23,6 +23,7 @@ from qc_plant.supervisor import (
     EpisodeBegan,
     EpisodeEnded,
     EpisodeSupervisor,
+    PublishLookahead,
     PublishState,
     RequestRoad,
     Resending,
@@ -57,7 +58,8 @@ class PlantNode(Node):
             time.monotonic(), self._peers_connected())))
         self._switch_recording()
         self.create_timer(0.1, self._sinks.tend)
-        self._actions = {PublishState: out.publish_state, RequestRoad: out.request_road,
+        self._actions = {PublishState: out.publish_state,
+                         PublishLookahead: out.publish_lookahead, RequestRoad: out.request_road,
                          EpisodeBegan: self._began, EpisodeEnded: self._ended,
                          TrajectoryDone: out.trajectory_done, Dropped: out.dropped,
                          Resending: out.resending}

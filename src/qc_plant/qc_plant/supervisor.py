@@ -35,8 +35,6 @@ import itertools
 from typing import Callable
 import uuid
 
-import numpy as np
-
 from qc_common.episode import (
     EpisodeFinished,
     EpisodeStarted,
@@ -49,10 +47,11 @@ from qc_model.model import quarter_car
 from qc_plant.lockstep import LockstepEpisode
 from qc_plant.plant_settings import PlantSettings
 from qc_plant.sensors import SensorNoise, measured
+from qc_plant.shown_lookahead import ShownLookahead
 from qc_plant.trajectory import LAST_FORCE_WAIT_SEC, EpisodeTrajectory
 
 __all__ = ['Dropped', 'EpisodeBegan', 'EpisodeEnded', 'EpisodeSupervisor', 'NUDGE_AFTER',
-           'PublishState', 'RequestRoad', 'Resending', 'TrajectoryDone']
+           'PublishLookahead', 'PublishState', 'RequestRoad', 'Resending', 'TrajectoryDone']
 
 NUDGE_AFTER = 0.5
 """Wall time without an answer to step 0 after which it is sent again [s]."""
@@ -71,7 +70,16 @@ class PublishState:
     new: bool = True
     read_sensors: Callable[[], tuple] = None
     applied_force: float = 0.0
-    lookahead: tuple = None  # (heights, rates) of steps k+1..k+N [m, m/s]; None: off
+    lookahead: tuple = None  # (heights, rates) arrays of steps k+1..k+N [m, m/s]; None: off
+
+
+@dataclass(slots=True)
+class PublishLookahead:
+    """Publish ``road_lookahead`` of the step stamped ``stamp_ns`` ahead of its state:
+    ``(heights, rates)``, arrays of the N steps after it [m, m/s]."""
+
+    stamp_ns: int
+    lookahead: tuple
 
 
 @dataclass(frozen=True)
@@ -144,8 +152,7 @@ class EpisodeSupervisor:
         self._wall_start = self._pace_start = self._last_progress = self._next_nudge = 0.0
         self._paced_due = None     # wall time at which a held (ready) step may advance
         self._noise = None         # the running episode's SensorNoise
-        self._lookahead_noise = None  # its look-ahead noise (numpy Generator)
-        self._lookahead = None     # the last state's look-ahead as shown
+        self._lookahead = ShownLookahead()  # what it shows of the road ahead
         self._sensor_error = None  # the noise of the last new state's sensors
         self.collect_trajectories = False  # read when an episode starts
         self._trajectory = None    # the running episode's EpisodeTrajectory, if kept
@@ -276,8 +283,8 @@ class EpisodeSupervisor:
         self.run = LockstepEpisode(name, stepper, settings.steps, settings.divergence_limit,
                                    settings.lookahead_steps)
         self._noise = SensorNoise(settings.noise_std, settings.noise_bias, settings.noise_seed)
-        self._lookahead_noise = np.random.default_rng(settings.lookahead_noise_seed)
-        self._lookahead = None
+        self._lookahead = ShownLookahead(settings.lookahead_noise_std,
+                                         settings.lookahead_noise_seed)
         self._sensor_error = None
         self.run_settings = settings
         self.episode_id = self._new_id()
@@ -326,6 +333,10 @@ class EpisodeSupervisor:
         actions = self._request_road(run) if outcome is None else []
         if run.state_is_finite():  # a state that overflowed is reported, never published
             actions.append(self._state(run))
+            early = self._lookahead.early(run) if outcome is None and run.lookahead_steps \
+                else None
+            if early is not None:
+                actions.append(PublishLookahead(*early))
         if outcome is not None:
             actions += self._finish(outcome, 'a state left the divergence limit'
                                     if outcome is Outcome.DIVERGED else '', now)
@@ -341,20 +352,7 @@ class EpisodeSupervisor:
         error, read_true = self._sensor_error, run.sensor_reader()
         return PublishState(run.stamp_ns(), positions, velocities, new,
                             lambda: measured(read_true(), error), run.applied_force,
-                            self._shown_lookahead(run, new))
-
-    def _shown_lookahead(self, run, new):
-        """State k's look-ahead with its noise (a state sent again: the same), or None."""
-        if not run.lookahead_steps:
-            return None
-        if new or self._lookahead is None:
-            heights, rates = run.lookahead()
-            std = self.run_settings.lookahead_noise_std
-            if std > 0:
-                heights = tuple((np.asarray(heights) + self._lookahead_noise.normal(
-                    0.0, std, len(heights))).tolist())
-            self._lookahead = (heights, rates)
-        return self._lookahead
+                            self._lookahead.with_state(run, new))
 
     def _finish(self, outcome, reason, now):
         run, self.run = self.run, None

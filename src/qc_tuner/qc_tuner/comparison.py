@@ -105,6 +105,15 @@ def verdict_lines(result) -> list:
         lines.append(f'on the {on} roads '
                      f'{format_change(comparison["vs_best_without_lookahead_percent"])} against '
                      f'the best design without look-ahead ({comparison["best_without_lookahead"]})')
+    mpc = result.get('mpc')
+    if mpc:  # the MPC of the same weights, beside a tuned law
+        tuned_broken = comparison.get('broken_limits', {}).get('tuned', [])
+        lines.append(f'mpc with the same ride_weights (horizon {mpc["parameters"]["mpc_horizon"]}'
+                     f' steps) on the {mpc["on"]} roads: cost {mpc["cost"]:.6g}, '
+                     f'{format_change(mpc["vs_tuned_percent"])} against the tuned preview_lq, '
+                     f'peak travel {mpc["travel_peak"]:.3g} m; limits broken: '
+                     f'{", ".join(mpc["broken_limits"]) or "none"} (the tuned preview_lq: '
+                     f'{", ".join(tuned_broken) or "none"})')
     training = comparison.get('training')
     if training is not None:
         lines.append(f'on the training roads {format_change(training["vs_best_baseline_percent"])}'

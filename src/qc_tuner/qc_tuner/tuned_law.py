@@ -4,7 +4,6 @@ which designs for the car and look-ahead the plant announces. Searched on the wo
 offline first and the best confirmed over DDS; judged, as gains are, against every baseline
 (the law baselines on the plant's numerics); the tuned law is left set on the first worker."""
 
-import math
 
 import numpy as np
 
@@ -12,13 +11,13 @@ from qc_tuner.baselines.preview_lq import PREVIEW_LQ
 from qc_tuner.comparison import change_percent
 from qc_tuner.dispatch import TunerError
 from qc_tuner.objectives import within_limits
+from qc_tuner.offline import passive_metrics
 from qc_tuner.results import write_result
-from qc_tuner.stages import DesignTuning
+from qc_tuner.stages import DesignTuning, confirm_over_dds
 from qc_tuner.study import Job, refine
+from qc_tuner.validation import validation_roads
 
-__all__ = ['CONFIRMED', 'TunedLaw']
-
-CONFIRMED = 8
+__all__ = ['TunedLaw']
 """Candidates of an offline-first search measured over DDS, the lowest costs found."""
 
 
@@ -77,6 +76,7 @@ class TunedLaw(DesignTuning):
                                  'vs_best_without_lookahead_percent': change_percent(
                                      comparison['cost']['tuned'], blind[best])}
         if run.pool is not None:
+            out.update(_mpc_beside(run, result))
             worker = run.pool.workers[0]
             worker.client.set_parameters('controller', _design(run, result).parameters(),
                                          run.options.answer_timeout)
@@ -101,27 +101,55 @@ def _design(run, result):
 def _confirm(run, studies, result) -> dict:
     """Measure the offline search's lowest-cost candidates over DDS and keep the best there."""
     space, spec = run.settings.space, run.settings.episode
-    rows = []
-    for study in studies:
-        for sampler in study.samplers:
-            positions, costs = sampler.elite
-            rows.extend((tuple(float(v) for v in p), float(c))
-                        for p, c in zip(positions, costs) if math.isfinite(c))
-    chosen = {}
-    for position, cost in sorted(rows, key=lambda row: row[1]):
-        chosen.setdefault(position, cost)
-    candidates = list(chosen.items())[:CONFIRMED]
-    jobs = [Job(f'confirm_{i}', (), candidate.parameters) for i, candidate in enumerate(
-        space.candidates(np.array([p for p, _ in candidates]), spec))]
-    costs = run.backend.evaluate(jobs)
-    best = int(np.argmin(costs))
-    largest = max((abs(c - o) / max(abs(o), 1e-300) for (_, o), c in zip(candidates, costs)
-                   if math.isfinite(c)), default=math.nan)
-    run.log(f'confirmed over DDS: the {len(candidates)} best candidates of the offline search; '
-            f'largest relative difference from their offline cost {largest:.2g}')
+    rows = [(tuple(float(v) for v in p), float(c)) for study in studies
+            for sampler in study.samplers for p, c in zip(*sampler.elite)]
+
+    def evaluate(positions):
+        return run.backend.evaluate([Job(f'confirm_{i}', (), candidate.parameters)
+                                     for i, candidate in enumerate(space.candidates(
+                                         np.array(positions), spec))])
+    candidates, costs, best, largest = confirm_over_dds(rows, evaluate, run.log)
     return {'best_parameters': space.best_parameters(candidates[best][0]),
             'best_cost': float(costs[best]),
             'confirmed': {'candidates': [{'ride_weights': list(space.design(p).ride_weights),
                                           'offline_cost': o, 'cost': float(c)}
                                          for (p, o), c in zip(candidates, costs)],
-                          'largest_relative_difference': float(largest)}}
+                          'largest_relative_difference': largest}}
+
+
+def mpc_parameters(run, result) -> dict:
+    """The MPC of the tuned ride_weights: over the look-ahead the car shows (the controller's
+    default horizon without one), within the objective's travel limit (its default without)."""
+    from qc_controller.preview_feedback import DEFAULT_MPC_HORIZON, DEFAULT_MPC_TRAVEL_LIMIT
+
+    spec = run.settings.episode
+    steps = round(spec.realistic.lookahead_time / spec.dt)
+    return {'law': 'mpc', 'ride_weights': _weights(result),
+            'mpc_horizon': steps or DEFAULT_MPC_HORIZON,
+            'mpc_travel_limit': run.settings.objective.travel_limit or DEFAULT_MPC_TRAVEL_LIMIT}
+
+
+def _mpc_beside(run, result) -> dict:
+    """``mpc``: the MPC with the tuned weights, over DDS, on the roads the headline judges
+    (the validation roads, else the tuning's) against the tuned preview LQ."""
+    objective, comparison = run.settings.objective, result.section('comparison') or {}
+    roads = (validation_roads(run.specs, run.options.validation_seeds)
+             if comparison.get('on') == 'validation' else {}) \
+        or {spec.label: spec for spec in run.specs}
+    requests = {'controller': mpc_parameters(run, result)}
+    run.log(f'mpc with the tuned ride_weights (horizon {requests["controller"]["mpc_horizon"]} '
+            f'steps, travel limit {requests["controller"]["mpc_travel_limit"]:g} m) on '
+            f'{len(roads)} roads')
+    metrics = {label: run.backend.measure(f'mpc_{label}', spec, requests=requests)
+               for label, spec in roads.items()}
+    passive = {label: passive_metrics(spec) for label, spec in roads.items()}
+    cost = float(objective.combined({label: objective.raw_cost(m, passive[label])
+                                     for label, m in metrics.items()}))
+    tuned = comparison.get('cost', {}).get('tuned')
+    return {'mpc': {'parameters': requests['controller'], 'on': comparison.get('on', 'training'),
+                    'cost': cost,
+                    'vs_tuned_percent': None if tuned is None else change_percent(cost, tuned),
+                    'travel_peak': max(m['travel_peak'] for m in metrics.values()),
+                    'broken_limits': sorted({limit for m in metrics.values()
+                                             for limit in objective.broken_limits(m)}),
+                    'metrics': metrics}}
