@@ -139,6 +139,11 @@ def test_an_entry_a_node_of_the_set_cannot_take_is_refused(start_set, ros_env, t
     (['/controller:lqr_r:0:1e-2:log'], ['log scale needs LOW > 0']),
     (['/controller:lqr_r:0:1', '/controller:lqr_r:0:2'], ['/controller:lqr_r more than once']),
     (['controller lqr_r 0 1'], ['NODE:PARAM[INDEX]:LOW:HIGH']),
+    # what the tuner sets on every worker for the episode: the test, not the design
+    (['/plant:duration:0:0.01'], ['/plant:duration', 'duration = 3.0', 'sets on every worker']),
+    (['/controller:lqr_r:0:1', '/plant:dt:0.001:0.01'], ['/plant:dt', 'dt = 0.004']),
+    (['/plant:sprung_mass:100:500'], ['/plant:sprung_mass', 'set it on the tuner']),
+    (['/road:amplitude:0.01:0.2'], ['/road:amplitude', 'amplitude = 0.1']),
 ])
 def test_a_malformed_entry_is_refused_before_any_set_is_asked(ros_env, tmp_path, entries,
                                                               words):

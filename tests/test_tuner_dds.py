@@ -97,6 +97,22 @@ def test_a_worker_whose_controller_dies_is_dropped(start_set, start_node, tmp_pa
     assert set(workers[12:]) == {'/w0'}
 
 
+def test_losing_the_only_worker_names_the_checkpoint_and_the_resume_command(
+        start_set, start_node, tmp_path):
+    doomed = start_set('/w0', plant={**IDLE_PLANT, 'input_timeout': 2.0})
+    tuner, output = run_tuner(start_node, tmp_path, 'lost', workers=['/w0'],
+                              answer_timeout=2.0, record_best=False)
+    assert tuner.wait_for_output('iteration 1/3', 120), tuner.log()[-3000:]
+    controller = next(n for n in doomed.nodes if n.name == 'controller')
+    os.killpg(controller.process.pid, signal.SIGKILL)
+    assert tuner.process.wait(120) == 1, tuner.log()[-3000:]
+    last = tuner.log().strip().splitlines()[-1]
+    checkpoint = output + '.checkpoint.json'
+    assert 'every worker set stopped answering' in last
+    assert f'saved in {checkpoint}' in last and f'-p output:={output} -p resume:=true' in last
+    assert os.path.isfile(checkpoint) and not os.path.exists(output)
+
+
 def test_a_killed_tuning_resumes_to_the_identical_result(start_set, start_node, tmp_path):
     start_set('/w0', plant=IDLE_PLANT)
     whole, whole_output = run_tuner(start_node, tmp_path, 'whole', workers=['/w0'],

@@ -9,8 +9,10 @@ from rclpy.executors import ExternalShutdownException
 import rclpy.logging
 
 from qc_common import interrupts
+from qc_common.overrides import check_declared
 from qc_common.spin import make_hot_group, spinner_for
 from qc_common.startup import BadInput, entry_point, init_rclpy
+from qc_common.usage import help_requested, print_usage
 
 __all__ = ['CRITICAL_PATH_POLL_SEC', 'check_environment', 'closing_logger', 'fastdds_profile',
            'ignore_further_interrupts', 'init_signals', 'program_name',
@@ -105,8 +107,12 @@ def ignore_further_interrupts() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
-def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
+def run_node(node_class, args=None, poll_sec: float = 0.0, declare=None) -> int:
     """Construct ``node_class(hot_group)`` and spin it (``spinner_for``) until shutdown.
+
+    With ``-h`` or ``--help`` among the program's own arguments it prints the usage, the first
+    paragraph of the node's module docstring and the parameters ``declare(node)`` declares
+    (``qc_common.usage``) and exits 0 at once, starting nothing.
 
     A node with ``next_alarm()`` and ``on_alarm()`` methods is its spinner's alarm (see
     ``qc_common.spin``).
@@ -122,14 +128,21 @@ def run_node(node_class, args=None, poll_sec: float = 0.0) -> int:
     for the node's whole life, the spinner stops between two callbacks once one came, and what
     fails because a signal came while the node was being built is not an error.
     """
-    return entry_point(program_name(), hold=True)(_run_node)(node_class, args, poll_sec)
+    if declare is not None and help_requested(args):
+        return print_usage(node_class.__module__.split('.')[0], program_name(),
+                           sys.modules[node_class.__module__].__doc__ or '', declare)
+    return entry_point(program_name(), hold=True)(_run_node)(node_class, args, poll_sec,
+                                                               declare)
 
 
-def _run_node(node_class, args, poll_sec):
+def _run_node(node_class, args, poll_sec, declare=None):
     error = check_environment()
     if error:
         raise BadInput(error)
-    init_signals(args)
+    init_signals(args)  # rcl checks the ROS arguments' form
+    if declare is not None:  # the executable is named as its node
+        check_declared(sys.argv if args is None else args, program_name(), declare,
+                       f'ros2 run {node_class.__module__.split(".")[0]} {program_name()} --help')
     node = None
     spinner = None
     try:
@@ -138,6 +151,7 @@ def _run_node(node_class, args, poll_sec):
             node = node_class(hot_group)
         except ValueError as exc:
             raise BadInput(f'bad parameter: {exc}') from None
+
         alarm = node if callable(getattr(node, 'next_alarm', None)) else None
         if stopped_by_signal():  # an executor cannot be built on a context shut down
             return 0

@@ -98,7 +98,8 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    return run_node(ControllerNode, args, poll_sec=CRITICAL_PATH_POLL_SEC)
+    return run_node(ControllerNode, args, poll_sec=CRITICAL_PATH_POLL_SEC,
+                    declare=parameters.declare_parameters)
 
 
 if __name__ == '__main__':

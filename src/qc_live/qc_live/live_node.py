@@ -44,20 +44,26 @@ STREAMING = 'Streaming'
 """What the log says, followed by the topic, once a client's channel is fed by the tap."""
 
 
+def declare_live_parameters(node) -> tuple:
+    """Declare the live view's parameters on ``node``: ``(namespace, address, port)``."""
+    namespace = declare(node, 'namespace', '',
+                        'the node set whose topics are served ("": the root, /car0, ...)',
+                        read_only=True)
+    address = declare(node, 'address', '127.0.0.1',
+                      'address the WebSocket server listens on (127.0.0.1: this host only)',
+                      read_only=True)
+    port = declare(node, 'port', 8765,
+                   'port the WebSocket server listens on (0: a free one, said in the log)',
+                   low=0, high=65535, read_only=True)
+    return namespace, address, port
+
+
 class LiveNode(Node):
     """Serves the set's topics to Foxglove clients from the plant's stream tap."""
 
     def __init__(self, hot_group):
         super().__init__('live')
-        namespace = declare(self, 'namespace', '',
-                            'the node set whose topics are served ("": the root, /car0, ...)',
-                            read_only=True)
-        address = declare(self, 'address', '127.0.0.1',
-                          'address the WebSocket server listens on (127.0.0.1: this host only)',
-                          read_only=True)
-        port = declare(self, 'port', 8765,
-                       'port the WebSocket server listens on (0: a free one, said in the log)',
-                       low=0, high=65535, read_only=True)
+        namespace, address, port = declare_live_parameters(self)
         self._hot_group = hot_group
         self._topics = {topic.name: topic for topic in live_topics(namespace)}
         self._tap_name = tap_topic(namespace)
@@ -130,7 +136,7 @@ class LiveNode(Node):
 
 def main(args=None):
     """Entry point of ``ros2 run qc_live live``; returns the exit status."""
-    return run_node(LiveNode, args)
+    return run_node(LiveNode, args, declare=declare_live_parameters)
 
 
 if __name__ == '__main__':

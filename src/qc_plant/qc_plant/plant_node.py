@@ -154,7 +154,8 @@ class PlantNode(Node):
 
 
 def main(args=None):
-    return run_node(PlantNode, args, poll_sec=CRITICAL_PATH_POLL_SEC)
+    return run_node(PlantNode, args, poll_sec=CRITICAL_PATH_POLL_SEC,
+                    declare=declare_plant_parameters)
 
 
 if __name__ == '__main__':

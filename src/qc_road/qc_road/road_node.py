@@ -85,7 +85,7 @@ class RoadNode(Node):
 
 
 def main(args=None):
-    return run_node(RoadNode, args)
+    return run_node(RoadNode, args, declare=declare_road_parameters)
 
 
 if __name__ == '__main__':

@@ -11,7 +11,7 @@ from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
 from qc_tuner.objectives import received_metrics
 
-__all__ = ['Batch', 'MAX_FAILURES', 'RESEND_SEC', 'TunerError', 'WAKE_SEC', 'Worker']
+__all__ = ['Batch', 'MAX_FAILURES', 'RESEND_SEC', 'TunerError', 'WAKE_SEC', 'Worker', 'WorkersLost']
 
 RESEND_SEC = 1.0
 """A parameter request unanswered this long is sent again (a request sent while the service
@@ -24,6 +24,13 @@ MAX_FAILURES = 3
 
 class TunerError(RuntimeError):
     """The tuning cannot go on (no worker left, bad settings); the message says why."""
+
+
+class WorkersLost(TunerError):
+    """Every worker set stopped answering: the tuning ends early (its checkpoint kept)."""
+
+    def __init__(self, dropped):
+        super().__init__('every worker set stopped answering: ' + '; '.join(dropped))
 
 
 @dataclass
@@ -66,7 +73,7 @@ class Batch:
                     phase = worker.phase
                     self._advance(worker)
             if not pool.workers:
-                raise TunerError('every worker set stopped answering: ' + '; '.join(pool.dropped))
+                raise WorkersLost(pool.dropped)
             # blocks until a status, trajectory or parameter answer comes in: polling here
             # (1 ms waits) woke this process a thousand times a second during each episode,
             # taking turns from the plant and controller on the same cores

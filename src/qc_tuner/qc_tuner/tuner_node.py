@@ -31,9 +31,11 @@ from qc_common.node_main import (
     quiet_half_built_executors,
     stopped_by_signal,
 )
+from qc_common.overrides import check_declared
 from qc_common.params import declare, parameter_values
 from qc_common.spin import make_hot_group, spinner_for
 from qc_common.startup import BadInput, check_output, entry_point
+from qc_common.usage import help_requested, print_usage
 from qc_controller.lqg import STATE_SOURCES
 from qc_model.conventions import CONVENTIONS
 from qc_model.ranges import (
@@ -59,7 +61,7 @@ from qc_tuner.tuner_settings import BACKENDS, SCORE_SOURCES, read_settings
 from qc_tuner.validation import (
     DEFAULT_VALIDATION_SEEDS,
 )
-from qc_tuner.workers import TunerError
+from qc_tuner.workers import TunerError, WorkersLost
 
 
 def _declare_search(node, d):
@@ -86,8 +88,12 @@ def _declare_search(node, d):
     d('search_space', 'gains', 'gains: K itself; lqr_weights: log10 of diag Q and R',
       choices=SEARCH_SPACES)
     for side in ('lower', 'upper'):
-        node.declare_parameter(f'{side}_bounds', Parameter.Type.DOUBLE_ARRAY)
-    node.declare_parameter('seed_designs', Parameter.Type.STRING_ARRAY)
+        node.declare_parameter(f'{side}_bounds', Parameter.Type.DOUBLE_ARRAY, _described(
+            f'{side} corner of the search box, one number per dimension of search_space; '
+            'unset: the space\'s own box (docs/parameters.md)'))
+    node.declare_parameter('seed_designs', Parameter.Type.STRING_ARRAY, _described(
+        'known designs that seed the first candidates of every run: lqr, passive, skyhook, '
+        'comfort_lqr, preview_lq, discrete_comfort_lqr (docs/parameters.md)'))
     node.declare_parameter('tune', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
         description='instead of gains, any double parameters of any node of each worker '
         'set: NODE:PARAM[INDEX]:LOW:HIGH[:log], e.g. /controller:lqr_r:1e-10:1e-2:log'))
@@ -97,7 +103,9 @@ def _declare_search(node, d):
     d('controller', 'controller', "the node of each worker set that answers state: "
       'controller (qc_controller, set up by the tuner) or one of yours (then tuned '
       'through tune only)')
-    node.declare_parameter('skyhook_bounds', Parameter.Type.DOUBLE_ARRAY)
+    node.declare_parameter('skyhook_bounds', Parameter.Type.DOUBLE_ARRAY, _described(
+        '[lower, upper] the fitted skyhook damping is searched in [N s/m]; unset: [100, '
+        'min(100 sqrt(k1 M1), M1 / dt)]'))
 
 
 def _declare_objective(node, d):
@@ -112,14 +120,18 @@ def _declare_objective(node, d):
     d('no_lift_off', False, 'the wheel must never leave the road')
     d('pareto_points', 0, 'ride: also tune this many road-holding weights (log-spaced '
       '0.01 .. 100) and keep the non-dominated set; 0: none', 0, 100)
-    node.declare_parameter('roads', Parameter.Type.STRING_ARRAY)
+    node.declare_parameter('roads', Parameter.Type.STRING_ARRAY, _described(
+        'road profiles, each with the road.* settings; the cost is the mean over them '
+        '(unset: road.profile alone)'))
     node.declare_parameter('cars', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
         description='score every candidate on each of these cars (and every road): entries '
         f'{CARS_FORM} over the plant\'s parameters {", ".join(CAR_PARAMETERS)}; none: the '
         'car above alone'))
     d('car_cost', 'mean', "with cars: mean (over every car and road) or worst (the worst "
       "car's mean over the roads)", choices=CAR_COSTS)
-    node.declare_parameter('validation_seeds', list(DEFAULT_VALIDATION_SEEDS))
+    node.declare_parameter('validation_seeds', list(DEFAULT_VALIDATION_SEEDS), _described(
+        'seeds of the roads the result is judged on after tuning (each ISO road with each '
+        'seed, each deterministic road at 0.8 and 1.2 times its amplitude); []: none'))
 
 
 def _declare_episode(node, d):
@@ -176,7 +188,8 @@ def _declare_running(node, d):
       'episode_trajectory (one message after its end) or from the state and '
       'actuator_force streams (a third reader of the loop, slower); the same floats',
       choices=SCORE_SOURCES)
-    node.declare_parameter('workers', ['/'])
+    node.declare_parameter('workers', ['/'], _described(
+        'namespaces of the node sets (road, plant, controller) the episodes are spread over'))
     d('connect_timeout', 30.0, 'wall time for the workers to connect [s]', 0.1, 3600.0)
     d('answer_timeout', 5.0, 'wall time a worker has to answer a request [s]', 0.1, 600.0)
     d('episode_timeout', 60.0, 'wall time an episode may take before its worker is '
@@ -192,24 +205,39 @@ def _declare_running(node, d):
       'record_best); empty: <output without .yaml>_validation')
 
 
+def _described(text):
+    return ParameterDescriptor(description=text)
+
+
+def declare_tuner_parameters(node) -> None:
+    """Declare every parameter of the tuner on ``node``."""
+    def d(*args, **kwargs):
+        declare(node, *args, **kwargs)
+    for declare_group in (_declare_search, _declare_objective, _declare_episode,
+                          _declare_running):
+        declare_group(node, d)
+
+
 class TunerNode(Node):
     """Declares the tuner's parameters; ``settings()`` reads them into checked settings."""
 
     def __init__(self):
         super().__init__('tuner')
-        def d(*args, **kwargs):
-            declare(self, *args, **kwargs)
-        for declare_group in (_declare_search, _declare_objective, _declare_episode,
-                              _declare_running):
-            declare_group(self, d)
+        declare_tuner_parameters(self)
 
     def settings(self):
         """(TuningSettings, RunOptions); ValueError naming a bad value."""
         return read_settings(parameter_values(self))
 
 
-@entry_point('tuner', hold=True)
 def main(args=None):
+    if help_requested(args):
+        return print_usage('qc_tuner', 'tuner', __doc__, declare_tuner_parameters)
+    return _tune(args)
+
+
+@entry_point('tuner', hold=True)
+def _tune(args=None):
     error = check_environment()
     if error:
         raise BadInput(error)
@@ -217,6 +245,8 @@ def main(args=None):
     node = spinner = options = None
     try:
         try:
+            check_declared(sys.argv if args is None else args, 'tuner',
+                           declare_tuner_parameters, 'ros2 run qc_tuner tuner --help')
             node = TunerNode()
             settings, options = node.settings()
         except (ValueError, TypeError) as exc:
@@ -241,7 +271,11 @@ def main(args=None):
         subject = TunedParameters() if settings.parameter_space is not None else \
             TunedLaw() if settings.search_space == 'ride_weights' else TunedGains()
         return tune(node, spinner, settings, options, subject)
-    except (TunerError, SilError) as exc:  # a set that stopped answering, no feasible candidate
+    except (WorkersLost, SilError) as exc:  # the sets stopped answering: it ends early
+        print(f'tuner: {exc}; {_saved(options, "once the worker sets answer again")}',
+              file=sys.stderr)
+        return 1
+    except TunerError as exc:  # no feasible candidate, settings the sets refused
         print(f'tuner: {exc}', file=sys.stderr)
         return 1
     except WriteFailed as exc:  # a full disk: the last checkpoint written is whole
@@ -284,13 +318,21 @@ def check_outputs(options) -> None:
             check_output(options.validation_bag, 'validation_bag', directory=True)
 
 
+def _saved(options, when: str = '') -> str:
+    """Where the tuning so far is and the command that continues it, or that nothing is."""
+    checkpoint = options.checkpoint if options is not None else ''
+    if checkpoint and os.path.isfile(checkpoint):
+        return (f'the tuning so far is saved in {checkpoint}: continue it with -p '
+                f'output:={options.output} -p resume:=true' + (f' {when}' if when else ''))
+    return 'nothing was saved yet (it ended before the first checkpoint)'
+
+
 def _interrupted(options) -> int:
     """Exit status of a tuning stopped by SIGINT or SIGTERM: 0 once it has saved a checkpoint
     (it says how to go on), 130 before."""
     checkpoint = options.checkpoint if options is not None else ''
     if checkpoint and os.path.isfile(checkpoint):
-        print(f'tuner: interrupted; the tuning so far is saved in {checkpoint}: continue it '
-              f"with -p output:={options.output} -p resume:=true", file=sys.stderr)
+        print(f'tuner: interrupted; {_saved(options)}', file=sys.stderr)
         return 0
     print('tuner: interrupted before the first checkpoint', file=sys.stderr)
     return 130

@@ -32,6 +32,8 @@ def read_settings(v: dict):
     (``{name: value}``); ValueError naming a bad value."""
     spec = _episode_spec(v)
     space = _parameter_space(v)
+    if space is not None:
+        _refuse_what_the_tuner_sets(space, spec)
     objective = Objective(v['objective'], v['road_holding_weight'], v['travel_limit'],
                           v['force_limit'], v['no_lift_off'], v['car_cost'])
     for road in v['roads'] or ():
@@ -132,6 +134,22 @@ def _run_options(v, settings) -> RunOptions:
         v['validation_bag'] or f'{stem}_validation', f'{stem}_pareto.png',
         f'{stem}_linear.png' if 'iso8608' in [r.road.profile for r in settings.road_specs()]
         else '')
+
+
+def _refuse_what_the_tuner_sets(space, spec) -> None:
+    """ValueError naming a ``tune`` entry of the road or the plant that the tuner sets on every
+    worker for the episode (its road, car, dt, duration...): tuning it would change the test,
+    not the design. The controller's are the design: those it may tune."""
+    sets = spec.node_parameters()
+    for entry in space.entries:
+        if entry.node in ('road', 'plant') and entry.parameter in sets[entry.node]:
+            value = sets[entry.node][entry.parameter]
+            raise ValueError(
+                f'tune entry /{entry.node}:{entry.parameter} names a parameter the tuner sets '
+                f'on every worker set for the episode ({entry.parameter} = {value!r}, from its '
+                f'own parameters; the {entry.node} parameters it sets: '
+                f'{", ".join(sorted(sets[entry.node]))}): set it on the tuner instead, or tune '
+                'a parameter of the controller')
 
 
 def _parameter_space(v):

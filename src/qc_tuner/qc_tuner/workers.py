@@ -24,13 +24,13 @@ import uuid
 from qc_client.sil_client import SilClient, SilError
 from qc_common.spin import single_threaded_blas
 from qc_tuner.cars import CAR_PARAMETERS
-from qc_tuner.dispatch import Batch, TunerError, Worker
+from qc_tuner.dispatch import Batch, TunerError, Worker, WorkersLost
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.measuring import Measurer
 from qc_tuner.objectives import Objective
 from qc_tuner.worker_setup import set_up_parameters, tuned_values
 
-__all__ = ['TunerError', 'WorkerPool']
+__all__ = ['TunerError', 'WorkerPool', 'WorkersLost']
 
 
 class WorkerPool:
@@ -146,7 +146,7 @@ class WorkerPool:
             except SilError as exc:
                 self.drop(worker, str(exc))
         if not self.workers:
-            raise TunerError('every worker set stopped answering: ' + '; '.join(self.dropped))
+            raise WorkersLost(self.dropped)
         self.spec, self.passive = spec, passive
 
     def evaluate(self, jobs) -> list:
