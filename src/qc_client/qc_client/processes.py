@@ -70,14 +70,37 @@ class NodeProcess:
         return False
 
 
+def _die_with_parent(parent: int):
+    """What the child runs before ``ros2 run``: SIGINT (Ctrl-C, which ``ros2 run`` passes on to
+    its node) once the process that started it is gone, however it died (even SIGKILL: no
+    clean-up of its own runs then). The tools start their children from the main thread, whose
+    end is the process's. ``prctl`` is looked up here, in the parent: between fork and exec the
+    child only calls it (no loading, while other threads may hold the loader's lock)."""
+    import ctypes
+
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):  # not Linux: nothing to arrange
+        return None
+    PR_SET_PDEATHSIG = 1
+
+    def arrange():
+        prctl(PR_SET_PDEATHSIG, int(signal.SIGINT))
+        if os.getppid() != parent:  # it died before the arrangement was made
+            os.kill(os.getpid(), signal.SIGINT)
+    return arrange
+
+
 def start_node(package: str, executable: str, args=(), log_path=os.devnull, env=None,
                name=None) -> NodeProcess:
-    """``ros2 run package executable args...`` in a new process group."""
+    """``ros2 run package executable args...`` in a new process group, stopped (SIGINT) when
+    the process that started it dies."""
     with open(log_path, 'w') as log:
         process = subprocess.Popen(['ros2', 'run', package, executable, *args],
                                    stdout=log, stderr=subprocess.STDOUT,
                                    stdin=subprocess.DEVNULL, env=env,
-                                   start_new_session=True)
+                                   start_new_session=True,
+                                   preexec_fn=_die_with_parent(os.getpid()))
     return NodeProcess(name or executable, process, str(log_path))
 
 
