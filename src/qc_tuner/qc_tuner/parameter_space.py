@@ -14,6 +14,8 @@ from dataclasses import dataclass, replace
 import math
 import re
 
+from qc_common.ros_names import node_path_problem
+
 __all__ = ['ParameterSpace', 'TuneEntry', 'parameter_problem']
 
 _ENTRY = re.compile(r'^(?P<node>/?[A-Za-z_~][A-Za-z0-9_/~]*):(?P<param>[A-Za-z_][A-Za-z0-9_.]*)'
@@ -42,6 +44,9 @@ class TuneEntry:
         node = match['node'].strip('/')
         if not node or '//' in node:
             raise ValueError(f'tune entry {text!r} names no node: {FORM}')
+        problem = node_path_problem(node)
+        if problem:
+            raise ValueError(f'tune entry {text!r}: /{node} is not a ROS node name: {problem}')
         try:
             low, high = float(match['low']), float(match['high'])
         except ValueError:

@@ -4,6 +4,7 @@
 import math
 import os
 
+from qc_common.ros_names import namespace_problem, node_path_problem
 from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.vehicle import vehicle_from_parameters
 from qc_road.profiles import PROFILES
@@ -105,6 +106,10 @@ def _run_options(v, settings) -> RunOptions:
     if v['backend'] == 'middleware' and (not workers or len(set(workers)) != len(workers)):
         raise ValueError(f'workers = {workers} must name one or more node set namespaces, '
                          'each once')
+    for worker in workers:
+        problem = namespace_problem(worker)
+        if problem:
+            raise ValueError(f'workers: {worker!r} is not a ROS namespace: {problem}')
     seeds = list(v['validation_seeds'] or ())
     reason = check_validation_seeds(seeds, settings.episode.road.seed)
     if reason:
@@ -118,9 +123,9 @@ def _run_options(v, settings) -> RunOptions:
         raise ValueError(f'skyhook_bounds = {skyhook} must be [lower, upper] damping in '
                          'N s/m with 0 < lower < upper')
     controller = v['controller'].strip('/')
-    if not controller or '/' in controller:
+    if not controller or '/' in controller or node_path_problem(controller):
         raise ValueError(f"controller = {v['controller']!r} must name one node of each worker "
-                         'set')
+                         f"set{': ' + node_path_problem(controller) if controller else ''}")
     output = v['output']
     if not output:
         raise ValueError("output = '' must name the result file")
