@@ -10,23 +10,13 @@ import pytest
 import yaml
 
 from qc_bringup.run_setup import config_dir
+from qc_common.overrides import flat_parameters
 from qc_common.usage import help_requested
-
-
-def flat(values, prefix=''):
-    """``{name: value}`` of a parameter file's nested maps (``road: {seed: 1}``: road.seed)."""
-    out = {}
-    for key, value in values.items():
-        if isinstance(value, dict):
-            out.update(flat(value, f'{prefix}{key}.'))
-        else:
-            out[f'{prefix}{key}'] = value
-    return out
 
 
 def config_parameters(node):
     with open(os.path.join(config_dir(), f'{node}.yaml'), encoding='utf-8') as f:
-        return flat(yaml.safe_load(f)[f'/**/{node}']['ros__parameters'])
+        return flat_parameters(yaml.safe_load(f)[f'/**/{node}']['ros__parameters'])
 
 
 def listed(stdout):

@@ -11,7 +11,7 @@ import yaml
 
 from qc_common.startup import BadInput
 
-__all__ = ['ROS_OWN', 'check_declared', 'given_parameters', 'node_identity']
+__all__ = ['ROS_OWN', 'check_declared', 'flat_parameters', 'given_parameters', 'node_identity']
 
 
 def _pattern_matches(key: str, fqn: str) -> bool:
@@ -29,12 +29,16 @@ def _for_this_node(key: str, name: str, fqn: str) -> bool:
     return key == name or _pattern_matches(key, fqn)
 
 
-def _flat(values, prefix=''):
+def flat_parameters(values, prefix='') -> dict:
+    """``{name: value}`` of a parameter file's nested maps (``road: {seed: 1}``: road.seed),
+    as rcl names them."""
+    out = {}
     for key, value in (values or {}).items():
         if isinstance(value, dict):
-            yield from _flat(value, f'{prefix}{key}.')
+            out.update(flat_parameters(value, f'{prefix}{key}.'))
         else:
-            yield f'{prefix}{key}'
+            out[f'{prefix}{key}'] = value
+    return out
 
 
 def _ros_arguments(argv):
@@ -87,7 +91,7 @@ def given_parameters(argv, name: str, fqn: str) -> list:
                 if isinstance(key, str) and isinstance(body, dict) \
                         and _for_this_node(key, name, fqn):
                     given += [(parameter, f'--params-file {value} ({key})')
-                              for parameter in _flat(body.get('ros__parameters'))]
+                              for parameter in flat_parameters(body.get('ros__parameters'))]
     return given
 
 

@@ -101,11 +101,12 @@ class MpcLaw:
             relative = np.append(relative, applied)
         increments = _increments(road_now, lookahead, self.horizon)
         q, low, high = self._step_terms(relative / self._model.state_scale, increments)
-        started = time.perf_counter()
+        timed = self.time_limit > 0
+        started = time.perf_counter() if timed else 0.0
         self._solver.update(q=q, l=low, u=high)
         result = self._solver.solve(raise_error=False)
         # OSQP looks at its time limit only every few iterations: the deadline is kept here
-        late = 0 < self.time_limit < time.perf_counter() - started
+        late = timed and time.perf_counter() - started > self.time_limit
         if late or result.info.status_val not in (1, 2) or not np.isfinite(result.x[0]):
             self.fallbacks += 1  # 1 solved, 2 solved inaccurate; else (max iter, time, ...)
             return self.fallback.force(state, road_now, lookahead, applied)

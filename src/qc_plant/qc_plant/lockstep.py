@@ -21,32 +21,37 @@ __all__ = ['LockstepEpisode', 'RoadAhead']
 
 class RoadAhead:
     """The road samples in, not yet reached, ``(zr_j, zr'_j)`` for j = k+1, k+2, ...: a ring of
-    at most ``capacity``, so that a look-ahead of them is two numpy takes, not a walk."""
+    at most ``capacity``, each sample written twice (at i and i + capacity) so that a
+    look-ahead of them is one slice, not a walk or an index array per step."""
 
     def __init__(self, capacity: int):
-        self._ring = np.zeros((2, max(int(capacity), 1)))
+        self._capacity = max(int(capacity), 1)
+        self._ring = np.zeros((2, 2 * self._capacity))
         self._first = self._size = 0
 
     def __len__(self) -> int:
         return self._size
 
     def append(self, height: float, rate: float) -> None:
-        ring = self._ring
-        if self._size == ring.shape[1]:
-            raise IndexError(f'the road ahead holds {ring.shape[1]} samples at most')
-        ring[:, (self._first + self._size) % ring.shape[1]] = height, rate
+        capacity = self._capacity
+        if self._size == capacity:
+            raise IndexError(f'the road ahead holds {capacity} samples at most')
+        at = (self._first + self._size) % capacity
+        self._ring[:, at] = self._ring[:, at + capacity] = height, rate
         self._size += 1
 
     def popleft(self) -> tuple:
         height, rate = self._ring[:, self._first]
-        self._first = (self._first + 1) % self._ring.shape[1]
+        self._first = (self._first + 1) % self._capacity
         self._size -= 1
         return float(height), float(rate)
 
     def window(self, start: int, count: int):
-        """``(heights, rates)`` arrays of the ``count`` samples from the ``start``-th on."""
-        at = np.arange(self._first + start, self._first + start + count)
-        return self._ring.take(at, axis=1, mode='wrap')
+        """``(heights, rates)``: a view of the ``count`` samples from the ``start``-th on (at
+        most the samples held); copy it to keep it past the next ``append``."""
+        if start < 0 or count < 0 or start + count > self._size:
+            raise IndexError(f'samples {start}..{start + count} of {self._size} held')
+        return self._ring[:, self._first + start:self._first + start + count]
 
 
 class LockstepEpisode:

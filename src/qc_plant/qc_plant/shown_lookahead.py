@@ -15,7 +15,9 @@ class ShownLookahead:
     def __init__(self, noise_std: float = 0.0, noise_seed: int = 0):
         self._noise_std = float(noise_std)
         self._noise = np.random.default_rng(noise_seed)
-        self._shown = None   # the last look-ahead shown: (heights, rates) arrays
+        # the last look-ahead shown: (heights, rates), views of the run's road ahead without
+        # noise (valid while the run holds those samples: until its step moves past them)
+        self._shown = None
         self._stamp = None   # its step's stamp [ns]
 
     def early(self, run):

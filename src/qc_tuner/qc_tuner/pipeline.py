@@ -46,6 +46,7 @@ class Run:
     pool: WorkerPool = None     # None with the offline backend
     backend: Backend = None     # where it measures
     search: Backend = None      # where it searches (offline with offline_first)
+    validation: dict = None     # {label: (EpisodeSpec, passive metrics)} once validated
 
 
 def tune(node, spinner, settings, options, subject) -> int:
@@ -156,11 +157,12 @@ def validate_elsewhere(run, result, designs) -> dict:
 
     def measure(name, spec, gains, convention):
         return tuned(name, spec) if gains is TUNED else baseline(name, spec, gains, convention)
+    passive = {label: passive_metrics(spec) for label, spec in roads.items()}
+    run.validation = {label: (spec, passive[label]) for label, spec in roads.items()}
     with recording_validation(run.pool, run.options) as bag:
         validation = validate(run.settings.objective,
                               (TUNED, run.settings.episode.state_convention), designs, roads,
-                              measure, {label: passive_metrics(spec)
-                                        for label, spec in roads.items()})
+                              measure, passive)
     comparison = validation.pop('comparison')
     validation['seeds'] = list(run.options.validation_seeds)
     if bag:

@@ -11,11 +11,9 @@ from qc_tuner.baselines.preview_lq import PREVIEW_LQ
 from qc_tuner.comparison import change_percent
 from qc_tuner.dispatch import TunerError
 from qc_tuner.objectives import within_limits
-from qc_tuner.offline import passive_metrics
 from qc_tuner.results import write_result
 from qc_tuner.stages import DesignTuning, confirm_over_dds
 from qc_tuner.study import Job, refine
-from qc_tuner.validation import validation_roads
 
 __all__ = ['TunedLaw']
 """Candidates of an offline-first search measured over DDS, the lowest costs found."""
@@ -133,16 +131,15 @@ def _mpc_beside(run, result) -> dict:
     """``mpc``: the MPC with the tuned weights, over DDS, on the roads the headline judges
     (the validation roads, else the tuning's) against the tuned preview LQ."""
     objective, comparison = run.settings.objective, result.section('comparison') or {}
-    roads = (validation_roads(run.specs, run.options.validation_seeds)
-             if comparison.get('on') == 'validation' else {}) \
-        or {spec.label: spec for spec in run.specs}
+    roads = run.validation if comparison.get('on') == 'validation' and run.validation else {
+        spec.label: (spec, run.passive[spec.label]) for spec in run.specs}
     requests = {'controller': mpc_parameters(run, result)}
     run.log(f'mpc with the tuned ride_weights (horizon {requests["controller"]["mpc_horizon"]} '
             f'steps, travel limit {requests["controller"]["mpc_travel_limit"]:g} m) on '
             f'{len(roads)} roads')
     metrics = {label: run.backend.measure(f'mpc_{label}', spec, requests=requests)
-               for label, spec in roads.items()}
-    passive = {label: passive_metrics(spec) for label, spec in roads.items()}
+               for label, (spec, _) in roads.items()}
+    passive = {label: normaliser for label, (_, normaliser) in roads.items()}
     cost = float(objective.combined({label: objective.raw_cost(m, passive[label])
                                      for label, m in metrics.items()}))
     tuned = comparison.get('cost', {}).get('tuned')
