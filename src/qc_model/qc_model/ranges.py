@@ -10,6 +10,7 @@ import math
 __all__ = ['ACTUATOR_TIME_CONSTANT_RANGE', 'DIVERGENCE_LIMIT_RANGE', 'DT_RANGE',
            'FORCE_LIMIT_RANGE', 'MIN_REAL_TIME_FACTOR', 'NOISE_SEED_RANGE', 'PROCESS_NOISE_RANGE',
            'REAL_TIME_FACTOR_RANGE', 'ROAD_CORNER_RANGE', 'TUNING_DURATION_RANGE',
+           'TUNING_STEPS_MAX',
            'check_channels', 'check_dt', 'check_range']
 
 DT_RANGE = (1e-5, 0.1)
@@ -18,6 +19,10 @@ DIVERGENCE_LIMIT_RANGE = (1e-6, 1e9)
 """Largest allowed ``|state|`` before an episode ends as diverged [m, m/s]."""
 TUNING_DURATION_RANGE = (1e-3, 1e4)
 """Episode lengths a tuning may ask for [s] (the plant also runs unlimited episodes)."""
+TUNING_STEPS_MAX = 2_000_000
+"""Most steps of an episode whose trajectory is kept (a tuning's, or any read on
+``episode_trajectory``): 8 doubles a step, 128 MB, half an hour at 1 ms. Each range of
+``duration`` and ``dt`` alone admits 1e9 steps, which no machine holds."""
 REAL_TIME_FACTOR_RANGE = (0.0, 1000.0)
 """Sim seconds per wall second; 0 runs as fast as possible."""
 MIN_REAL_TIME_FACTOR = 0.01

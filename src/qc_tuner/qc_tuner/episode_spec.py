@@ -23,6 +23,7 @@ from qc_model.ranges import (
     PROCESS_NOISE_RANGE,
     ROAD_CORNER_RANGE,
     TUNING_DURATION_RANGE,
+    TUNING_STEPS_MAX,
     check_channels,
     check_dt,
     check_range,
@@ -175,6 +176,10 @@ class EpisodeSpec:
                   or check_range('duration', self.duration, TUNING_DURATION_RANGE)
                   or check_range('divergence_limit', self.divergence_limit,
                                  DIVERGENCE_LIMIT_RANGE))
+        if not reason and self.steps > TUNING_STEPS_MAX:
+            reason = (f'duration = {self.duration:g} s at dt = {self.dt:g} s is {self.steps:,} '
+                      f'steps; a tuning episode has at most {TUNING_STEPS_MAX:,} (its '
+                      'trajectory is kept in memory): shorten duration or lengthen dt')
         if reason:
             raise ValueError(reason)
 

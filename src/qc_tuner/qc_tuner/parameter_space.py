@@ -10,9 +10,11 @@ that a weight spanning decades (an LQR's Q and R) is searched evenly over its de
     space.requests([2000.0])    # {'my_ctrl': {'c_sky': 2000.0}}: one set_parameters per node
 """
 
+from collections import Counter
 from dataclasses import dataclass, replace
 import math
 import re
+import sys
 
 from qc_common.ros_names import node_path_problem
 
@@ -54,6 +56,9 @@ class TuneEntry:
         if not (math.isfinite(low) and math.isfinite(high)) or low >= high:
             raise ValueError(f'tune entry {text!r}: LOW {match["low"]} must be below HIGH '
                              f'{match["high"]}, both finite')
+        if not math.isfinite(high - low):  # a swarm's steps and spreads are of HIGH - LOW
+            raise ValueError(f'tune entry {text!r}: HIGH - LOW overflows a double; the range '
+                             f'must be at most {sys.float_info.max:g} wide')
         if match['log'] and low <= 0.0:
             raise ValueError(f'tune entry {text!r}: a log scale needs LOW > 0, not {low:g}')
         index = int(match['index']) if match['index'] is not None else None
@@ -109,14 +114,13 @@ class ParameterSpace:
     @classmethod
     def parse(cls, texts) -> 'ParameterSpace':
         entries = tuple(TuneEntry.parse(text) for text in texts)
-        keys = [entry.key for entry in entries]
-        twice = sorted({key for key in keys if keys.count(key) > 1})
+        counts = Counter(entry.key for entry in entries)
+        twice = sorted(key for key, count in counts.items() if count > 1)
         if twice:
             raise ValueError(f'tune names {", ".join(twice)} more than once')
+        by_index = {(e.node, e.parameter) for e in entries if e.index is not None}
         for entry in entries:
-            if entry.index is None and any(other.node == entry.node and other.index is not None
-                                           and other.parameter == entry.parameter
-                                           for other in entries):
+            if entry.index is None and (entry.node, entry.parameter) in by_index:
                 raise ValueError(f'tune names {entry.key} both whole and by index')
         return cls(entries)
 

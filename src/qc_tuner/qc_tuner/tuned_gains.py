@@ -113,7 +113,13 @@ def _expected(run, designs, result) -> dict:
 
 
 def _infeasible(objective, specs, result, output) -> str:
-    """Why no candidate met the limits, naming them and how close the best came."""
+    """Why no candidate met the limits, naming them and how close the best came; or that
+    none had a cost at all (every one diverged), which is not a limit."""
+    if not math.isfinite(result.best_cost):
+        return (f'no candidate had a finite cost on road {specs[0].label}: every episode '
+                f'diverged (left divergence_limit = {specs[0].divergence_limit:g}) or failed; '
+                'narrow the search box or seed it with a design that rides (the tuning, '
+                f'without usable gains, is in {output})')
     best = offline_episode_metrics(specs[0], result.best_gains) \
         if modelled_offline(specs[0]) else {}
     broken = []

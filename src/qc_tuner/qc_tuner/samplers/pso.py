@@ -101,10 +101,12 @@ class PsoSettings:
         if len(self.lower) != len(self.upper) or not self.lower:
             raise ValueError(f'lower {list(self.lower)} and upper {list(self.upper)} bounds must '
                              'have the same length >= 1')
+        # the swarm's spreads and velocities are of upper - lower: it must be a double too
         if not all(math.isfinite(lo) and math.isfinite(hi) and lo < hi
-                   for lo, hi in zip(self.lower, self.upper)):
+                   and math.isfinite(hi - lo) for lo, hi in zip(self.lower, self.upper)):
             raise ValueError(f'bounds lower {list(self.lower)} .. upper {list(self.upper)} must '
-                             'be finite with lower < upper in every dimension')
+                             'be finite with lower < upper and upper - lower finite in every '
+                             'dimension')
         if self.variant == 'constriction':
             constriction_factor(self.c1, self.c2)
 
