@@ -9,6 +9,7 @@ import signal
 import numpy as np
 import pytest
 from support.bags import read_bag
+from support.ros2cli import poll
 from support.tuning import assert_scored_once_and_as_offline
 
 from qc_client.processes import ros_args
@@ -133,6 +134,31 @@ def test_a_killed_tuning_resumes_to_the_identical_result(start_set, start_node, 
     assert [(e['name'], e['gains'], e['itse']) for e in a['episodes']] == \
         [(e['name'], e['gains'], e['itse']) for e in b['episodes']]
     assert math.isfinite(b['best_itse'])
+
+
+@pytest.mark.parametrize('stop_signal', [signal.SIGINT, signal.SIGKILL])
+def test_a_tuning_stopped_while_it_records_resumes_and_records_again(start_set, start_node,
+                                                                     tmp_path, stop_signal):
+    """What the tuner's own Ctrl-C message says to run works: the bag the stopped run began
+    is replaced, not refused, and holds the re-run once."""
+    start_set('/w0', plant=IDLE_PLANT)
+    stopped, output = run_tuner(start_node, tmp_path, 'rec', workers=['/w0'])
+    assert stopped.wait_for_output('recording the best gains', 180), stopped.log()[-3000:]
+    bag = str(tmp_path / 'rec_best')
+    poll(lambda: os.path.isdir(bag) or stopped.process.poll() is not None, timeout=60)
+    os.killpg(stopped.process.pid, stop_signal)
+    code = stopped.process.wait(30)
+    assert os.path.isdir(bag) and not os.path.exists(output), stopped.log()[-3000:]
+    if stop_signal == signal.SIGINT:
+        assert code == 0 and '-p resume:=true' in stopped.log(), stopped.log()[-3000:]
+    resumed, _ = run_tuner(start_node, tmp_path, 'rec', workers=['/w0'], resume=True)
+    log = finish(resumed).log()
+    assert f"the best episodes' bag {bag} of the run stopped is recorded again" in log, log
+    result = read_result(output)
+    messages = read_bag(result['best_episode']['bag'])
+    assert [json.loads(m.data)['episode'] for m in messages['/w0/episode_settings']] == \
+        ['tuned_best_pothole']
+    assert len(messages['/w0/state']) == EpisodeSpec().steps + 1
 
 
 def test_a_cmaes_tuning_over_the_middleware_scores_as_offline_and_names_its_sampler(

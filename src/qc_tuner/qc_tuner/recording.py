@@ -5,7 +5,9 @@ import contextlib
 import os
 
 from qc_common import topics
+from qc_common.startup import BadInput
 from qc_tuner.dispatch import TunerError
+from qc_tuner.own_bags import RESULT_KEY, check_tuning_bags, clear_tuning_bag, recorder_log
 
 __all__ = ['record_best', 'recording_validation']
 
@@ -21,12 +23,28 @@ def recording_validation(pool, options):
     bag = options.validation_bag
     os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
     client = pool.workers[0].client
+    if options.resume and os.path.isdir(bag):  # the plant may write it still: closed first
+        client.set_parameters('plant', {'record_bag': ''}, options.answer_timeout)
+    if _replace_own(bag, options):
+        pool.log(f'resumed: the validation bag {bag} of the run stopped is recorded again')
     client.set_parameters('plant', {'record_bag': bag}, options.answer_timeout)
     try:
         yield bag
     finally:
         client.set_parameters('plant', {'record_bag': ''}, options.answer_timeout)
     pool.log(f'validation episodes recorded to {bag}')
+
+
+def _replace_own(bag, options) -> bool:
+    """Remove ``bag`` if it is there and a resumed tuning's own (``qc_tuner.own_bags``,
+    checked again: the check at start is minutes old); True if it was."""
+    if not (options.resume and os.path.isdir(bag)):
+        return False
+    try:
+        check_tuning_bags(options)
+    except BadInput as exc:
+        raise TunerError(str(exc)) from None
+    return clear_tuning_bag(bag)
 
 
 def record_best(spinner, pool, specs, passive, options, result, tuned, run=None) -> dict:
@@ -40,6 +58,10 @@ def record_best(spinner, pool, specs, passive, options, result, tuned, run=None)
     bag = options.best_episode_bag
     namespace = pool.workers[0].namespace
     os.makedirs(os.path.dirname(os.path.abspath(bag)), exist_ok=True)
+    if _replace_own(bag, options):
+        pool.log(f'resumed: the best episodes\' bag {bag} of the run stopped is recorded again')
+    pool.log(f'recording the best {"gains" if run is None else "parameters"} re-run on '
+             f'{namespace or "/"} to {bag}')
     names = topics.in_namespace(namespace, topics.EPISODE_TOPICS + (
         () if specs[0].realistic.ideal else topics.REALISTIC_TOPICS))
     # volatile: the bag holds the re-runs only, not the streams' history of the tuning episodes
@@ -48,8 +70,8 @@ def record_best(spinner, pool, specs, passive, options, result, tuned, run=None)
         f.writelines(f'{name}: {{durability: volatile}}\n' for name in names)
     recorder = start_node('qc_bag', 'record',
                           [*names, '-o', bag, '--qos-profile-overrides-path', overrides,
-                           '--custom-data', f'qc.tuner.result={options.output}'],
-                          f'{bag}.record.log', name='record')
+                           '--custom-data', f'{RESULT_KEY}={options.output}'],
+                          recorder_log(bag), name='record')
     episodes = []
     try:
         if not recorder.wait_for_output(RECORDER_READY, options.connect_timeout,

@@ -53,6 +53,7 @@ from qc_road.road_parameters import declare_road_parameters
 from qc_tuner.cars import CAR_COSTS, CAR_PARAMETERS, CARS_FORM
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.objectives import OBJECTIVES
+from qc_tuner.own_bags import check_tuning_bags
 from qc_tuner.samplers import SAMPLERS
 from qc_tuner.samplers.pso import BOUNDARIES, VARIANTS
 from qc_tuner.spaces import SEARCH_SPACES
@@ -299,7 +300,8 @@ def _tune(args=None):
 def check_outputs(options) -> None:
     """Refuse, before any work, every file the tuning would write that cannot be written or
     that holds what a user made earlier (BadInput naming it): ``output`` and its checkpoint
-    unless ``resume`` or ``overwrite``, the best episode's bag in any case."""
+    unless ``resume`` or ``overwrite``, the bags unless ``resume`` and they are this tuning's
+    (``qc_tuner.own_bags``)."""
     keep = options.resume or options.overwrite
     check_output(options.output, 'output', overwrite=keep,
                  how_to_overwrite='overwrite:=true (resume:=true continues its checkpoint)')
@@ -313,8 +315,11 @@ def check_outputs(options) -> None:
             check_output(getattr(options, plot), plot, overwrite=keep,
                          how_to_overwrite='overwrite:=true')
     if options.record_best:
-        check_output(options.best_episode_bag, 'best_episode_bag', directory=True)
-        if options.validation_seeds and options.backend != 'offline':
+        replaced = check_tuning_bags(options)
+        if options.best_episode_bag not in replaced:
+            check_output(options.best_episode_bag, 'best_episode_bag', directory=True)
+        if options.validation_seeds and options.backend != 'offline' \
+                and options.validation_bag not in replaced:
             check_output(options.validation_bag, 'validation_bag', directory=True)
 
 
