@@ -82,6 +82,28 @@ def test_a_controller_of_ones_own_is_tuned_over_dds_and_rides_better(start_node,
                                                                        rel=1e-6)
 
 
+@pytest.mark.parametrize('entry, expected', [('/controller:lqr_r:1.0e-6:1.0e-2:log', 1e-4),
+                                             ('/controller:lqr_q_diag[2]:1.0:1.0e6:log', 1e3)])
+def test_the_values_at_start_are_the_users_and_are_scored(start_set, start_node, tmp_path,
+                                                          entry, expected):
+    """The controller started with the user's LQR weights: the tuning reads them before it
+    sets the worker up, scores them as the start design (lqr_r kept, not the tuner's 0) and
+    seeds a particle there."""
+    weights = {'lqr_q_diag': [1000.0] * 4, 'lqr_r': 1e-4}
+    start_set(NAMESPACE, plant={'autostart': False}, controller=weights)
+    output = tmp_path / 'start.yaml'
+    log = finish(start_node('qc_tuner', 'tuner', ros_args('', {
+        'workers': [NAMESPACE], 'tune': quoted([entry]), 'population': 4, 'iterations': 2,
+        'record_best': False, 'validation_seeds': [], 'duration': 1.0,
+        'output': str(output)})))
+    result = read_result(str(output))
+    assert result['start_values'] == [expected], result['start_values']
+    assert f'one particle starts from the values at start, [{expected!r}]' in log, log[-3000:]
+    # the user's design was scored (a finite cost), and the seeded search never ends worse
+    assert math.isfinite(result['start_cost'])
+    assert result['best_cost'] <= result['start_cost'], result
+
+
 def test_lqr_weights_tuned_through_tune_score_as_the_lqr_weights_search_space(
         start_set, start_node, tmp_path):
     start_set(NAMESPACE, plant={'autostart': False})

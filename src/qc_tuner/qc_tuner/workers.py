@@ -105,28 +105,36 @@ class WorkerPool:
     # ---- set-up -----------------------------------------------------------------------------
 
     def connect(self, timeout_sec: float) -> dict:
-        """Wait for every worker and set it up for the episode; drop those that do not answer.
+        """Wait for every worker, read the tuned parameters' values (``start_values``, before
+        anything is set: they are the user's) and set each worker up for the episode; drop
+        those that do not answer.
 
         Returns the first connected worker's node settings (``SilClient.node_settings``).
         """
         deadline = time.monotonic() + timeout_sec
+        self._each_worker(lambda client: client.wait_until_connected(
+            max(1.0, deadline - time.monotonic()), self.nodes), timeout_sec)
+        if self.space is not None:
+            self.start_values = tuned_values(self, max(1.0, deadline - time.monotonic()))
+        set_up = set_up_parameters(self.spec, self.controller, self.space)
+        self._each_worker(lambda client: [client.set_parameters(node, values,
+                                                                self.answer_timeout)
+                                          for node, values in set_up.items()], timeout_sec)
+        self.log(f'{len(self.workers)} worker set(s) ready: '
+                 + ', '.join(w.namespace or '/' for w in self.workers))
+        return self.workers[0].client.node_settings(self.answer_timeout, self.nodes)
+
+    def _each_worker(self, call, timeout_sec) -> None:
+        """``call(client)`` on each worker; one that fails is dropped; TunerError if none is
+        left."""
         for worker in list(self.workers):
             try:
-                worker.client.wait_until_connected(max(1.0, deadline - time.monotonic()),
-                                                   self.nodes)
-                for node_name, values in set_up_parameters(self.spec, self.controller,
-                                                           self.space).items():
-                    worker.client.set_parameters(node_name, values, self.answer_timeout)
+                call(worker.client)
             except SilError as exc:
                 self.drop(worker, str(exc))
         if not self.workers:
             raise TunerError(f'no worker set answered within {timeout_sec} s: '
                              + '; '.join(self.dropped))
-        if self.space is not None:
-            self.start_values = tuned_values(self, max(1.0, deadline - time.monotonic()))
-        self.log(f'{len(self.workers)} worker set(s) ready: '
-                 + ', '.join(w.namespace or '/' for w in self.workers))
-        return self.workers[0].client.node_settings(self.answer_timeout, self.nodes)
 
     # ---- evaluation -------------------------------------------------------------------------
 
