@@ -75,28 +75,60 @@ def test_interrupted_echo_and_hz_exit_as_ros2cli(ros_env, demo, tmp_path):
         assert 'Traceback' not in log.read_text()
 
 
-def test_pub_says_it_waits_while_subscriptions_are_missing(ros_env, demo):
-    # ros2topic/verb/pub.py: the line on stdout at once and each second while fewer than the
-    # wanted subscriptions match (1 with --once), none when no wait is asked for. A
-    # subscription discovered before the first look is waited for by no line at all.
-    waiting = 'Waiting for at least {} matching subscription(s)...'
-    lines = ok(ros2(ros_env, 'topic', 'pub', '--once', '/command', 'std_msgs/msg/String',
-                    '{data: hi}')).splitlines()
-    start = lines.index('publisher: beginning loop')
-    assert set(lines[:start]) <= {waiting.format(1)}, lines
+WAITING = 'Waiting for at least {} matching subscription(s)...'
 
-    lines = ok(ros2(ros_env, 'topic', 'pub', '-t', '1', '-w', '0', '--keep-alive', '0.01',
-                    '/command', 'std_msgs/msg/String')).splitlines()
+
+def ros2cli_waiting_lines(max_wait):
+    """How many "Waiting ..." lines ros2topic/verb/pub.py prints before it times out: its loop,
+    run on its own counters (a look every 0.1 s, the line every tenth look, the time waited the
+    sum of its 0.1 s sleeps), so the count does not depend on how fast the machine is."""
+    times_since_last_log, total_wait_time, lines = 0, 0, 0
+    while True:
+        if not times_since_last_log:
+            lines += 1
+        if max_wait <= total_wait_time:
+            return lines
+        times_since_last_log = (times_since_last_log + 1) % 10
+        total_wait_time += 0.1
+
+
+def test_pub_says_it_waits_only_while_subscriptions_are_missing(ros_env, demo):
+    # ros2topic/verb/pub.py (ros2cli 0.32) makes its publisher after ros2cli/node/direct.py's
+    # discovery spin (--spin-time, 0.5 s): a subscription found meanwhile matches it at once,
+    # and its first look at the matched count, before any line, finds it. 6 s covers the demo's
+    # own start and two of Fast DDS's 3 s announcement periods (on this 2-core machine under
+    # load, discovery took 0.01 to 2.2 s: at 0.5 s both tools print the line now and then).
+    lines = ok(ros2(ros_env, 'topic', 'pub', '--once', '--spin-time', '6', '/command',
+                    'std_msgs/msg/String', '{data: hi}')).splitlines()
     assert lines[0] == 'publisher: beginning loop', lines
 
-    # Only the demo subscribes: 2 never match. Lines at 0 s and 1 s, the error at 1.5 s, in
-    # ros2topic/verb/pub.py's words (its "subcribers" too), status 1.
-    result = ros2(ros_env, 'topic', 'pub', '-w', '2', '--max-wait-time-secs', '1.5', '/command',
-                  'std_msgs/msg/String')
+    # No wait asked for: no line, whatever has been discovered.
+    lines = ok(ros2(ros_env, 'topic', 'pub', '-t', '1', '-w', '0', '--keep-alive', '0.01',
+                    '--spin-time', '0', '/command', 'std_msgs/msg/String')).splitlines()
+    assert lines[0] == 'publisher: beginning loop', lines
+
+
+@pytest.mark.parametrize('max_wait', ['1.0', '2.0'])
+def test_pub_waiting_for_too_few_subscriptions_prints_as_ros2cli(ros_env, demo, max_wait):
+    # Only the demo subscribes: 2 never match. The line at the first look and every tenth,
+    # ros2cli's count of them (1.0 s: 2, as ten sums of 0.1 fall short of 1.0; 2.0 s: 3),
+    # then the error in ros2topic/verb/pub.py's words (its "subcribers" too), status 1.
+    result = ros2(ros_env, 'topic', 'pub', '-w', '2', '--max-wait-time-secs', max_wait,
+                  '/command', 'std_msgs/msg/String')
     assert result.returncode == 1, result
-    assert result.stdout.splitlines() == [waiting.format(2)] * 2
+    assert result.stdout.splitlines() == \
+        [WAITING.format(2)] * ros2cli_waiting_lines(float(max_wait))
     assert re.fullmatch(r'Timed out waiting for subscribers: Expected 2 subcribers but only got '
                         r'[01] subscribers\n', result.stderr), result.stderr
+
+
+def test_pub_has_the_direct_nodes_options_not_the_daemons(ros_env):
+    # ros2topic's pub adds ros2cli/node/direct.py's --spin-time and -s, never --no-daemon
+    result = ros2(ros_env, 'topic', 'pub', '--no-daemon', '/x', 'std_msgs/msg/String')
+    assert result.returncode == 2, result
+    assert result.stderr.splitlines()[-1] == 'ros2: error: unrecognized arguments: --no-daemon'
+    usage = ok(ros2(ros_env, 'topic', 'pub', '--help'))
+    assert re.search(r'\[--spin-time SPIN_TIME\]\s+\[-s\]\s+topic_name', usage), usage
 
 
 def test_topic_info_verbose_lists_every_endpoint(ros_env, demo):

@@ -125,8 +125,9 @@ def run_node(node_class, args=None, poll_sec: float = 0.0, declare=None) -> int:
     traceback (``qc_common.startup``).
 
     Ctrl-C and SIGTERM at any moment stop it quietly: both stay held (``qc_common.interrupts``)
-    for the node's whole life, the spinner stops between two callbacks once one came, and what
-    fails because a signal came while the node was being built is not an error.
+    for the node's whole life, one that came before the node is built stops it there (exit
+    130), the spinner stops between two callbacks once one came, and what fails because a
+    signal came while the node was being built is not an error.
     """
     if declare is not None and help_requested(args):
         return print_usage(node_class.__module__.split('.')[0], program_name(),
@@ -146,6 +147,8 @@ def _run_node(node_class, args, poll_sec, declare=None):
     node = None
     spinner = None
     try:
+        if interrupts.pending():  # Ctrl-C while rcl read the arguments: stop before building
+            return interrupts.EXIT_INTERRUPTED
         hot_group = make_hot_group()
         try:
             node = node_class(hot_group)

@@ -5,7 +5,9 @@ wrapped in ``entry_point``; what the user got wrong is raised as ``BadInput`` (o
 rclpy and argparse errors below) and is printed as ``PROGRAM: error: WHAT`` on stderr, with exit
 code 2 and never a traceback:
 
-- malformed ``--ros-args`` and unreadable ``--params-file`` (``init_rclpy``, ``ros_arguments``);
+- malformed ``--ros-args`` and an unreadable ``--params-file``, or one rcl would take long
+  over (too large, too deep, too many entries: ``check_params_files``, before rcl reads it;
+  ``init_rclpy``, ``ros_arguments``);
 - a parameter override of the wrong type or out of range (rclpy's ``ParameterException``);
 - a bad command-line option (``ArgumentParser``: one line, not the usage block);
 - a file the program would write that exists, is a directory, or cannot be created
@@ -21,10 +23,10 @@ import sys
 import tempfile
 import warnings
 
-__all__ = ['ArgumentParser', 'BadInput', 'MAX_PARAMS_FILE_BYTES', 'check_output',
-           'check_params_files', 'entry_point', 'finite_option', 'init_rclpy', 'input_file_problem',
-           'int_option',
-           'ros_arguments']
+__all__ = ['ArgumentParser', 'BadInput', 'MAX_PARAMS_DEPTH', 'MAX_PARAMS_ENTRIES',
+           'MAX_PARAMS_FILE_BYTES', 'check_output', 'check_params_files', 'entry_point',
+           'finite_option', 'init_rclpy', 'input_file_problem', 'int_option',
+           'params_shape_problem', 'ros_arguments']
 
 EXIT_BAD_INPUT = 2
 
@@ -99,8 +101,20 @@ def _parsing_ros_arguments(call):
     return result
 
 
-MAX_PARAMS_FILE_BYTES = 16 * 2 ** 20
-"""Largest ``--params-file`` read: a parameter file is a few kilobytes."""
+MAX_PARAMS_FILE_BYTES = 256 * 2 ** 10
+"""Largest ``--params-file`` read: a parameter file is a few kilobytes (the project's largest,
+the tuner's, 2.3 KB). Bounds the time of what reads one as a whole besides rcl (the check of
+its names against the node's, ``qc_common.overrides``: PyYAML, a second of CPU a megabyte)."""
+
+MAX_PARAMS_DEPTH = 32
+"""Deepest nesting of maps and lists a ``--params-file`` may have: a node's parameters are a
+handful of levels deep (``/**/tuner: ros__parameters: road: seed:``). rcl's parse takes time
+quadratic in the depth: 100 000 levels, 500 KB, hold a node's start for a minute and a half."""
+
+MAX_PARAMS_ENTRIES = 4096
+"""Most keys, values (maps and lists among them) and list items a ``--params-file`` may hold
+(the tuner's holds 134). rcl's parse takes time quadratic in the number of parameters and
+in the length of a list of numbers: 340 000 integers take it minutes, 4096 20 ms."""
 
 
 def input_file_problem(path: str, max_bytes: int = None, folder_allowed=False) -> str:
@@ -122,15 +136,49 @@ def input_file_problem(path: str, max_bytes: int = None, folder_allowed=False) -
     return ''
 
 
+def params_shape_problem(path: str) -> str:
+    """'' if the YAML in ``path`` nests at most ``MAX_PARAMS_DEPTH`` levels and holds at most
+    ``MAX_PARAMS_ENTRIES`` entries; else which bound it passes, to follow its name in an error.
+
+    Read from yaml's event stream (libyaml's, the parser rcl uses, where PyYAML has it): that
+    takes time linear in what it reads, holds no tree, and stops at the first entry past a
+    bound, so a file rcl would take minutes over is refused in milliseconds."""
+    import yaml
+
+    try:
+        with open(path, 'rb') as stream:
+            return _shape_problem(
+                yaml.parse(stream, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader)))
+    except (OSError, yaml.YAMLError):
+        return ''  # not YAML (as far as it was read): rcl says what is wrong with it
+
+
+def _shape_problem(events) -> str:
+    from yaml import CollectionEndEvent, CollectionStartEvent, NodeEvent
+
+    depth = entries = 0
+    for event in events:
+        depth += isinstance(event, CollectionStartEvent) - isinstance(event, CollectionEndEvent)
+        entries += isinstance(event, NodeEvent)  # a scalar, alias, map or list
+        if depth > MAX_PARAMS_DEPTH:
+            return (f'nests maps and lists more than {MAX_PARAMS_DEPTH} levels deep; at most '
+                    f'{MAX_PARAMS_DEPTH} are read')
+        if entries > MAX_PARAMS_ENTRIES:
+            return (f'holds more than {MAX_PARAMS_ENTRIES} keys, values and list items; at most '
+                    f'{MAX_PARAMS_ENTRIES} are read')
+    return ''
+
+
 def check_params_files(argv) -> None:
-    """Raise BadInput for a ``--params-file`` that rcl would read forever or at length: a FIFO,
-    a device, a folder, or a file above ``MAX_PARAMS_FILE_BYTES`` (rcl reports a missing or
-    malformed one itself)."""
+    """Raise BadInput for a ``--params-file`` that rcl would read forever or at length, before
+    rcl reads it: a FIFO, a device, a folder, a file above ``MAX_PARAMS_FILE_BYTES``, or one
+    nested too deep or holding too much (``params_shape_problem``). rcl reports a missing or
+    malformed one itself."""
     argv = list(argv)
     for flag, path in zip(argv, argv[1:]):
         if flag != '--params-file' or not os.path.exists(path):
             continue
-        problem = input_file_problem(path, MAX_PARAMS_FILE_BYTES)
+        problem = input_file_problem(path, MAX_PARAMS_FILE_BYTES) or params_shape_problem(path)
         if problem:
             raise BadInput(f'--params-file {path!r} {problem}: name a YAML parameter file')
 

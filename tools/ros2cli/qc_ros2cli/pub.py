@@ -4,21 +4,27 @@ import time
 
 import yaml
 
-from qc_ros2cli.cli import CliError, nonnegative_int, positive_float
+from qc_ros2cli.cli import CliError, nonnegative_float, nonnegative_int, positive_float
 from qc_ros2cli.ros import (
     CliNode,
     add_node_arguments,
     add_qos_arguments,
     expand_topic,
     qos_from_args,
+    spin_for,
     spin_once,
-    spin_until,
 )
 from qc_ros2cli.yaml_msg import get_message, set_message_fields
 
 _DEFAULT_PROFILE = 'default'
-#: Seconds between two "Waiting for ..." lines.
-_WAIT_LOG_PERIOD = 1.0
+#: Seconds ``pub`` spins for discovery before it makes its publisher (ros2cli/node/direct.py's
+#: DEFAULT_TIMEOUT): subscriptions found meanwhile match the publisher as it is made, so a
+#: ``--once`` to a running node mostly waits with no "Waiting for ..." line at all.
+_DEFAULT_SPIN_TIME = 0.5
+#: Seconds between two looks at the matched subscriptions (ros2topic/verb/pub.py's
+#: DEFAULT_WAIT_TIME), and the looks per "Waiting for ..." line (one a second).
+_WAIT_STEP = 0.1
+_LOOKS_PER_LINE = 10
 
 
 def add_parser(verbs):
@@ -58,7 +64,13 @@ def add_parser(verbs):
         help='Keep publishing node alive for N seconds after the last msg (default: 0.1)')
     parser.add_argument('-n', '--node-name', help='Name of the created publishing node')
     add_qos_arguments(parser, 'publish', _DEFAULT_PROFILE)
-    add_node_arguments(parser, spin_time=False)
+    # ros2topic's pub uses ros2cli/node/direct.py's node, never the daemon: its --spin-time
+    # and -s, no --no-daemon
+    parser.add_argument(
+        '--spin-time', type=nonnegative_float, default=_DEFAULT_SPIN_TIME,
+        help='Spin time in seconds to wait for discovery (only applies when not using an '
+             'already running daemon)')
+    add_node_arguments(parser, spin_time=False, daemon=False)
     parser.set_defaults(func=main)
 
 
@@ -86,6 +98,7 @@ def main(args):
         raise CliError('--max-wait-time-secs option is only effective with '
                        '--wait-matching-subscriptions, --once or --times')
     with CliNode(args, node_name=args.node_name) as node:
+        spin_for(node, args.spin_time)
         publisher = node.create_publisher(
             msg_type, expand_topic(node, args.topic_name), qos_from_args(args, _DEFAULT_PROFILE))
         _wait_for_subscriptions(node, publisher, wait_for, args.max_wait_time_secs)
@@ -96,20 +109,23 @@ def main(args):
 
 
 def _wait_for_subscriptions(node, publisher, wanted, max_wait):
-    """Wait for ``wanted`` matched subscriptions, saying so each second as ros2cli does."""
-    def matched():
-        return publisher.get_subscription_count() >= wanted
-
-    deadline = None if max_wait is None else time.monotonic() + max_wait
-    while not matched():
-        print(f'Waiting for at least {wanted} matching subscription(s)...')
-        if deadline is None or deadline > time.monotonic() + _WAIT_LOG_PERIOD:
-            spin_until(node, matched, _WAIT_LOG_PERIOD)
-        elif not spin_until(node, matched, deadline - time.monotonic()):
-            # ros2topic/verb/pub.py, its typo "subcribers" included
+    """Wait for ``wanted`` matched subscriptions as ros2topic/verb/pub.py does: a look every
+    0.1 s, the line at the first look that finds too few and at every tenth after it. The time
+    waited is the sum of the steps, not the clock, so how many lines come before a timeout
+    depends on ``max_wait`` alone (1.0 s: two, the sum of ten steps being just below 1.0)."""
+    looks = 0
+    waited = 0.0
+    while publisher.get_subscription_count() < wanted:
+        if looks % _LOOKS_PER_LINE == 0:
+            print(f'Waiting for at least {wanted} matching subscription(s)...')
+        if max_wait is not None and max_wait <= waited:
+            # ros2topic/verb/pub.py's words, its typo "subcribers" included
             raise CliError(
                 f'Timed out waiting for subscribers: Expected {wanted} subcribers but only '
                 f'got {publisher.get_subscription_count()} subscribers')
+        looks += 1
+        spin_for(node, _WAIT_STEP)  # spinning, not sleeping: a SIGTERM ends the wait
+        waited += _WAIT_STEP
 
 
 def _publish_loop(node, publisher, msg, stamp_setters, args, times):
