@@ -3,11 +3,11 @@ sections 5-6 that the plant node used to keep in its own fields."""
 
 import numpy as np
 import pytest
+from support.plant_settings import DT, DT_NS
+from support.plant_settings import plant_settings as settings
 from support.reference_model import TABLE1, ExactStep, state_space
 
 from qc_common.episode import MAX_EPISODE_NAME, Outcome
-from qc_model.vehicle import PHYSICAL_FIELDS
-from qc_plant.plant_settings import settings_from
 from qc_plant.supervisor import (
     NUDGE_AFTER,
     Dropped,
@@ -18,20 +18,6 @@ from qc_plant.supervisor import (
     RequestRoad,
     Resending,
 )
-
-DT = 0.01
-DT_NS = 10_000_000
-
-
-def settings(**changes):
-    values = {'vehicle': 'table1', 'dt': DT, 'duration': 0.1, 'real_time_factor': 0.0,
-              'input_timeout': 2.0, 'divergence_limit': 10.0, 'autostart': False,
-              'road_preview': 4, 'road_input': 'displacement', 'road_force_gain': 1.0,
-              'force_limit': 0.0, 'actuator_time_constant': 0.0, 'tire_lift_off': False,
-              'noise_std': [0.0] * 3, 'noise_bias': [0.0] * 3, 'noise_seed': 0,
-              **{name: -1.0 for name in PHYSICAL_FIELDS}}
-    values.update(changes)
-    return settings_from(values)
 
 
 def kinds(actions):

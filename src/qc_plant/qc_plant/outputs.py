@@ -3,7 +3,8 @@ each message (and of each one it takes) for its sinks (``qc_plant.sinks``).
 
 The streams nobody needs are not written: ``sensors``, ``actuator_applied`` and ``/clock`` are
 DDS writes on the loop's critical path, so each goes out only while someone reads it or a sink
-produces it; ``episode_trajectory`` is kept only for an episode that starts while it is read.
+produces it; ``episode_trajectory`` is kept only for an episode that starts while it is read,
+and not beyond ``qc_plant.trajectory.MAX_TRAJECTORY_ROWS`` states (a warning at its start).
 """
 
 from std_msgs.msg import String
@@ -130,6 +131,9 @@ class PlantOutputs:
         self._publish(self._status_pub, topics.EPISODE_STATUS,
                       String(data=action.started.to_json()))
         self._log.info(_started_text(action.started, action.settings))
+        if action.trajectory_not_kept:  # a reader waits for it: say why none comes, at once
+            self._log.warning(f'episode {action.started.episode!r}: '
+                              f'{action.trajectory_not_kept}')
 
     def ended(self, action):
         report = action.report

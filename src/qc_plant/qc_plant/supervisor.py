@@ -27,7 +27,9 @@ The rules (contract sections 5-6):
   again every ``NUDGE_AFTER`` seconds: a peer matched late may have missed them.
 - With ``collect_trajectories`` set when an episode of a set duration starts, its states and
   the forces taken for them are kept (``qc_plant.trajectory``) and handed over once its last
-  state has its force, or ``LAST_FORCE_WAIT_SEC`` after its end (``TrajectoryDone``).
+  state has its force, or ``LAST_FORCE_WAIT_SEC`` after its end (``TrajectoryDone``). An
+  episode of more states than a trajectory may hold (``MAX_TRAJECTORY_ROWS``) keeps none: its
+  start (``EpisodeBegan.trajectory_not_kept``) and its end report (``reason``) say so.
 """
 
 from dataclasses import dataclass
@@ -48,7 +50,7 @@ from qc_plant.lockstep import LockstepEpisode
 from qc_plant.plant_settings import PlantSettings
 from qc_plant.sensors import SensorNoise, measured
 from qc_plant.shown_lookahead import ShownLookahead
-from qc_plant.trajectory import LAST_FORCE_WAIT_SEC, EpisodeTrajectory
+from qc_plant.trajectory import LAST_FORCE_WAIT_SEC, EpisodeTrajectory, trajectory_not_kept
 
 __all__ = ['Dropped', 'EpisodeBegan', 'EpisodeEnded', 'EpisodeSupervisor', 'NUDGE_AFTER',
            'PublishLookahead', 'PublishState', 'RequestRoad', 'Resending', 'TrajectoryDone']
@@ -91,10 +93,13 @@ class RequestRoad:
 
 @dataclass(frozen=True)
 class EpisodeBegan:
-    """Publish the start report (and ``/clock`` at 0); the episode runs with ``settings``."""
+    """Publish the start report (and ``/clock`` at 0); the episode runs with ``settings``.
+    ``trajectory_not_kept``: why it keeps no trajectory though one is read (a warning), or
+    ''."""
 
     started: EpisodeStarted
     settings: PlantSettings
+    trajectory_not_kept: str = ''
 
 
 @dataclass(frozen=True)
@@ -156,6 +161,7 @@ class EpisodeSupervisor:
         self._sensor_error = None  # the noise of the last new state's sensors
         self.collect_trajectories = False  # read when an episode starts
         self._trajectory = None    # the running episode's EpisodeTrajectory, if kept
+        self._trajectory_not_kept = ''  # why the running episode keeps none though it is read
         self._closing = None       # an ended episode's, waiting for its last force
 
     # requests
@@ -293,13 +299,20 @@ class EpisodeSupervisor:
         self._paced_due = None
         self._next_nudge = 0.0
         self._wall_start = self._last_progress = now
+        actions = self._hand_over()  # the episode before's, without its last force
+        self._trajectory, self._trajectory_not_kept = self._new_trajectory(name, settings.steps)
         began = EpisodeBegan(EpisodeStarted(name, settings.dt, settings.duration,
                                             self.episode_id, car=settings.announced_car()),
-                             settings)
-        actions = self._hand_over()  # the episode before's, without its last force
-        self._trajectory = (EpisodeTrajectory(name) if self.collect_trajectories
-                            and settings.steps is not None else None)
+                             settings, self._trajectory_not_kept)
         return actions + [began] + self._request_road(self.run)
+
+    def _new_trajectory(self, name, steps):
+        """The trajectory an episode of ``steps`` keeps (None: not read, unlimited or too
+        long) and why a read one is not kept ('' if it is)."""
+        if not self.collect_trajectories or steps is None:
+            return None, ''
+        too_long = trajectory_not_kept(steps)
+        return (None, too_long) if too_long else (EpisodeTrajectory(name, steps + 1), '')
 
     def _request_road(self, run):
         # Ask for the next road_preview samples (beyond the look-ahead) once fewer than half
@@ -358,6 +371,10 @@ class EpisodeSupervisor:
         run, self.run = self.run, None
         self._ended_last_stamp_ns = run.stamp_ns()
         self._paced_due = None
+        if self._trajectory_not_kept:  # the report says so too: a reader waits for none
+            reason = f'{reason}; {self._trajectory_not_kept}' if reason \
+                else self._trajectory_not_kept
+            self._trajectory_not_kept = ''
         ended = [EpisodeEnded(EpisodeFinished(run.name, outcome, run.k, self._states_published,
                                               run.stamp_ns() * 1e-9, now - self._wall_start,
                                               reason, run.time_airborne))]
