@@ -62,9 +62,10 @@ def test_the_tuner_takes_its_file(start_node, tmp_path):
     assert tuner.process.wait(120) == 0, tuner.log()
     settings = read_result(str(output))['settings']
     values = file_parameters('tuner')
-    for key in ('dt', 'duration', 'state_convention', 'itse_signal', 'sampler', 'variant',
-                'seed'):
+    for key in ('dt', 'duration', 'itse_signal', 'sampler', 'variant', 'seed'):
         assert settings[key] == values[key], key
+    # left unset in the file: the paper's for its itse objective
+    assert 'state_convention' not in values and settings['state_convention'] == 'absolute'
     assert settings['road']['profile'] == values['road.profile']
     assert settings['population'] == 3  # -p wins over the file
 

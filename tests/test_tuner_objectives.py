@@ -110,12 +110,15 @@ def test_a_limit_no_candidate_meets_is_named_not_a_best_that_breaks_it(ros_env, 
 
 
 def test_a_limit_broken_on_one_road_of_several_is_no_feasible_best(ros_env, tmp_path):
-    # the pot-hole takes every candidate past 5 cm of travel; the flat road none: the mean
-    # cost is then a third of the penalty, and still no best within the limits
+    # on the absolute state (seeded with skyhook only: the comfort LQR, which keeps 5 cm, needs
+    # the deflection state) the pot-hole takes every candidate past 5 cm of travel; the flat
+    # road none: the mean cost is then a third of the penalty, and still no best within the
+    # limits
     out = tmp_path / 'tune.yaml'
     proc = subprocess.run(['ros2', 'run', 'qc_tuner', 'tuner', *ros_args('', {
         'backend': 'offline', 'output': str(out), 'population': 6, 'iterations': 2,
         'objective': 'ride', 'travel_limit': 0.05, 'roads': ['pothole', 'flat', 'bump'],
+        'state_convention': 'absolute',
         'validation_seeds': [9001]})], env=ros_env, capture_output=True, text=True,
         timeout=120)
     assert proc.returncode == 1, proc.stdout + proc.stderr

@@ -1,7 +1,9 @@
 # Parameters of the tuner (qc_tuner tuner): the paper's Table 2 protocol on its pot-hole. The
 # launch file adds `workers` (its set's namespace) and `output`. lower_bounds / upper_bounds are
 # left unset: the search space's own (Table 2 for gains with itse, scaled with the car for
-# ride), and so is skyhook_bounds (100 N s/m .. min(100 sqrt(k1 M1), M1 / dt)).
+# ride), and so is skyhook_bounds (100 N s/m .. min(100 sqrt(k1 M1), M1 / dt)), and so are
+# state_convention and seed_designs: absolute and none (the paper), or for a ride tuning of
+# gains deflection and skyhook, comfort_lqr (its fitted baselines, which it must not lose to).
 /**/tuner:
   ros__parameters:
     sampler: pso                # pso, cmaes or random (docs/tuning.md, Samplers)
@@ -38,7 +40,6 @@
     tire_damping: -1.0
     dt: 0.004
     duration: 3.0
-    state_convention: absolute
     itse_signal: z1-zr
     divergence_limit: 10.0
     # the realistic car (the plant's and controller's parameters of the same names)

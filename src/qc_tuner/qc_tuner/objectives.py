@@ -50,6 +50,15 @@ dynamic tyre load over the static load, peak |u| [N], and the largest share of t
 the dynamic load takes away (above 1: the wheel left the road)."""
 
 
+def _relative(value, passive: float):
+    """``value / passive``; where the passive car does not move (a flat road: 0), a design
+    that does not either rides as it (1) and one that moves is self-excited (+inf)."""
+    value = np.asarray(value, dtype=float)
+    if passive != 0.0:
+        return value / passive
+    return np.where(value == 0.0, 1.0, math.inf)
+
+
 def within_limits(mean_cost: float, roads: int = 1) -> bool:
     """True if ``mean_cost``, the mean of ``Objective.cost`` over ``roads`` roads, is that of
     a candidate within the limits on every road: a limit broken on one road costs at least
@@ -191,11 +200,10 @@ class Objective:
             return np.asarray(metrics['itse'], dtype=float)
         if passive is None:
             raise ValueError("objective 'ride' needs the passive car's metrics")
-        raw = np.asarray(metrics['wk_rms'], dtype=float) / passive['wk_rms']
+        raw = _relative(metrics['wk_rms'], passive['wk_rms'])
         if self.road_holding_weight > 0:
-            raw = raw + self.road_holding_weight * (
-                np.asarray(metrics['tyre_load_rms_ratio'], dtype=float)
-                / passive['tyre_load_rms_ratio'])
+            raw = raw + self.road_holding_weight * _relative(metrics['tyre_load_rms_ratio'],
+                                                             passive['tyre_load_rms_ratio'])
         return raw
 
     def cost(self, metrics: dict, passive: dict = None):

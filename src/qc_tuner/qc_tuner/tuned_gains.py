@@ -5,6 +5,8 @@ the linear view and the Pareto sweep after the validation."""
 
 import math
 
+import numpy as np
+
 from qc_analysis.linear_response import expected_ride, plot_linear_view
 from qc_tuner.baselines.preview_lq import is_law
 from qc_tuner.dispatch import TunerError
@@ -56,7 +58,24 @@ class TunedGains(DesignTuning):
         return out
 
     def summary(self, result) -> list:
-        return []
+        same = _baseline_it_is(result)
+        return [f'the search found nothing better than {same}: the result is that design, '
+                'as fitted'] if same else []
+
+
+def _baseline_it_is(result) -> str:
+    """The name of the measured baseline whose gains (on the tuning's state) the best is, if
+    the search ended on one (a seed it could not better), else ''."""
+    convention = result.to_dict()['settings']['state_convention']
+    for name, design in (result.section('baseline_designs') or {}).items():
+        gains = design.get('gains')
+        if name == 'passive' or gains is None:
+            continue
+        # the body's rate is the second state on both: gains on it alone mean the same on each
+        same_state = design['state_convention'] == convention or not np.any(np.delete(gains, 1))
+        if same_state and np.allclose(gains, result.best_gains, rtol=1e-12, atol=0.0):
+            return name
+    return ''
 
 
 def _refined(result, refinement) -> dict:

@@ -94,7 +94,8 @@ def _declare_search(node, d):
             'unset: the space\'s own box (docs/parameters.md)'))
     node.declare_parameter('seed_designs', Parameter.Type.STRING_ARRAY, _described(
         'known designs that seed the first candidates of every run: lqr, passive, skyhook, '
-        'comfort_lqr, preview_lq, discrete_comfort_lqr (docs/parameters.md)'))
+        'comfort_lqr, preview_lq, discrete_comfort_lqr (docs/parameters.md); unset, a ride '
+        'tuning of gains is seeded with skyhook and comfort_lqr'))
     node.declare_parameter('tune', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
         description='instead of gains, any double parameters of any node of each worker '
         'set: NODE:PARAM[INDEX]:LOW:HIGH[:log], e.g. /controller:lqr_r:1e-10:1e-2:log'))
@@ -144,8 +145,9 @@ def _declare_episode(node, d):
     spec = EpisodeSpec()
     d('dt', spec.dt, 'sample time of the episodes [s]', *DT_RANGE)
     d('duration', spec.duration, 'episode length [s]', *TUNING_DURATION_RANGE)
-    d('state_convention', spec.state_convention, 'what the gains multiply',
-      choices=CONVENTIONS)
+    node.declare_parameter('state_convention', Parameter.Type.STRING, _described(
+        f'what the gains multiply: {", ".join(CONVENTIONS)}; unset: deflection for a ride '
+        'tuning of gains (its seeds need it), else absolute'))
     d('itse_signal', spec.itse_signal, 'the error e in ITSE = int t e^2 dt',
       choices=tuple(ITSE_SIGNALS))
     d('divergence_limit', spec.divergence_limit,

@@ -28,9 +28,33 @@ BACKENDS = ('middleware', 'offline')
 SCORE_SOURCES = ('trajectory', 'state')
 
 
+RIDE_SEEDS = ('skyhook', 'comfort_lqr')
+"""What a ride tuning of gains is seeded with unless told: the designs an engineer fits first,
+fitted before the search, so that it never ends worse than they ride."""
+
+
+def objective_defaults(v: dict) -> dict:
+    """``v`` with the defaults that depend on the objective for ``state_convention`` and
+    ``seed_designs`` left unset (None): a ride tuning of gains is seeded with ``RIDE_SEEDS``
+    on the deflection state, which holds them (the comfort LQR feeds back the tyre deflection;
+    on the absolute state a car-scaled box of gains is nearly all unstable); any other tuning
+    runs the paper's unseeded search on the absolute state."""
+    ride = v['objective'] == 'ride' and not v['tune'] and v['search_space'] == 'gains'
+    v = dict(v)
+    if v['state_convention'] is None:
+        v['state_convention'] = 'deflection' if ride else 'absolute'
+    if v['seed_designs'] is None and ride:
+        seeds = [design for design in RIDE_SEEDS
+                 if design != 'comfort_lqr' or v['state_convention'] == 'deflection']
+        v['seed_designs'] = seeds[:max(1, v['population'])]
+    return v
+
+
 def read_settings(v: dict):
     """(TuningSettings, RunOptions) from the tuner's parameter values ``v``
-    (``{name: value}``); ValueError naming a bad value."""
+    (``{name: value}``; None: unset), the objective's defaults applied
+    (``objective_defaults``); ValueError naming a bad value."""
+    v = objective_defaults(v)
     spec = _episode_spec(v)
     space = _parameter_space(v)
     if space is not None:
