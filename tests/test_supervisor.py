@@ -90,7 +90,7 @@ def test_a_start_waits_for_peers_then_times_out():
     assert sup.on_start('lonely2', 2.0, False) == []
     [ended] = sup.tick(4.5, False)
     assert ended.report.outcome is Outcome.INPUT_TIMEOUT and ended.report.steps == 0
-    assert 'not connected within 2.0 s' in ended.report.reason
+    assert 'not connected within 2 s' in ended.report.reason
 
 
 def test_a_new_start_preempts_and_a_stop_ends_only_its_episode():
@@ -144,7 +144,7 @@ def test_no_progress_ends_the_episode_naming_the_missing_input():
     assert kinds(sup.tick(1.9, True)) in ([], [Resending, RequestRoad, PublishState])
     [ended] = sup.tick(2.1, True)
     assert ended.report.outcome is Outcome.INPUT_TIMEOUT
-    assert ended.report.reason == 'no actuator force for step 0 within 2.0 s'
+    assert ended.report.reason == 'no actuator force for step 0 within 2 s'
 
 
 def test_step_0_is_sent_again_until_answered():

@@ -2,6 +2,7 @@
 double, an episode too long to keep, thousands of ``tune`` entries, and a tuning in which
 every candidate diverges (no limit was set, so none is blamed)."""
 
+import re
 import subprocess
 
 import pytest
@@ -81,3 +82,13 @@ def test_a_tuning_where_every_candidate_diverges_blames_no_limit(ros_env, tmp_pa
     assert 'no candidate had a finite cost on road pothole' in last, last
     assert 'divergence_limit = 1e-06' in last and 'limits' not in last, last
     assert (tmp_path / 'out' / 'result.yaml').exists()  # the tuning, for a look
+
+
+# 13. "within 29.999998340000047 s": a computed time printed as a raw float
+def test_the_tuners_messages_write_numbers_as_a_person_does(ros_env, tmp_path):
+    proc = tuner(ros_env, tmp_path, 'connect_timeout:=1.5', "workers:=['/nobody_here']")
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    last = proc.stderr.strip().splitlines()[-1]
+    assert 'within 1.5 s' in last, last
+    said = re.sub(r'^\[\w+\] \[[0-9.]+\] ', '', proc.stderr, flags=re.M)  # the log's stamps
+    assert not re.search(r'\d\.\d{7,}', said), said[-2000:]

@@ -77,7 +77,7 @@ def response_metrics(t, y, onset: float = 0.0, band: float = 0.02,
                          f'and {y.shape}')
     after = t >= onset
     if not after.any():
-        raise ValueError(f'onset {onset} s is after the last sample ({t[-1]} s)')
+        raise ValueError(f'onset {onset:g} s is after the last sample ({t[-1]:g} s)')
     i_peak = int(np.argmax(np.where(after, y, -np.inf)))
     i_trough = int(np.argmin(np.where(after, y, np.inf)))
     if not settles:

@@ -212,7 +212,7 @@ class _Player:
             left = max(0.0, deadline - time.monotonic())
             if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
                 self.node.get_logger().warning(
-                    f'{pub.topic_name}: not every message acknowledged in {timeout_ms} ms')
+                    f'{pub.topic_name}: not every message acknowledged in {timeout_ms:g} ms')
 
 
 def _run(args, bag, topics, full_argv):
@@ -234,7 +234,7 @@ def _run(args, bag, topics, full_argv):
                 args.wait_for_subscribers):
             if stop:
                 return 0
-            log.warning(f'not every topic has a subscriber after {args.wait_for_subscribers} s;'
+            log.warning(f'not every topic has a subscriber after {args.wait_for_subscribers:g} s;'
                         ' playing anyway')
         log.info(f'Playing {len(player.publishers)} topics from {bag.path}')
         if bag.truncated:

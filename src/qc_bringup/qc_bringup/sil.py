@@ -32,6 +32,7 @@ from qc_bringup.scenarios import CONTROLLERS, ROADS, TUNED, tuned_controller
 from qc_client.processes import SetProcesses, ros_args, start_node
 from qc_common import interrupts, topics
 from qc_common.startup import ArgumentParser, BadInput, entry_point, finite_option, int_option
+from qc_common.written import written
 from qc_model.ranges import DT_RANGE
 
 __all__ = ['main']
@@ -244,7 +245,7 @@ def _start_live(args, log_dir, spinner):
 def _live_failure(live, timeout) -> str:
     """Why the live view did not serve: its error line if it exited, else a timeout."""
     if live.process.poll() is None:
-        return f'the live view did not serve within {timeout} s; its output is in {live.log_path}'
+        return f'the live view did not serve within {timeout:g} s; its output is in {live.log_path}'
     lines = [line.strip() for line in live.log().splitlines() if line.strip()]
     return (f'the live view failed: {lines[-1]}' if lines else
             f'the live view exited with status {live.process.returncode}')
@@ -322,7 +323,7 @@ def _tune(args, spinner, log_dir):
     what = 'ITSE' if result['objective'] == 'itse' else f'{result["objective"]} cost'
     law = (result.get('best_parameters') or {}).get('/controller:ride_weights')
     tuned = (f'law preview_lq, ride_weights = [{", ".join(f"{w:.4g}" for w in law)}]' if law
-             else f'K = [{", ".join(f"{k:.6g}" for k in result["best_gains"])}]')
+             else f'K = {written(list(result["best_gains"]))}')
     print(f'tuned: {what} {result["best_cost"]:.6g}, {tuned}; measured over DDS:', flush=True)
     for line in verdict_lines(result):
         print(f'  {line}', flush=True)
@@ -425,7 +426,7 @@ def main(argv=None):
                       file=sys.stderr)
                 return 1
         print(f'quarter-car SIL: road, plant, {controller_node} in {args.namespace} over DDS; '
-              f'dt {args.dt} s, {args.duration} s episodes; recording to {bag}; node logs in '
+              f'dt {args.dt:g} s, {args.duration:g} s episodes; recording to {bag}; node logs in '
               f'{log_dir}\n')
         for road_name in args.roads.split(','):
             client.set_parameters('road', ROADS[road_name].parameters)
@@ -512,7 +513,7 @@ def _recorder_failure(recorder, timeout) -> str:
             return f'the recorder failed: {errors[-1].strip()}'
         return (f'the recorder exited with status {recorder.process.returncode}; its output is '
                 f'in {recorder.log_path}')
-    return (f'the recorder did not match every topic within {timeout} s; its output is in '
+    return (f'the recorder did not match every topic within {timeout:g} s; its output is in '
             f'{recorder.log_path}')
 
 

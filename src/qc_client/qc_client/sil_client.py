@@ -158,7 +158,7 @@ class SilClient:
 
     def _spin_until(self, done, timeout_sec, what):
         if not self.spinner.spin_until(done, timeout_sec):
-            raise SilError(f'{self.namespace or "/"}: {what} within {timeout_sec} s')
+            raise SilError(f'{self.namespace or "/"}: {what} within {timeout_sec:g} s')
 
     def wait_until_connected(self, timeout_sec: float = 10.0, nodes=NODE_NAMES) -> None:
         """Wait until ``nodes`` (default all three) answer parameter requests and all topics
@@ -181,7 +181,7 @@ class SilClient:
             if self.spinner.spin_until(future.done, timeout_sec / attempts):
                 return future.result()
             future.cancel()
-        raise SilError(f'{self.namespace}/{node_name} did not answer within {timeout_sec} s')
+        raise SilError(f'{self.namespace}/{node_name} did not answer within {timeout_sec:g} s')
 
     def set_parameters(self, node_name: str, values: dict, timeout_sec: float = 10.0) -> None:
         """Set parameters of one node of the set, all or none; SilError with the node's reason

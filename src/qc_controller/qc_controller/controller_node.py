@@ -25,6 +25,7 @@ from rclpy.node import Node
 
 from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
 from qc_common.params import accept, parameter_values, refuse
+from qc_common.written import written
 from qc_controller import controller_parameters as parameters
 from qc_controller.feedback_loop import FeedbackLoop
 from qc_model.conventions import parse_convention
@@ -89,11 +90,12 @@ class ControllerNode(Node):
                      f'm^2/s, sensor noise {list(values["sensor_noise"])})'
                      if source == 'estimator' else '')
         if law in parameters.DESIGNING_LAWS:
-            self.get_logger().info(f'{law} with ride_weights {list(values["ride_weights"])}'
+            weights = written(list(values['ride_weights']))
+            self.get_logger().info(f'{law} with ride_weights {weights}'
                                    f'{parameters.law_settings(values).describe()}, designed '
                                    'for the car each episode starts on')
             return
-        self.get_logger().info(f'u = -K x with K = {list(loop.gains)}, '
+        self.get_logger().info(f'u = -K x with K = {written(list(loop.gains))}, '
                                f'x in {loop.convention.value} coordinates' + estimated)
 
 

@@ -64,8 +64,8 @@ class PlantNode(Node):
                          TrajectoryDone: out.trajectory_done, Dropped: out.dropped,
                          Resending: out.resending}
         s = self._supervisor.settings
-        self.get_logger().info(f'plant ready: vehicle {s.preset} {s.vehicle}, dt {s.dt} s, '
-                               f'duration {s.duration} s')
+        self.get_logger().info(f'plant ready: vehicle {s.preset} {s.vehicle}, dt {s.dt:g} s, '
+                               f'duration {s.duration:g} s')
 
     def _validate_parameters(self, params):
         reason = check_change(parameter_values(self, params), {p.name for p in params})

@@ -241,7 +241,7 @@ class EpisodeSupervisor:
                 (['actuator force'] if not run.has_force else [])
                 + (['road sample'] if not run.has_next_road else []))
             return self._finish(Outcome.INPUT_TIMEOUT, f'no {" and ".join(missing)} for step '
-                                f'{run.k} within {timeout} s', now)
+                                f'{run.k} within {timeout:g} s', now)
         if run.k == 0 and stalled > NUDGE_AFTER and now > self._next_nudge:
             self._next_nudge = now + NUDGE_AFTER
             actions = [Resending(stalled), self._road_request(run)]
@@ -280,7 +280,7 @@ class EpisodeSupervisor:
                 self._pending = None
                 return [EpisodeEnded(_not_started(
                     name, Outcome.INPUT_TIMEOUT,
-                    f'road and controller not connected within {settings.input_timeout} s'))]
+                    f'road and controller not connected within {settings.input_timeout:g} s'))]
             return []
         self._pending = None
         model = quarter_car(settings.vehicle, settings.road_input, settings.road_force_gain)

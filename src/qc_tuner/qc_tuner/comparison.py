@@ -7,6 +7,7 @@ validation), the same way as the tuned gains, and scored with the tuning's objec
 
 import math
 
+from qc_common.written import written
 from qc_tuner.baselines import LQR_BASELINES
 
 __all__ = ['change_percent', 'compare', 'format_change', 'verdict_lines']
@@ -79,12 +80,6 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict,
                            for name, by_road in controllers.items()}}
 
 
-def _numbers(value) -> str:
-    if isinstance(value, (list, tuple)):
-        return '[' + ', '.join(f'{v:.6g}' for v in value) + ']'
-    return f'{value:.6g}'
-
-
 def verdict_lines(result) -> list:
     """What the tuned gains are worth, in words: first, if they lose to a baseline on the
     roads they are judged on, that they do."""
@@ -96,8 +91,8 @@ def verdict_lines(result) -> list:
     if change is not None and change > 0:
         lines.append(f'the tuned {"gains" if parameters is None else "parameters"} LOSE to '
                      f'{best} on the {on} roads by {format_change(change)}')
-    point = f'K = {_numbers(result["best_gains"])}' if parameters is None else ', '.join(
-        f'{name} = {_numbers(value)}' for name, value in parameters.items())
+    point = f'K = {written(result["best_gains"])}' if parameters is None else ', '.join(
+        f'{name} = {written(value)}' for name, value in parameters.items())
     lines.append(f'tuned {point} (cost {result["best_cost"]:.6g}); on the '
                  f'{on} roads {format_change(change)} against the best baseline ({best}), '
                  f'{format_change(comparison["vs_passive_percent"])} against passive')

@@ -98,11 +98,11 @@ class Batch:
                 self._cancel(worker)
                 self._requeue(worker)
                 pool.drop(worker, f'its controller did not answer within '
-                                  f'{pool.answer_timeout} s')
+                                  f'{pool.answer_timeout:g} s')
             elif now - worker.sent > RESEND_SEC:
                 self._cancel(worker)
                 pool.log(f'worker {worker.namespace or "/"}: {", ".join(worker.futures)} did not '
-                         f'answer the parameter request within {RESEND_SEC} s; asking again')
+                         f'answer the parameter request within {RESEND_SEC:g} s; asking again')
                 self._request(worker, now)
         elif worker.phase == 'running':
             try:
@@ -117,7 +117,7 @@ class Batch:
                 name = worker.job.name  # the requeue takes the job off the worker
                 self._requeue(worker)
                 pool.drop(worker, f'its plant did not end episode {name!r} within '
-                                  f'{pool.episode_timeout} s')
+                                  f'{pool.episode_timeout:g} s')
 
     def _requests(self, job) -> dict:
         """``{node: {parameter: value}}`` that set ``job`` on a worker."""

@@ -130,7 +130,7 @@ class DesignTuning:
         ahead = spec.realistic.lookahead_time
         return (f'tuning {self.what or settings.search_space} by {settings.describe_search()} x '
                 f'{len(specs)} road(s) ({", ".join(s.label for s in specs)}), '
-                f'episodes of {spec.steps} steps (dt {spec.dt} s, {spec.duration} s), '
+                f'episodes of {spec.steps} steps (dt {spec.dt:g} s, {spec.duration:g} s), '
                 f'objective {describe_objective(settings.objective, spec)}, car: '
                 f'{spec.realistic.actuator.describe() or "ideal actuator and tyre"}'
                 + (f', {ahead:g} s of look-ahead' if ahead else '') + f', seed {settings.pso.seed}'

@@ -38,7 +38,7 @@ def tuned_values(pool, timeout_sec: float) -> dict:
                 client.wait_until_connected(timeout_sec, (node_name,))
             except SilError:
                 raise BadInput(f'tune names node /{node_name}, which did not answer in '
-                               f'worker set {where} within {timeout_sec} s (nodes there: '
+                               f'worker set {where} within {timeout_sec:g} s (nodes there: '
                                f'{_node_names(pool.node, worker.namespace)})') from None
             entries = [e for e in pool.space.entries if e.node == node_name]
             kinds = client.parameter_kinds(node_name, {e.parameter for e in entries},

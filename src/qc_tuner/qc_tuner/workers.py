@@ -133,7 +133,7 @@ class WorkerPool:
             except SilError as exc:
                 self.drop(worker, str(exc))
         if not self.workers:
-            raise TunerError(f'no worker set answered within {timeout_sec} s: '
+            raise TunerError(f'no worker set answered within {timeout_sec:g} s: '
                              + '; '.join(self.dropped))
 
     # ---- evaluation -------------------------------------------------------------------------

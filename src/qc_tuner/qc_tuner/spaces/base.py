@@ -5,6 +5,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from qc_common.written import written
+
 __all__ = ['Candidate', 'SearchSpace', 'designed_gains']
 
 
@@ -55,7 +57,7 @@ class SearchSpace:
 
     def describe(self, position, spec) -> str:
         """One position as the progress line names it."""
-        return f'K = [{", ".join(f"{k:.6g}" for k in self.best_gains(position, spec))}]'
+        return f'K = {written(list(self.best_gains(position, spec)))}'
 
 
 def designed_gains(positions, dimensions: int, design) -> np.ndarray:
