@@ -161,6 +161,28 @@ def test_a_tuning_stopped_while_it_records_resumes_and_records_again(start_set, 
     assert len(messages['/w0/state']) == EpisodeSpec().steps + 1
 
 
+def test_two_tuners_on_one_set_name_the_preemption_not_a_silent_set(start_set, start_node,
+                                                                    tmp_path):
+    """Each start of one preempts the other's running episode: what they say is that, never
+    that the set stopped answering; the later one warns at once of the other's starts."""
+    start_set('/w0', plant=IDLE_PLANT)
+    first, _ = run_tuner(start_node, tmp_path, 'first', workers=['/w0'], record_best=False,
+                         iterations=30, validation_seeds=[])
+    assert first.wait_for_output('iteration 1/30', 120), first.log()[-3000:]
+    second, _ = run_tuner(start_node, tmp_path, 'second', workers=['/w0'], record_best=False,
+                          iterations=30, validation_seeds=[])
+    codes = [first.process.wait(600), second.process.wait(600)]
+    logs = [first.log(), second.log()]
+    assert 'also publish start_episode' in logs[1], logs[1][-3000:]
+    assert any('preempted by another client starting episodes on the set' in log
+               for log in logs), logs[0][-2000:] + logs[1][-2000:]
+    for code, log in zip(codes, logs):
+        assert 'stopped answering' not in log, log[-3000:]
+        if code != 0:
+            last = log.strip().splitlines()[-1]
+            assert code == 1 and 'another client took every worker set' in last, last
+
+
 def test_a_cmaes_tuning_over_the_middleware_scores_as_offline_and_names_its_sampler(
         start_set, start_node, tmp_path):
     start_set('/w0', plant=IDLE_PLANT)

@@ -19,6 +19,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from std_msgs.msg import String
 
+from qc_client.end_reports import plant_end_report
 from qc_common import topics
 from qc_common.cdr import decode_expected, decode_joint_state, read_stamp_ns
 from qc_common.episode import (
@@ -273,9 +274,24 @@ class SilClient:
         self._stop_pub.publish(String(data=name))
 
     def episode_finished(self, name: str):
-        """The plant's report on episode ``name`` if it has ended, else None."""
-        return next((s for s in self._statuses
-                     if isinstance(s, EpisodeFinished) and s.episode == name), None)
+        """The plant's report on episode ``name`` if it has ended, else None (reports of that
+        name that are not the plant's are ignored with a warning: ``end_reports``).
+
+        Raises
+        ------
+        SilError
+            If two reports with the episode's id disagree and its trajectory does not settle
+            which one is the plant's.
+        """
+        rows = self._trajectories.get(name)
+        report, ignored, conflict = plant_end_report(
+            self._statuses, name, None if rows is None else len(rows))
+        for stray in ignored:
+            self._warn(f'ignored an end report of episode {name!r} ({stray.outcome.value}, '
+                       f'episode_id {stray.episode_id!r}) that is not the plant\'s')
+        if conflict:
+            raise SilError(conflict)
+        return report
 
     def wait_for_episode(self, name: str, timeout_sec: float = 120.0) -> EpisodeResult:
         """Wait for the end of episode ``name`` and every state of it; return the data."""
@@ -330,7 +346,10 @@ class SilClient:
                 return None
             raise SilError(f'episode {name!r}: no episode_trajectory came after its end (was '
                            'the subscription matched when it started?)')
-        if len(rows) != status.states or np.isnan(rows[:, 7]).any():
+        # an episode cut short (preempted, diverged...) may lack its last force: its outcome
+        # says what happened, and the caller decides
+        unanswered = np.isnan(rows[:, 7]).any() and status.outcome is Outcome.DONE
+        if len(rows) != status.states or unanswered:
             raise SilError(f'episode {name!r}: its trajectory holds {len(rows)} states, '
                            f'{int(np.isnan(rows[:, 7]).sum())} of them without a force; the '
                            f'plant published {status.states}')

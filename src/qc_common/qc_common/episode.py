@@ -98,6 +98,7 @@ class EpisodeFinished:
     wall_time: float
     reason: str = ''
     time_airborne: object = None  # float [s]; None: not reported (a plant from before)
+    episode_id: str = ''  # the start report's ('' for an episode refused before its start)
     event: str = 'finished'
 
     def to_json(self) -> str:
@@ -143,7 +144,8 @@ def parse_status(text: str):
                                    int(fields['steps']), int(fields['states']),
                                    float(fields['sim_time']),
                                    float(fields['wall_time']), str(fields.get('reason', '')),
-                                   _seconds_or_none(fields.get('time_airborne')))
+                                   _seconds_or_none(fields.get('time_airborne')),
+                                   str(fields.get('episode_id', '')))
         if event == 'law':
             return LawReport(str(fields['episode']), str(fields['episode_id']),
                              str(fields['law']), int(fields['steps']), int(fields['fallbacks']))

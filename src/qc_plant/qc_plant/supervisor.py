@@ -377,7 +377,7 @@ class EpisodeSupervisor:
             self._trajectory_not_kept = ''
         ended = [EpisodeEnded(EpisodeFinished(run.name, outcome, run.k, self._states_published,
                                               run.stamp_ns() * 1e-9, now - self._wall_start,
-                                              reason, run.time_airborne))]
+                                              reason, run.time_airborne, self.episode_id))]
         self._closing, self._trajectory = self._trajectory, None
         if self._closing is None:
             return ended

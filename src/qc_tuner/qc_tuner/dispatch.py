@@ -9,7 +9,8 @@ import time
 
 from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
-from qc_tuner.objectives import received_metrics
+from qc_tuner.objectives import divergence_contradicted, received_metrics
+from qc_tuner.worker_setup import other_starters
 
 __all__ = ['Batch', 'MAX_FAILURES', 'RESEND_SEC', 'TunerError', 'WAKE_SEC', 'Worker', 'WorkersLost']
 
@@ -30,7 +31,14 @@ class WorkersLost(TunerError):
     """Every worker set stopped answering: the tuning ends early (its checkpoint kept)."""
 
     def __init__(self, dropped):
-        super().__init__('every worker set stopped answering: ' + '; '.join(dropped))
+        taken = dropped and all(PREEMPTED_BY_OTHERS in why for why in dropped)
+        super().__init__(('another client took every worker set (its episodes preempted '
+                          "this tuning's): " if taken else
+                          'every worker set stopped answering: ') + '; '.join(dropped))
+
+
+PREEMPTED_BY_OTHERS = 'preempted by another client starting episodes on the set'
+"""Why a worker is dropped whose episodes another client's ``start_episode`` ended."""
 
 
 @dataclass
@@ -46,6 +54,7 @@ class Worker:
     sent: float = 0.0            # when the parameter request went out
     deadline: float = 0.0
     failures: int = 0
+    preempted: int = 0           # of the failures in a row, the episodes another client ended
     episodes: int = 0
     episode: str = ''            # the running episode's name on the wire
     log: list = field(default_factory=list)
@@ -164,26 +173,38 @@ class Batch:
     def _score(self, worker, result):
         pool = self.pool
         outcome = result.outcome
+        doubt = divergence_contradicted(pool.spec, result)
+        if doubt:
+            self._fail(worker, f'episode {worker.job.name!r}: {doubt}')
+            return
         if outcome is Outcome.DONE and result.status.states == pool.spec.steps + 1:
             cost = pool.objective.cost(received_metrics(pool.spec, result), pool.passive)
         elif outcome is Outcome.DIVERGED:
             cost = math.inf
+        elif outcome is Outcome.PREEMPTED:
+            starters = other_starters(pool.node, worker.namespace)
+            self._fail(worker, f'episode {worker.job.name!r} was {PREEMPTED_BY_OTHERS}'
+                               + (f' ({", ".join(starters)})' if starters else ''),
+                       preempted=True)
+            return
         else:
             self._fail(worker, f'episode {worker.job.name!r} ended {outcome.value} '
                                f'({result.status.reason or "no reason given"})')
             return
         self.costs[worker.job.name] = cost
         pool.assignments[worker.job.name] = worker.namespace or '/'
-        worker.failures, worker.episodes = 0, worker.episodes + 1
+        worker.failures, worker.preempted, worker.episodes = 0, 0, worker.episodes + 1
         worker.phase, worker.job = 'idle', None
 
-    def _fail(self, worker, why):
+    def _fail(self, worker, why, preempted=False):
         pool = self.pool
         pool.log(f'worker {worker.namespace or "/"}: {why}; the episode runs again')
         worker.failures += 1
+        worker.preempted = worker.preempted + 1 if preempted else 0
         self._requeue(worker)
         if worker.failures >= MAX_FAILURES:
-            pool.drop(worker, f'{worker.failures} episodes in a row failed')
+            pool.drop(worker, f'{worker.failures} episodes in a row failed' + (
+                f', {PREEMPTED_BY_OTHERS}' if worker.preempted == worker.failures else ''))
 
     def _requeue(self, worker):
         self.pool.reruns += 1

@@ -5,7 +5,7 @@ import math
 
 from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
-from qc_tuner.objectives import METRICS, received_metrics
+from qc_tuner.objectives import METRICS, divergence_contradicted, received_metrics
 
 __all__ = ['Measurer']
 
@@ -57,6 +57,9 @@ class Measurer:
         if announce is not None:
             announce(client)
         result = client.run_episode(name, self.pool.episode_timeout)
+        doubt = divergence_contradicted(self.pool.spec, result)
+        if doubt:
+            raise SilError(f'episode {name!r}: {doubt}')
         if result.outcome is Outcome.DIVERGED:  # a design that is unstable on this car
             return {**{metric: math.inf for metric in METRICS}, 'outcome': 'diverged'}
         if result.outcome is not Outcome.DONE:

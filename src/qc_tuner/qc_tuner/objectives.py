@@ -33,6 +33,7 @@ from qc_analysis.ride_metrics import (
     vibration_dose_value,
     wk_weighted,
 )
+from qc_common.episode import Outcome
 from qc_model.choices import not_allowed
 from qc_tuner.cars import CAR_COSTS, combined
 
@@ -65,6 +66,21 @@ def within_limits(mean_cost: float, roads: int = 1) -> bool:
     PENALTY_BASE there, so at least PENALTY_BASE / roads in the mean, while a feasible
     candidate's mean is the objective's value, far below."""
     return math.isfinite(mean_cost) and mean_cost < PENALTY_BASE / max(1, roads)
+
+
+def divergence_contradicted(spec, result) -> str:
+    """'' unless ``result`` (``qc_client.sil_client.EpisodeResult``) is reported diverged
+    while its data says otherwise: every state of the whole episode arrived and none left
+    ``spec``'s divergence limit (a plant that diverges ends early, at the state beyond it).
+    Then why it is not believed."""
+    if result.outcome is not Outcome.DIVERGED or len(result.time) < spec.steps + 1:
+        return ''
+    x = np.concatenate([result.positions[:, :2], result.velocities[:, :2]], axis=1)
+    if not (np.isfinite(x).all() and np.abs(x).max() <= spec.divergence_limit):
+        return ''
+    return (f'its end report says diverged, but all its {len(result.time)} states stayed '
+            f'within divergence_limit {spec.divergence_limit:g}: another node publishes '
+            'episode_status')
 
 
 def received_metrics(spec, result) -> dict:

@@ -2,6 +2,7 @@
 episode, and, with ``tune``, the tuned parameters' values, checked on every set."""
 
 from qc_client.sil_client import SilError
+from qc_common import topics
 from qc_common.startup import BadInput
 from qc_tuner.parameter_space import parameter_problem
 
@@ -56,3 +57,31 @@ def _node_names(node, namespace) -> str:
     names = sorted(name for name, ns in node.get_node_names_and_namespaces()
                    if ns.rstrip('/') == prefix)
     return ', '.join(names) or 'none'
+
+
+def other_starters(node, namespace: str) -> list:
+    """The nodes other than ``node`` that publish on worker set ``namespace``'s
+    ``start_episode`` (``/ns/name``): their starts preempt this tuning's episodes. A second
+    node of ``node``'s own name (another tuner started the same way) counts as one: rclpy
+    shows no publisher's id, so it is told apart by the node list."""
+    topic = f'{namespace.rstrip("/")}/{topics.START_EPISODE}'
+    me = (node.get_namespace().rstrip('/'), node.get_name())
+    names = {(info.node_namespace.rstrip('/'), info.node_name)
+             for info in node.get_publishers_info_by_topic(topic)}
+    twins = sum((ns.rstrip('/'), name) == me for name, ns in node.get_node_names_and_namespaces())
+    if twins < 2:
+        names.discard(me)
+    return sorted(f'{ns}/{name}' + (' (another of this name)' if (ns, name) == me else '')
+                  for ns, name in names)
+
+
+def warn_of_other_starters(pool) -> None:
+    """Log, for each worker set, the other clients that start episodes on it: while one runs,
+    this tuning's episodes are preempted (and named so when they are)."""
+    for worker in pool.workers:
+        starters = other_starters(pool.node, worker.namespace)
+        if starters:
+            pool.node.get_logger().warning(
+                f'worker set {worker.namespace or "/"}: {", ".join(starters)} also publish '
+                f'{topics.START_EPISODE}: their episodes preempt this tuning\'s (stop them, '
+                'or give this tuning a set of its own)')

@@ -28,7 +28,7 @@ from qc_tuner.dispatch import Batch, TunerError, Worker, WorkersLost
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.measuring import Measurer
 from qc_tuner.objectives import Objective
-from qc_tuner.worker_setup import set_up_parameters, tuned_values
+from qc_tuner.worker_setup import set_up_parameters, tuned_values, warn_of_other_starters
 
 __all__ = ['TunerError', 'WorkerPool', 'WorkersLost']
 
@@ -114,6 +114,7 @@ class WorkerPool:
         deadline = time.monotonic() + timeout_sec
         self._each_worker(lambda client: client.wait_until_connected(
             max(1.0, deadline - time.monotonic()), self.nodes), timeout_sec)
+        warn_of_other_starters(self)
         if self.space is not None:
             self.start_values = tuned_values(self, max(1.0, deadline - time.monotonic()))
         set_up = set_up_parameters(self.spec, self.controller, self.space)
