@@ -13,6 +13,7 @@ from support.ros2cli import poll
 from support.tuning import assert_scored_once_and_as_offline
 
 from qc_client.processes import ros_args
+from qc_client.sil_client import SilClient
 from qc_tuner.episode_spec import EpisodeSpec
 from qc_tuner.offline import offline_itse
 from qc_tuner.results import read_result
@@ -181,6 +182,29 @@ def test_two_tuners_on_one_set_name_the_preemption_not_a_silent_set(start_set, s
         if code != 0:
             last = log.strip().splitlines()[-1]
             assert code == 1 and 'another client took every worker set' in last, last
+
+
+def test_gains_someone_else_sets_during_a_tuning_are_noticed_and_the_episode_runs_again(
+        start_set, start_node, ros_node, tmp_path):
+    """The issue's interference: a client sets the controller's gains every second while a
+    tuning runs. Each episode it reaches is run again (its forces are not -K x of the
+    candidate), so every cost in the result is its candidate's, as offline."""
+    node, spinner = ros_node
+    start_set('/w0', plant=IDLE_PLANT)
+    meddler = SilClient(node, spinner, '/w0', collect=False)
+    meddler.wait_until_connected(30.0)
+    tuner, output = run_tuner(start_node, tmp_path, 'meddled', workers=['/w0'],
+                              record_best=False, validation_seeds=[])
+    assert tuner.wait_for_output('iteration 1/3', 120), tuner.log()[-3000:]
+    while tuner.process.poll() is None:
+        meddler.set_parameters('controller', {'gains': [5000.0, 100.0, 0.0, 0.0]}, 10.0)
+        spinner.spin_until(lambda: tuner.process.poll() is not None, 1.0)
+    assert tuner.process.wait(10) == 0, tuner.log()[-3000:]
+    assert "another client set the controller's gains during it" in tuner.log(), \
+        tuner.log()[-3000:]
+    result = read_result(output)
+    assert_scored_once_and_as_offline(result, EpisodeSpec(), 18)
+    assert 'best_remeasured_cost' not in result
 
 
 def test_a_cmaes_tuning_over_the_middleware_scores_as_offline_and_names_its_sampler(

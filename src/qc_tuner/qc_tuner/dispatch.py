@@ -9,7 +9,7 @@ import time
 
 from qc_client.sil_client import SilClient, SilError
 from qc_common.episode import Outcome
-from qc_tuner.objectives import divergence_contradicted, received_metrics
+from qc_tuner.objectives import divergence_contradicted, forces_not_from, received_metrics
 from qc_tuner.worker_setup import other_starters
 
 __all__ = ['Batch', 'MAX_FAILURES', 'RESEND_SEC', 'TunerError', 'WAKE_SEC', 'Worker', 'WorkersLost']
@@ -173,7 +173,9 @@ class Batch:
     def _score(self, worker, result):
         pool = self.pool
         outcome = result.outcome
-        doubt = divergence_contradicted(pool.spec, result)
+        doubt = divergence_contradicted(pool.spec, result) or (
+            forces_not_from(pool.spec, result, worker.job.gains)
+            if worker.job.parameters is None else '')
         if doubt:
             self._fail(worker, f'episode {worker.job.name!r}: {doubt}')
             return

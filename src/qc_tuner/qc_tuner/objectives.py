@@ -34,7 +34,9 @@ from qc_analysis.ride_metrics import (
     wk_weighted,
 )
 from qc_common.episode import Outcome
+from qc_common.written import written
 from qc_model.choices import not_allowed
+from qc_model.conventions import parse_convention, state_vector
 from qc_tuner.cars import CAR_COSTS, combined
 
 __all__ = ['METRICS', 'OBJECTIVES', 'Objective', 'PENALTY_BASE', 'episode_metrics',
@@ -81,6 +83,29 @@ def divergence_contradicted(spec, result) -> str:
     return (f'its end report says diverged, but all its {len(result.time)} states stayed '
             f'within divergence_limit {spec.divergence_limit:g}: another node publishes '
             'episode_status')
+
+
+def forces_not_from(spec, result, gains) -> str:
+    """'' unless the forces of ``result`` (an episode of ``u = -K x`` with ``gains`` on
+    ``spec``'s exact state) are not -K x of its states (to rounding): then what happened,
+    for the log. Someone else set the controller's gains meanwhile, and the cost is not the
+    candidate's. Not checked where x is not the state received (an estimator's) or a force
+    did not come (NaN)."""
+    if spec.realistic.state_source != 'state':
+        return ''
+    x = np.column_stack(state_vector(parse_convention(spec.state_convention),
+                                     result.positions.T, result.velocities.T))
+    expected = -(x @ np.asarray(gains, dtype=float))
+    answered = np.isfinite(result.force)
+    # the controller sums four products in its own order: a few ulps of the largest term
+    scale = np.abs(x * np.asarray(gains, dtype=float)).max(axis=1)[answered]
+    off = np.abs(result.force[answered] - expected[answered]) > 1e-9 * scale + 1e-12
+    if not off.any():
+        return ''
+    first = int(np.flatnonzero(answered)[np.argmax(off)])
+    return (f'{int(off.sum())} of its forces are not -K x of K = {written(list(gains))} '
+            f'(the first at t = {result.time[first]:g} s: {result.force[first]:g} N, not '
+            f'{expected[first]:g} N): another client set the controller\'s gains during it')
 
 
 def received_metrics(spec, result) -> dict:

@@ -9,6 +9,7 @@ Called by ``qc_tuner.tuner_node`` with its node, spinner and checked settings.
 """
 
 from dataclasses import dataclass
+import math
 import os
 import time
 
@@ -63,6 +64,7 @@ def tune(node, spinner, settings, options, subject) -> int:
     subject.check_found(run, result)
     designs = subject.designs_to_beat(run, fits)
     result.add(measure_training(run, result, designs, fits))
+    result.add(_remeasured(run, result))
     if designs:
         result.add(validate_elsewhere(run, result, designs))
     result.add(subject.extras(run, result, fits, designs))
@@ -141,6 +143,24 @@ def measure_training(run, result, designs, fits) -> dict:
                                              run.passive), 'on': 'training'}})
     out['measured_by'] = subject.measured_by(run)
     return out
+
+
+def _remeasured(run, result) -> dict:
+    """Whether the best, run again on every training road, costs what the search scored
+    it: it does to 1e-9 (the episodes are exact) unless something changed the set meanwhile.
+    If not, said in the log and kept in the result (``best_remeasured_cost``)."""
+    objective, tuned = run.settings.objective, result.section('best_metrics') or {}
+    if not tuned or not math.isfinite(result.best_cost):
+        return {}
+    again = float(objective.combined({label: objective.cost(metrics, run.passive[label])
+                                      for label, metrics in tuned.items()}))
+    if math.isclose(again, result.best_cost, rel_tol=1e-6, abs_tol=1e-12):
+        return {}
+    run.node.get_logger().warning(
+        f'the best, run again, costs {again:.6g}, not the {result.best_cost:.6g} the search '
+        'scored it: something changed the worker set during the tuning (another client '
+        'setting its parameters?); the result keeps both')
+    return {'best_remeasured_cost': again}
 
 
 def validate_elsewhere(run, result, designs) -> dict:
