@@ -92,3 +92,17 @@ def test_the_tuners_messages_write_numbers_as_a_person_does(ros_env, tmp_path):
     assert 'within 1.5 s' in last, last
     said = re.sub(r'^\[\w+\] \[[0-9.]+\] ', '', proc.stderr, flags=re.M)  # the log's stamps
     assert not re.search(r'\d\.\d{7,}', said), said[-2000:]
+
+
+# 3. a design unstable in the loop sampled at the plant's dt, with no warning
+@pytest.mark.parametrize('dt, unstable', [(0.05, True), (0.004, False)])
+def test_the_summary_warns_of_designs_unstable_as_sampled(ros_env, tmp_path, dt, unstable):
+    proc = tuner(ros_env, tmp_path, 'backend:=offline', 'population:=4', 'iterations:=2',
+                 'duration:=0.5', f'dt:={dt}')
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    warned = re.findall(r'warning: (\w+) \[[^]]*\] is unstable in the loop sampled at '
+                        rf'dt {dt:g} s \(spectral radius ([0-9.]+) >= 1\)', proc.stderr)
+    assert bool(warned) == unstable, proc.stderr[-2000:]
+    assert all(float(radius) >= 1 for _, radius in warned)
+    if unstable:  # the paper's continuous LQR (Q = 1000 I, R = 1e-4) cannot follow 50 ms
+        assert {'lqr_absolute', 'lqr_deflection'} <= {name for name, _ in warned}, warned

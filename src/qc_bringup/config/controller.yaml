@@ -16,6 +16,9 @@
     vehicle: table1
     lqr_q_diag: [0.0, 0.0, 0.0, 0.0]
     lqr_r: 0.0
+    # continuous: control.lqr on the continuous car; discrete: control.dlqr on the car sampled
+    # exactly at the plant's dt (from each episode's start report), the force held
+    lqr_design: continuous
     # state: the plant's exact state; estimator: a Kalman filter on sensors and the applied
     # force (LQG; needs state_convention deflection), with its road and sensor noise model
     state_source: state

@@ -33,7 +33,7 @@ from qc_client.processes import SetProcesses, ros_args, start_node
 from qc_common import interrupts, topics
 from qc_common.startup import ArgumentParser, BadInput, entry_point, finite_option, int_option
 from qc_common.written import written
-from qc_model.ranges import DT_RANGE
+from qc_model.ranges import DT_RANGE, PLANT_DT
 
 __all__ = ['main']
 
@@ -108,7 +108,7 @@ def _parse_args(argv):
                         help='seed of the tuning')
     parser.add_argument('--duration', type=finite_option('--duration', 0.0, 1e6, low_open=True),
                         default=5.0, help='episode length [s]')
-    parser.add_argument('--dt', type=finite_option('--dt', *DT_RANGE), default=0.001,
+    parser.add_argument('--dt', type=finite_option('--dt', *DT_RANGE), default=PLANT_DT,
                         help='sample time [s]')
     parser.add_argument('--namespace', default='/sil', help='namespace of the node set')
     parser.add_argument('--log-dir', default=None, help="where the nodes' output goes")

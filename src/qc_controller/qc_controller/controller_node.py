@@ -1,9 +1,12 @@
 """``ros2 run qc_controller controller``: full-state feedback ``u = -K x``, K changeable live.
 
 ``gains`` is always the K in use. Setting ``lqr_q_diag``/``lqr_r`` (or, while a design is active,
-``vehicle`` or ``state_convention``) redesigns K with ``control.lqr`` and sets ``gains`` in the same
-request, so ``ros2 param get controller gains`` shows what is applied
-(``qc_controller.controller_parameters``).
+``vehicle``, ``state_convention`` or ``lqr_design``) redesigns K with ``control.lqr`` and sets
+``gains`` in the same request, so ``ros2 param get controller gains`` shows what is applied
+(``qc_controller.controller_parameters``). With ``lqr_design: discrete`` the design is
+``control.dlqr`` on the car sampled at the plant's dt, redesigned when an episode's start report
+gives another; whatever K is in use, a warning says when the loop it closes, sampled at the
+plant's dt, is unstable (``qc_controller.sampled_guard``).
 
 ``law`` says how the force is computed: ``state_feedback`` (the default, ``u = -K x`` as above)
 ``preview_lq``, a discrete LQ designed for the car the plant announces in each episode's start
@@ -28,6 +31,7 @@ from qc_common.params import accept, parameter_values, refuse
 from qc_common.written import written
 from qc_controller import controller_parameters as parameters
 from qc_controller.feedback_loop import FeedbackLoop
+from qc_controller.sampled_guard import SampledLoopGuard
 from qc_model.conventions import parse_convention
 
 
@@ -41,8 +45,9 @@ class ControllerNode(Node):
         reason = parameters.start_error(values, self._parameter_overrides)
         if reason:
             raise ValueError(reason)
+        self._sampled = SampledLoopGuard(self)  # the plant's dt, for the design and its check
         if parameters.design_active(values):
-            self.set_parameters([parameters.designed_gains(values)])
+            self.set_parameters([parameters.designed_gains(values, self._sampled.dt)])
         self._loop = FeedbackLoop(self, hot_group)
         self._commit(self._values())
         # pre-set adds the designed gains, on-set validates, post-set commits
@@ -59,7 +64,7 @@ class ControllerNode(Node):
             values = self._values(params)
             if (parameters.needs_design([p.name for p in params], values)
                     and not parameters.check(values)):
-                return list(params) + [parameters.designed_gains(values)]
+                return list(params) + [parameters.designed_gains(values, self._sampled.dt)]
         except (TypeError, ValueError):
             pass
         return params
@@ -70,7 +75,7 @@ class ControllerNode(Node):
             values = self._values(params)
             reason = parameters.check(values) or parameters.set_error(values, names)
             if not reason and parameters.needs_design(names, values):
-                parameters.designed_gains(values)  # the pre-set design failed: this says why
+                parameters.designed_gains(values, self._sampled.dt)  # says why pre-set failed
             if not reason and values['state_source'] == 'estimator':
                 self._loop.estimator.check(*parameters.filter_settings(values))
         except (TypeError, ValueError) as exc:  # e.g. a string where numbers belong
@@ -95,8 +100,10 @@ class ControllerNode(Node):
                                    f'{parameters.law_settings(values).describe()}, designed '
                                    'for the car each episode starts on')
             return
-        self.get_logger().info(f'u = -K x with K = {written(list(loop.gains))}, '
-                               f'x in {loop.convention.value} coordinates' + estimated)
+        self.get_logger().info(f'u = -K x with K = {written(list(loop.gains))}, x in '
+                               f'{loop.convention.value} coordinates'
+                               + self._sampled.designed(values) + estimated)
+        self._sampled.review(values)
 
 
 def main(args=None):

@@ -1,8 +1,9 @@
 """The controller's parameters: declared, checked, and the LQR design they ask for.
 
 ``gains`` is always the K in use. Setting ``lqr_q_diag``/``lqr_r`` (or, while a design is active,
-``vehicle`` or ``state_convention``) redesigns K with ``control.lqr``, and the request gets the
-designed ``gains`` added (``with_designed_gains``), so what ``ros2 param get`` shows is applied.
+``vehicle``, ``state_convention`` or ``lqr_design``) redesigns K with ``control.lqr`` (or, with
+``lqr_design: discrete``, ``control.dlqr`` at the plant's dt), and the request gets the designed
+``gains`` added, so what ``ros2 param get`` shows is applied.
 """
 
 import math
@@ -17,7 +18,7 @@ from qc_controller.lqg import (
     STATE_SOURCES,
     check_state_source,
 )
-from qc_controller.lqr import check_design_request, lqr_gains
+from qc_controller.lqr import LQR_DESIGNS, check_design_request, lqr_gains
 from qc_controller.preview_feedback import (
     DEFAULT_MPC_HORIZON,
     DEFAULT_MPC_TRAVEL_LIMIT,
@@ -30,10 +31,10 @@ from qc_model.ranges import PROCESS_NOISE_RANGE, ROAD_CORNER_RANGE, check_channe
 from qc_model.vehicle import PRESETS, vehicle_preset
 
 __all__ = ['DESIGNING_LAWS', 'DESIGN_INPUTS', 'LAWS', 'check', 'check_law', 'declare_parameters',
-           'design_active', 'designed_gains', 'filter_settings', 'law_settings', 'needs_design',
-           'set_error', 'start_error']
+           'design_active', 'designed_gains', 'discrete_design', 'filter_settings',
+           'law_settings', 'needs_design', 'set_error', 'start_error']
 
-DESIGN_INPUTS = ('lqr_q_diag', 'lqr_r', 'vehicle', 'state_convention')
+DESIGN_INPUTS = ('lqr_q_diag', 'lqr_r', 'vehicle', 'state_convention', 'lqr_design')
 """The parameters a design of K is made from."""
 LAWS = ('state_feedback', 'preview_lq', 'mpc')
 """How the force is computed: ``u = -K x``, or the preview LQ or the MPC designed for the
@@ -52,6 +53,10 @@ def declare_parameters(node) -> None:
             'diagonal of the LQR state weight Q (4 numbers >= 0); with lqr_r > 0 and any '
             'of these > 0, gains are designed by LQR, else used as given')
     declare(node, 'lqr_r', 0.0, 'LQR force weight R [1/N^2]; 0 = no design', 0.0, 1e12)
+    declare(node, 'lqr_design', 'continuous', 'what the LQR design of gains is made on: '
+            'continuous (control.lqr on the continuous car) or discrete (control.dlqr on the '
+            "car sampled exactly at the plant's dt with the force held, redesigned when an "
+            'episode starts at another dt)', choices=LQR_DESIGNS)
     declare(node, 'law', 'state_feedback', 'how the force is computed: state_feedback '
             "(u = -K x), preview_lq (a discrete LQ designed for the car the plant announces, "
             'its actuator lag a state, its road_lookahead fed forward; weights ride_weights) '
@@ -92,10 +97,17 @@ def design_active(values) -> bool:
     return any(q > 0.0 for q in values['lqr_q_diag']) and values['lqr_r'] > 0.0
 
 
-def designed_gains(values) -> Parameter:
-    """``gains`` as the LQR design of ``values`` gives them (ValueError if it cannot)."""
+def discrete_design(values) -> bool:
+    """Whether K is designed (``design_active``) at the plant's dt (``lqr_design: discrete``)."""
+    return design_active(values) and values['lqr_design'] == 'discrete'
+
+
+def designed_gains(values, dt: float) -> Parameter:
+    """``gains`` as the LQR design of ``values`` gives them, a discrete one at the plant's ``dt``
+    [s] (ValueError if it cannot)."""
     K = lqr_gains(vehicle_preset(values['vehicle']), values['lqr_q_diag'],
-                  values['lqr_r'], parse_convention(values['state_convention']))
+                  values['lqr_r'], parse_convention(values['state_convention']),
+                  values['lqr_design'], dt)
     return Parameter('gains', Parameter.Type.DOUBLE_ARRAY, [float(k) for k in K])
 
 
@@ -110,6 +122,7 @@ def check(values) -> str:
     reason = (check_finite_array('gains', values['gains'], 4)
               or check_choice('state_convention', values['state_convention'], CONVENTIONS)
               or check_choice('vehicle', values['vehicle'], sorted(PRESETS))
+              or check_choice('lqr_design', values['lqr_design'], LQR_DESIGNS)
               or check_finite_array('lqr_q_diag', values['lqr_q_diag'], 4))
     if not reason and min(values['lqr_q_diag']) < 0.0:
         reason = f"lqr_q_diag = {list(values['lqr_q_diag'])} must all be >= 0"

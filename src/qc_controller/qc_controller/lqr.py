@@ -1,4 +1,7 @@
-"""LQR design of the full-state feedback gains with python-control."""
+"""LQR design of the full-state feedback gains with python-control: on the continuous model
+(``control.lqr``), or on the car sampled exactly at the plant's ``dt`` with the force held
+(``control.dlqr``), whose K the sampled loop can follow however large the weights
+(``qc_controller.sampled_loop``)."""
 
 import math
 import numbers
@@ -6,12 +9,17 @@ import warnings
 
 import numpy as np
 
+from qc_controller.sampled_loop import zoh_model
+from qc_model.choices import not_allowed
 from qc_model.conventions import StateConvention, design_model
 from qc_model.model import quarter_car
 from qc_model.vehicle import VehicleParameters
 
-__all__ = ['check_design_request', 'check_weights', 'comfort_lqr_gains', 'lqr_gains',
-           'skyhook_gains']
+__all__ = ['LQR_DESIGNS', 'check_design_request', 'check_lqr_design', 'check_weights',
+           'comfort_lqr_gains', 'lqr_gains', 'skyhook_gains']
+
+LQR_DESIGNS = ('continuous', 'discrete')
+"""What ``lqr_gains`` designs on: the continuous model, or the exact ZOH model at a ``dt``."""
 
 
 def python_control():
@@ -35,6 +43,17 @@ def check_weights(q_diag, r) -> str:
     return ''
 
 
+def check_lqr_design(design, dt=None) -> str:
+    """'' if ``design`` is one of ``LQR_DESIGNS`` and, for ``discrete``, ``dt`` [s] a finite
+    number > 0 to sample at; else the reason it is not."""
+    if design not in LQR_DESIGNS:
+        return not_allowed('lqr_design', design, LQR_DESIGNS)
+    if design == 'discrete' and (isinstance(dt, bool) or not isinstance(dt, numbers.Real)
+                                 or not (math.isfinite(dt) and dt > 0.0)):
+        return f"lqr_design = 'discrete' needs the sample time dt > 0 [s], not {dt!r}"
+    return ''
+
+
 def check_design_request(q_diag, r) -> str:
     """'' unless a request names ``q_diag`` weights to design with while ``r`` is 0 (which
     means "no design": the gains would silently stay as they are), else why it is refused."""
@@ -45,8 +64,12 @@ def check_design_request(q_diag, r) -> str:
 
 
 def lqr_gains(vehicle: VehicleParameters, q_diag, r: float,
-              convention: StateConvention = StateConvention.ABSOLUTE) -> np.ndarray:
-    """Gains ``K`` ``(4,)`` minimising ``J = int x' Q x + r u^2 dt`` for ``u = -K x``.
+              convention: StateConvention = StateConvention.ABSOLUTE,
+              design: str = 'continuous', dt: float = None) -> np.ndarray:
+    """Gains ``K`` ``(4,)`` of ``u = -K x`` minimising ``J = int x' Q x + r u^2 dt``
+    (``design`` ``continuous``: ``control.lqr``), or ``J = sum_k x_k' Q x_k + r u_k^2`` on the
+    car sampled at ``dt`` with the force held over each step, as the plant runs it
+    (``discrete``: ``control.dlqr`` on ``qc_controller.sampled_loop.zoh_model``).
 
     Parameters
     ----------
@@ -58,34 +81,48 @@ def lqr_gains(vehicle: VehicleParameters, q_diag, r: float,
         Weight on the actuator force [1/N^2].
     convention : StateConvention
         Which state the gains multiply.
+    design : str
+        ``continuous`` or ``discrete`` (``LQR_DESIGNS``).
+    dt : float
+        The sample time [s] of the ``discrete`` design (unused by ``continuous``).
 
     Raises
     ------
     ValueError
-        If the weights are invalid or the Riccati equation has no stabilising solution.
+        If the weights, design or dt are invalid or the Riccati equation has no stabilising
+        solution.
 
     Examples
     --------
     >>> from qc_model.vehicle import vehicle_preset
     >>> lqr_gains(vehicle_preset('table1'), [1000] * 4, 1e-4).round(1)
-    array([   291.6,   2918.8, -21633. ,  -1884.8])
+    array([   291.6,   2918.8, -21633.3,  -1884.8])
+    >>> lqr_gains(vehicle_preset('table1'), [1000] * 4, 1e-4, design='discrete', dt=1e-5).round(1)
+    array([   288. ,   2918.1, -21596.5,  -1884.2])
     """
-    reason = check_weights(q_diag, r)
+    reason = check_weights(q_diag, r) or check_lqr_design(design, dt)
     if reason:
         raise ValueError(reason)
     control = python_control()
-    model = design_model(quarter_car(vehicle), convention)
+    Q, R = np.diag(np.asarray(q_diag, dtype=float)), np.array([[float(r)]])
+    if design == 'discrete':
+        # Q and R per step as given: the sampled cost sum_k (x'Qx + r u^2) dt approximates the
+        # continuous J with both scaled by dt, which leaves K (of degree 0 in (Q, R)) as it is
+        phi, gamma = zoh_model(vehicle, convention, dt)
+        solve, what = (lambda: control.dlqr(phi, gamma, Q, R)), f'discrete LQR at dt {dt:g} s'
+    else:
+        model = design_model(quarter_car(vehicle), convention)
+        solve, what = (lambda: control.lqr(model.A, model.B, Q, R)), 'LQR'
     try:
         with warnings.catch_warnings():  # weights at the ends of the doubles' range overflow
             warnings.simplefilter('error', RuntimeWarning)
-            K, _, _ = control.lqr(model.A, model.B, np.diag(np.asarray(q_diag, dtype=float)),
-                                  np.array([[float(r)]]))
+            K, _, _ = solve()
         K = np.asarray(K, dtype=float).reshape(4)
         if not np.isfinite(K).all():
             raise ValueError(f'the gains came out as {K.tolist()}')
     except (ValueError, RuntimeWarning, np.linalg.LinAlgError, control.ControlArgument) as exc:
-        raise ValueError(f'no stabilising LQR for lqr_q_diag = {list(q_diag)}, lqr_r = {r}: '
-                         f'{exc}') from None
+        raise ValueError(f'no stabilising {what} for lqr_q_diag = {list(q_diag)}, '
+                         f'lqr_r = {r}: {exc}') from None
     return K
 
 

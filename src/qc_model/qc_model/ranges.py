@@ -8,13 +8,15 @@ one of them accepts is never refused by another.
 import math
 
 __all__ = ['ACTUATOR_TIME_CONSTANT_RANGE', 'DIVERGENCE_LIMIT_RANGE', 'DT_RANGE',
-           'FORCE_LIMIT_RANGE', 'MIN_REAL_TIME_FACTOR', 'NOISE_SEED_RANGE', 'PROCESS_NOISE_RANGE',
-           'REAL_TIME_FACTOR_RANGE', 'ROAD_CORNER_RANGE', 'TUNING_DURATION_RANGE',
-           'TUNING_STEPS_MAX',
+           'FORCE_LIMIT_RANGE', 'MIN_REAL_TIME_FACTOR', 'NOISE_SEED_RANGE', 'PLANT_DT',
+           'PROCESS_NOISE_RANGE', 'REAL_TIME_FACTOR_RANGE', 'ROAD_CORNER_RANGE',
+           'TUNING_DURATION_RANGE', 'TUNING_STEPS_MAX',
            'check_channels', 'check_dt', 'check_range']
 
 DT_RANGE = (1e-5, 0.1)
 """Sample times [s]."""
+PLANT_DT = 0.001
+"""The plant's default sample time [s] (what a controller assumes before a start report)."""
 DIVERGENCE_LIMIT_RANGE = (1e-6, 1e9)
 """Largest allowed ``|state|`` before an episode ends as diverged [m, m/s]."""
 TUNING_DURATION_RANGE = (1e-3, 1e4)

@@ -9,6 +9,7 @@ from qc_model.ranges import (
     DT_RANGE,
     FORCE_LIMIT_RANGE,
     NOISE_SEED_RANGE,
+    PLANT_DT,
     REAL_TIME_FACTOR_RANGE,
 )
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS
@@ -34,7 +35,7 @@ def declare_plant_parameters(node):
     for name in PHYSICAL_FIELDS:
         declare(node, name, -1.0,
                 _PHYSICAL_DESCRIPTIONS[name] + '; negative takes the preset value', -1.0, 1e9)
-    declare(node, 'dt', 0.001, 'integration step and sample time [s]', *DT_RANGE)
+    declare(node, 'dt', PLANT_DT, 'integration step and sample time [s]', *DT_RANGE)
     declare(node, 'duration', 5.0, 'episode length [s]; 0 runs until stopped', 0.0, 1e6)
     declare(node, 'real_time_factor', 0.0,
             'sim seconds per wall second; 0 runs as fast as possible', *REAL_TIME_FACTOR_RANGE)

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from qc_analysis.linear_response import expected_ride, plot_linear_view
+from qc_common.written import written
 from qc_tuner.baselines.preview_lq import is_law
 from qc_tuner.dispatch import TunerError
 from qc_tuner.objectives import within_limits
@@ -59,8 +60,31 @@ class TunedGains(DesignTuning):
 
     def summary(self, result) -> list:
         same = _baseline_it_is(result)
-        return [f'the search found nothing better than {same}: the result is that design, '
-                'as fitted'] if same else []
+        return ([f'the search found nothing better than {same}: the result is that design, '
+                 'as fitted'] if same else []) + _unstable_as_sampled(result)
+
+
+def _unstable_as_sampled(result) -> list:
+    """A warning for each design of the result (the tuned K, the baselines' gains) whose
+    loop sampled at the tuning's dt is unstable (``sampled_loop_radius`` >= 1): its episodes
+    diverge whatever its continuous design promised."""
+    from qc_controller.sampled_loop import sampled_loop_radius
+    from qc_model.vehicle import VehicleParameters
+
+    settings = result.to_dict()['settings']
+    vehicle = VehicleParameters(**settings['vehicle_parameters'])
+    designs = {'the tuned K': (result.best_gains, settings['state_convention'])}
+    designs.update({name: (design['gains'], design['state_convention'])
+                    for name, design in (result.section('baseline_designs') or {}).items()
+                    if design.get('gains') is not None})
+    lines = []
+    for name, (gains, convention) in designs.items():
+        radius = sampled_loop_radius(vehicle, gains, convention, settings['dt'])
+        if radius >= 1.0:
+            lines.append(f'warning: {name} {written(list(gains))} is unstable in the loop '
+                         f'sampled at dt {settings["dt"]:g} s (spectral radius {radius:.4g} '
+                         '>= 1): a smaller dt, or a discrete design (lqr_design:=discrete)')
+    return lines
 
 
 def _baseline_it_is(result) -> str:
