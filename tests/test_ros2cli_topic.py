@@ -131,6 +131,15 @@ def test_pub_has_the_direct_nodes_options_not_the_daemons(ros_env):
     assert re.search(r'\[--spin-time SPIN_TIME\]\s+\[-s\]\s+topic_name', usage), usage
 
 
+def info_once_seen(env, topic, flag, seen):
+    """``ros2 topic info TOPIC FLAG``'s output once it shows ``seen``: the tool's node
+    discovers the demo anew each run."""
+    def info():
+        out = ok(ros2(env, 'topic', 'info', topic, flag))
+        return out if seen in out else None
+    return poll(info)
+
+
 def test_topic_info_verbose_lists_every_endpoint(ros_env, demo):
     # ros2topic/verb/info.py: with -v every line ends in a blank one and each endpoint is
     # printed as rclpy's TopicEndpointInfo.__str__ lays it out.
@@ -142,11 +151,11 @@ def test_topic_info_verbose_lists_every_endpoint(ros_env, demo):
                 r'  Durability: VOLATILE\n  Lifespan: Infinite\n  Deadline: Infinite\n'
                 r'  Liveliness: AUTOMATIC\n  Liveliness lease duration: Infinite\n\n')
 
-    published = ok(ros2(ros_env, 'topic', 'info', '/state', '-v'))
+    published = info_once_seen(ros_env, '/state', '-v', 'Publisher count: 1')
     assert re.fullmatch('Type: sensor_msgs/msg/JointState\n\nPublisher count: 1\n\n'
                         + endpoint('PUBLISHER', 'sensor_msgs/msg/JointState')
                         + 'Subscription count: 0\n\n', published), published
-    subscribed = ok(ros2(ros_env, 'topic', 'info', '/command', '--verbose'))
+    subscribed = info_once_seen(ros_env, '/command', '--verbose', 'Subscription count: 1')
     assert re.fullmatch('Type: std_msgs/msg/String\n\nPublisher count: 0\n\n'
                         'Subscription count: 1\n\n'
                         + endpoint('SUBSCRIPTION', 'std_msgs/msg/String'), subscribed), subscribed
