@@ -31,14 +31,16 @@ class WorkersLost(TunerError):
     """Every worker set stopped answering: the tuning ends early (its checkpoint kept)."""
 
     def __init__(self, dropped):
-        taken = dropped and all(PREEMPTED_BY_OTHERS in why for why in dropped)
-        super().__init__(('another client took every worker set (its episodes preempted '
-                          "this tuning's): " if taken else
+        taken = dropped and all(BY_ANOTHER_CLIENT in why for why in dropped)
+        super().__init__(('another client took every worker set (it started episodes or set '
+                          "parameters there during this tuning's): " if taken else
                           'every worker set stopped answering: ') + '; '.join(dropped))
 
 
 PREEMPTED_BY_OTHERS = 'preempted by another client starting episodes on the set'
-"""Why a worker is dropped whose episodes another client's ``start_episode`` ended."""
+"""Why an episode another client's ``start_episode`` ended runs again."""
+BY_ANOTHER_CLIENT = 'each spoilt by another client on the set'
+"""Why a worker is dropped whose failed episodes were all another client's doing."""
 
 
 @dataclass
@@ -54,7 +56,7 @@ class Worker:
     sent: float = 0.0            # when the parameter request went out
     deadline: float = 0.0
     failures: int = 0
-    preempted: int = 0           # of the failures in a row, the episodes another client ended
+    spoilt: int = 0              # of the failures in a row, those another client caused
     episodes: int = 0
     episode: str = ''            # the running episode's name on the wire
     log: list = field(default_factory=list)
@@ -173,21 +175,16 @@ class Batch:
     def _score(self, worker, result):
         pool = self.pool
         outcome = result.outcome
-        doubt = divergence_contradicted(pool.spec, result) or (
-            forces_not_from(pool.spec, result, worker.job.gains)
-            if worker.job.parameters is None else '')
+        doubt = _not_believed(pool.spec, worker.job, result)
         if doubt:
-            self._fail(worker, f'episode {worker.job.name!r}: {doubt}')
+            self._fail(worker, f'episode {worker.job.name!r}: {doubt}', spoilt=True)
             return
         if outcome is Outcome.DONE and result.status.states == pool.spec.steps + 1:
             cost = pool.objective.cost(received_metrics(pool.spec, result), pool.passive)
         elif outcome is Outcome.DIVERGED:
             cost = math.inf
         elif outcome is Outcome.PREEMPTED:
-            starters = other_starters(pool.node, worker.namespace)
-            self._fail(worker, f'episode {worker.job.name!r} was {PREEMPTED_BY_OTHERS}'
-                               + (f' ({", ".join(starters)})' if starters else ''),
-                       preempted=True)
+            self._fail(worker, _preempted(pool, worker), spoilt=True)
             return
         else:
             self._fail(worker, f'episode {worker.job.name!r} ended {outcome.value} '
@@ -195,20 +192,35 @@ class Batch:
             return
         self.costs[worker.job.name] = cost
         pool.assignments[worker.job.name] = worker.namespace or '/'
-        worker.failures, worker.preempted, worker.episodes = 0, 0, worker.episodes + 1
+        worker.failures, worker.spoilt, worker.episodes = 0, 0, worker.episodes + 1
         worker.phase, worker.job = 'idle', None
 
-    def _fail(self, worker, why, preempted=False):
+    def _fail(self, worker, why, spoilt=False):
+        """Run ``worker``'s episode again (``why`` it failed; ``spoilt``: another client's
+        doing), dropping the worker after ``MAX_FAILURES`` in a row."""
         pool = self.pool
         pool.log(f'worker {worker.namespace or "/"}: {why}; the episode runs again')
         worker.failures += 1
-        worker.preempted = worker.preempted + 1 if preempted else 0
+        worker.spoilt = worker.spoilt + 1 if spoilt else 0
         self._requeue(worker)
         if worker.failures >= MAX_FAILURES:
             pool.drop(worker, f'{worker.failures} episodes in a row failed' + (
-                f', {PREEMPTED_BY_OTHERS}' if worker.preempted == worker.failures else ''))
+                f', {BY_ANOTHER_CLIENT}' if worker.spoilt == worker.failures else ''))
 
     def _requeue(self, worker):
         self.pool.reruns += 1
         self.queue.appendleft((worker.job, worker.attempt + 1))
         worker.phase, worker.job = 'idle', None
+
+
+def _not_believed(spec, job, result) -> str:
+    """'' or why an episode's data contradict what it reports (``objectives``): diverged
+    within the limit, or forces not -K x of a gains candidate."""
+    return divergence_contradicted(spec, result) or (
+        forces_not_from(spec, result, job.gains) if job.parameters is None else '')
+
+
+def _preempted(pool, worker) -> str:
+    starters = other_starters(pool.node, worker.namespace)
+    return (f'episode {worker.job.name!r} was {PREEMPTED_BY_OTHERS}'
+            + (f' ({", ".join(starters)})' if starters else ''))
