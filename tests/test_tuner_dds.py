@@ -200,15 +200,18 @@ def test_gains_someone_else_sets_during_a_tuning_are_noticed_and_the_episode_run
     tuner, output = run_tuner(start_node, tmp_path, 'meddled', workers=['/w0'],
                               record_best=False, validation_seeds=[])
     assert tuner.wait_for_output('iteration 1/3', 120), tuner.log()[-3000:]
-    while tuner.process.poll() is None:
+    while tuner.process.poll() is None and 'iteration 3/3' not in tuner.log():
         meddler.set_parameters('controller', {'gains': [5000.0, 100.0, 0.0, 0.0]}, 10.0)
-        spinner.spin_until(lambda: tuner.process.poll() is not None, 1.0)
-    assert tuner.process.wait(10) == 0, tuner.log()[-3000:]
-    assert "another client set the controller's gains during it" in tuner.log(), \
-        tuner.log()[-3000:]
+        spinner.spin_until(lambda: tuner.process.poll() is not None
+                           or 'iteration 3/3' in tuner.log(), 1.0)
+    assert tuner.process.wait(120) == 0, tuner.log()[-3000:]
+    log = tuner.log()
+    assert "another client set the controller's gains during it" in log, log[-3000:]
     result = read_result(output)
     assert_scored_once_and_as_offline(result, EpisodeSpec(), 18)
-    assert 'best_remeasured_cost' not in result
+    # a set that lands in the best's re-run (just after the search) is said, not hidden
+    if 'best_remeasured_cost' in result:
+        assert 'the best, run again, costs' in log, log[-3000:]
 
 
 def test_a_cmaes_tuning_over_the_middleware_scores_as_offline_and_names_its_sampler(
