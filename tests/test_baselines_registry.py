@@ -7,6 +7,7 @@ import pytest
 
 from qc_controller.lqr import lqr_gains, skyhook_gains
 from qc_model.conventions import parse_convention
+from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.vehicle import vehicle_preset
 from qc_road.profiles import RoadProfile
 from qc_tuner.baselines import (
@@ -37,22 +38,28 @@ def test_the_fixed_baselines_are_designed_for_the_car_by_python_control():
         np.testing.assert_allclose(gains, lqr_gains(CAR, [q] * 4, r,
                                                     parse_convention(convention)), rtol=1e-12)
         assert used == convention
-    assert set(FITTED) == {'skyhook', 'comfort_lqr', 'discrete_comfort_lqr', 'preview_lq'}
+    assert set(FITTED) == {'skyhook', 'comfort_lqr', 'discrete_comfort_lqr', 'preview_lq',
+                           'fixed_damping', 'groundhook', 'hybrid', 'skyhook_passive', 'add',
+                           'sh_add'}
     # the laws that need a look-ahead are designs to beat only on a car that has one
     assert set(fitted_for(EpisodeSpec())) == {'skyhook', 'comfort_lqr'}
     ahead = EpisodeSpec(realistic=RealisticSettings(lookahead_time=0.1))
-    assert set(fitted_for(ahead)) == set(FITTED)
-    assert all(BASELINES[name].space for name in BASELINES)
+    semi_active = {'fixed_damping', 'groundhook', 'hybrid', 'skyhook_passive', 'add', 'sh_add'}
+    assert set(fitted_for(ahead)) == set(FITTED) - semi_active
+    damper = EpisodeSpec(realistic=RealisticSettings(ActuatorTyreOptions(actuator='semi_active')))
+    assert set(fitted_for(damper)) == {'skyhook', 'comfort_lqr'} | semi_active
+    # every design of gains or weights is a point of a search space (a switching law is not)
+    assert all(BASELINES[name].space for name in BASELINES if name not in ('add', 'sh_add'))
 
 
-class Groundhook(Baseline):
-    """A baseline of one's own: the groundhook damper u = c z2' on the wheel's rate."""
+class WheelDamper(Baseline):
+    """A baseline of one's own: a damper u = c z2' on the wheel's rate."""
 
-    name = 'groundhook'
+    name = 'wheel_damper'
     fitted = True
     space = 'gains'
 
-    def fit(self, vehicle, design_cost, skyhook_bounds, coarse=False):
+    def fit(self, spec, design_cost, skyhook_bounds, coarse=False):
         def design(c):
             return [0.0, 0.0, 0.0, float(c)], 'deflection'
         best, cost = least_cost(design_cost, np.linspace(-4000.0, 4000.0, 9), design)
@@ -61,21 +68,21 @@ class Groundhook(Baseline):
 
 
 def test_a_baseline_of_ones_own_is_one_class_and_one_registry_line(monkeypatch):
-    monkeypatch.setitem(BASELINES, 'groundhook', Groundhook())
+    monkeypatch.setitem(BASELINES, 'wheel_damper', WheelDamper())
     spec = EpisodeSpec(state_convention='deflection', duration=2.0,
                        road=RoadProfile(profile='bump'))
     objective = Objective('ride')
     passive = {spec.road.profile: passive_metrics(spec)}
     cost = offline_design_cost([spec], objective, passive)
-    fits = fit_designs({'groundhook', 'skyhook'}, CAR, cost, (100.0, 1e4), log=lambda _: None)
-    assert set(fits) == {'groundhook', 'skyhook'}
-    gains = fits['groundhook']['gains']
-    assert fits['groundhook']['cost'] == pytest.approx(float(cost([(gains, 'deflection')])[0]),
+    fits = fit_designs({'wheel_damper', 'skyhook'}, spec, cost, (100.0, 1e4), log=lambda _: None)
+    assert set(fits) == {'wheel_damper', 'skyhook'}
+    gains = fits['wheel_damper']['gains']
+    assert fits['wheel_damper']['cost'] == pytest.approx(float(cost([(gains, 'deflection')])[0]),
                                                        rel=1e-8)  # batched: 1e-10 apart
-    assert fits['groundhook']['cost'] <= float(cost([([0.0] * 4, 'deflection')])[0])
+    assert fits['wheel_damper']['cost'] <= float(cost([([0.0] * 4, 'deflection')])[0])
     designs = baseline_designs(CAR, fits)
-    assert designs['groundhook'] == (gains, 'deflection')
-    assert design_parameters('groundhook', fits) == fits['groundhook']['parameters']
+    assert designs['wheel_damper'] == (gains, 'deflection')
+    assert design_parameters('wheel_damper', fits) == fits['wheel_damper']['parameters']
     assert designs['skyhook'][0] == list(skyhook_gains(fits['skyhook']['parameters']['damping']))
     # judged with the others: on this road the fitted skyhook rides better than passive
     measured = {name: {'bump': offline_episode_metrics(spec, g) if c == 'deflection' else
@@ -83,4 +90,4 @@ def test_a_baseline_of_ones_own_is_one_class_and_one_registry_line(monkeypatch):
                 for name, (g, c) in designs.items()}
     comparison = compare(objective, measured.pop('skyhook'), measured, passive)
     assert comparison['cost']['tuned'] < comparison['cost']['passive']
-    assert 'groundhook' in comparison['cost']
+    assert 'wheel_damper' in comparison['cost']

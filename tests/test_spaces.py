@@ -59,6 +59,8 @@ def test_every_seed_a_space_holds_is_a_position_of_it(name):
                 'travel_weight': 1e3, 'tyre_weight': 1e5, 'force_weight': 1e-6}}}
     for law in ('preview_lq', 'discrete_comfort_lqr'):
         fits[law] = {'parameters': {'w_travel': 1e3, 'w_tyre': 1e9, 'w_force': 1e-6}}
+    for damper in ('fixed_damping', 'groundhook', 'hybrid', 'skyhook_passive'):
+        fits[damper] = {'gains': [0.0, 1500.0, 0.0, -500.0], 'parameters': {'damping': 500.0}}
     for design in space.seeds:
         position = space.seed_position(design, SPEC, fits.get(design))
         assert len(position) == space.dimensions and all(map(math.isfinite, position))

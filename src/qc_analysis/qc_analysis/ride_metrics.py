@@ -11,7 +11,10 @@ import math
 
 import numpy as np
 
-__all__ = ['RideMetrics', 'acting_force', 'body_acceleration', 'dynamic_tire_load',
+from qc_model.semi_active import damping_sequence
+
+__all__ = ['RideMetrics', 'acting_force', 'actuator_energy', 'body_acceleration',
+           'dynamic_tire_load',
            'peak_force', 'ride_metrics', 'rms', 'static_tire_load', 'vibration_dose_value',
            'wk_transfer_function', 'wk_weighted']
 
@@ -97,13 +100,26 @@ def dynamic_tire_load(vehicle, positions, velocities, lift_off: bool = False) ->
     return np.maximum(load, -static_tire_load(vehicle)) if lift_off else load
 
 
-def acting_force(command, dt: float, options=None) -> np.ndarray:
+def acting_force(command, dt: float, options=None, vehicle=None,
+                 travel_rate=None) -> np.ndarray:
     """The force on the car from each state on [N], from the controller's ``command`` ``(n,)``
     or ``(n, p)`` and the plant's ``ActuatorTyreOptions`` (None: the ideal actuator): the
     command clipped to the force limit, and with a lag of time constant tau its exact response
     at the samples, ``f_{k+1} = e^{-dt/tau} f_k + (1 - e^{-dt/tau}) c_k``, ``f_0 = 0`` (the
-    lag's force is continuous, so its value at t_k acts from t_k on)."""
+    lag's force is continuous, so its value at t_k acts from t_k on).
+
+    With the semi-active damper (which needs ``vehicle`` and ``travel_rate``, z1' - z2' at each
+    state [m/s]) it is what the damper adds to the car's own ``b1``, ``-(c_k - b1) v_k``, with
+    ``c_k`` as the plant sets it (``qc_model.semi_active.damping_sequence``), so that eq. 4 with
+    ``b1`` gives the body's acceleration from each state on."""
     command = np.asarray(command, dtype=float)
+    if options is not None and options.semi_active:
+        b1 = vehicle.suspension_damping
+        wanted = (np.clip(command, -options.force_limit, options.force_limit)
+                  if options.force_limit else command)
+        damping = damping_sequence(wanted, travel_rate, options.damping_range, dt,
+                                   options.actuator_time_constant, b1)
+        return -(damping - b1) * np.asarray(travel_rate, dtype=float)
     if options is None or not (options.force_limit or options.actuator_time_constant):
         return command
     clipped = (np.clip(command, -options.force_limit, options.force_limit)
@@ -114,6 +130,19 @@ def acting_force(command, dt: float, options=None) -> np.ndarray:
     # f_k = decay f_{k-1} + (1 - decay) c_{k-1}: a one-pole filter of the command, delayed
     return _scipy_signal().lfilter([0.0, 1.0 - decay], [1.0, -decay], np.nan_to_num(clipped),
                                    axis=0)
+
+
+def actuator_energy(acting, travel_rate, dt: float, vehicle, options=None, axis=0):
+    """Energy [J] the actuator used (a force actuator: the work of its force, either way, as
+    an actuator without recuperation spends it) or the controllable damper dissipated, over the
+    run: ``sum_k |F_k v_k| dt`` over the steps, ``F_k`` the force from state k on (the damper's
+    whole ``-c_k v_k``; ``acting`` as ``acting_force`` gives it), ``v_k = z1' - z2'`` [m/s]."""
+    rate = np.asarray(travel_rate, dtype=float)
+    force = np.asarray(acting, dtype=float)
+    if options is not None and options.semi_active:
+        force = force - vehicle.suspension_damping * rate
+    power = np.abs(force * rate)
+    return np.sum(np.take(power, range(power.shape[axis] - 1), axis=axis), axis=axis) * dt
 
 
 def peak_force(force) -> float:
@@ -170,7 +199,9 @@ def ride_metrics(vehicle, dt: float, positions, velocities, force, options=None)
     """
     force = np.asarray(force, dtype=float)
     known = np.isfinite(force)
-    acting = acting_force(np.where(known, force, 0.0), dt, options)
+    rates = np.asarray(velocities, dtype=float)
+    acting = acting_force(np.where(known, force, 0.0), dt, options, vehicle,
+                          rates[:, 0] - rates[:, 1])
     acceleration = body_acceleration(vehicle, positions, velocities, acting)
     weighted = wk_weighted(acceleration, dt)
     tire_load = dynamic_tire_load(vehicle, positions, velocities,

@@ -73,6 +73,7 @@ def tuning_section(result: dict) -> str:
                   + '; '.join(f"{name} {figures['wk_rms']:.3g} m/s^2 Wk RMS"
                               for name, figures in expected['designs'].items() if figures)
                   + '.']
+    lines += _suspensions(result.get('suspensions'))
     pictures = [f'`{name}` ({what})' for key, name, what in (
         ('linear_plot', 'tuning_linear.png', 'transmissibilities and expected ride against '
          'speed on ISO 8608 classes B-D'),
@@ -83,12 +84,35 @@ def tuning_section(result: dict) -> str:
     return '\n'.join(lines) + '\n\n'
 
 
+def _suspensions(study) -> list:
+    """The which-suspension table of a semi-active tuning, if it has one."""
+    if not study:
+        return []
+    lines = ['', '### Which suspension?', '',
+             f"On the validation roads ({', '.join(study['roads'])}), travel limit "
+             f"{study['travel_limit']:g} m; active: a {study['active_force_limit']:g} N force "
+             'actuator with the damper\'s lag in its place, designs fitted on the training '
+             'roads. Energy: what the actuator used or the damper dissipated, per episode.', '',
+             '| suspension | design | Wk RMS / passive | peak travel [m] | RMS dynamic tyre '
+             'load / static | energy [J] |', '|---|---|---:|---:|---:|---:|']
+    for row in study['rows']:
+        over = '' if row['within_travel_limit'] else ' (over the limit)'
+        lines.append(f"| {row['suspension']} | {row['design']} | {row['wk_rms_ratio']:.3f} | "
+                     f"{row['travel_peak']:.3f}{over} | {row['tyre_load_rms_ratio']:.3f} | "
+                     f"{'—' if row['energy'] is None else format(row['energy'], '.1f')} |")
+    return lines
+
+
 def _car(plant: dict) -> str:
     parts = []
+    if plant.get('actuator') == 'semi_active':
+        low, high = plant.get('damping_range', ('?', '?'))
+        parts.append(f'a semi-active damper of [{low:g}, {high:g}] N s/m in place of b1')
     if plant.get('force_limit'):
         parts.append(f"an actuator of at most {plant['force_limit']:g} N")
     if plant.get('actuator_time_constant'):
-        parts.append(f"a {1000 * plant['actuator_time_constant']:g} ms actuator lag")
+        what = 'valve' if plant.get('actuator') == 'semi_active' else 'actuator'
+        parts.append(f"a {1000 * plant['actuator_time_constant']:g} ms {what} lag")
     if plant.get('tire_lift_off'):
         parts.append('a wheel that can lift off')
     return ', '.join(parts) if parts else 'the ideal car (ideal actuator, tyre that holds)'
@@ -99,10 +123,12 @@ def _design(design) -> str:
         return '—'
     parameters = design.get('parameters') or {}
     if not parameters:
+        if design.get('law'):
+            return design['law']['law']
         return 'K = 0' if not any(design.get('gains', [])) else 'fixed gains'
     if design.get('law'):
-        return 'preview_lq ' + ', '.join(f'{name} {value:.4g}'
-                                         for name, value in parameters.items())
+        return f"{design['law']['law']} " + ', '.join(f'{name} {value:.4g}'
+                                                      for name, value in parameters.items())
     return ', '.join(f'{name} {value:.4g}' for name, value in parameters.items())
 
 

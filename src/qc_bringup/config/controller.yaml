@@ -3,7 +3,8 @@
   ros__parameters:
     # state_feedback: u = -K x with these gains; preview_lq: a discrete LQ designed for the
     # car the plant announces, fed the road ahead, on the cost weighted by ride_weights; mpc:
-    # the same cost over mpc_horizon steps within the car's limits (OSQP)
+    # the same cost over mpc_horizon steps within the car's limits (OSQP); add, sh_add: a
+    # semi-active damper's switching laws
     law: state_feedback
     ride_weights: [10000.0, 100000.0, 1.0e-05]
     # mpc: the same cost over a horizon [steps], within a travel limit [m] (0 = none); a
@@ -11,6 +12,9 @@
     mpc_horizon: 50
     mpc_travel_limit: 0.15
     mpc_time_limit: 0.0
+    # add / sh_add (a semi-active damper's switching laws): sh_add's crossover from skyhook to
+    # ADD [Hz]
+    sh_add_crossover: 2.0
     gains: [0.0, 0.0, 0.0, 0.0]
     state_convention: absolute
     vehicle: table1

@@ -22,6 +22,10 @@
     force_limit: 0.0
     actuator_time_constant: 0.0
     tire_lift_off: false
+    # active: a force actuator beside b1; semi_active: a controllable damper in place of b1,
+    # its coefficient within damping_range [N s/m] (actuator_time_constant: its valve's lag)
+    actuator: active
+    damping_range: [300.0, 4000.0]
     noise_std: [0.0, 0.0, 0.0]
     noise_bias: [0.0, 0.0, 0.0]
     noise_seed: 0

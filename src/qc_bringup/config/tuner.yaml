@@ -46,6 +46,8 @@
     plant.force_limit: 0.0
     plant.actuator_time_constant: 0.0
     plant.tire_lift_off: false
+    plant.actuator: active              # or semi_active: a controllable damper in place of b1
+    plant.damping_range: [300.0, 4000.0]
     plant.noise_std: [0.0, 0.0, 0.0]
     plant.noise_bias: [0.0, 0.0, 0.0]
     plant.noise_seed: 0

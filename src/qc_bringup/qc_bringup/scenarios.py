@@ -45,7 +45,8 @@ _NO_DESIGN = {'lqr_q_diag': [0.0] * 4, 'lqr_r': 0.0}
 _ON_STATE = {'state_source': 'state', 'law': 'state_feedback'}
 
 PLANT_IDEAL = {'force_limit': 0.0, 'actuator_time_constant': 0.0, 'tire_lift_off': False,
-               'noise_std': [0.0] * 3, 'noise_bias': [0.0] * 3, 'lookahead_time': 0.0}
+               'noise_std': [0.0] * 3, 'noise_bias': [0.0] * 3, 'lookahead_time': 0.0,
+               'actuator': 'active'}
 """The plant's realistic options, all off: the car every case runs on unless it says."""
 
 SENSOR_NOISE = list(DEFAULT_SENSOR_NOISE)
@@ -82,7 +83,8 @@ def tuned_controller(gains, state_convention: str, plant: dict = None,
     ``ride_weights`` law preview_lq, on the car it was tuned for (``plant``: the result's plant
     settings; their actuator, tyre and look-ahead)."""
     car = {name: (plant or {})[name] for name in ('force_limit', 'actuator_time_constant',
-                                                  'tire_lift_off', 'lookahead_time')
+                                                  'tire_lift_off', 'lookahead_time',
+                                                  'actuator', 'damping_range')
            if name in (plant or {})}
     if ride_weights is not None:
         return ControllerCase(TUNED, {**_NO_DESIGN, **_ON_STATE, 'law': 'preview_lq',

@@ -76,6 +76,37 @@ TUNING = {
                 'plant.lookahead_time': 0.2,
                 **{f'plant.{name}': value for name, value in RIDE_CAR.items()}},
 }
+SEMI_ACTIVE_CAR = {'actuator': 'semi_active', 'damping_range': [300.0, 4000.0],
+                   'actuator_time_constant': 0.01, 'tire_lift_off': True}
+"""The car ``--tune semi_active`` tunes and measures on: a car's continuously controlled damper
+(300-4000 N s/m, a 10 ms valve) in place of b1, and a tyre that cannot pull."""
+TUNING['semi_active'] = {
+    # the ride objective of --tune ride on the semi-active car: the gains are the force wanted
+    # of the damper, in a box of a damper's scale (2.5 c_max on the rates, about k1 on the
+    # travel and 0.2 k2 on the tyre; CMA-ES's first step is a tenth of it), by CMA-ES
+    # started at the best fitted semi-active design, searched offline, the best confirmed over
+    # DDS, judged on roads it never saw against passive and every semi-active baseline; and
+    # which suspension: the same car passive, with the best fixed damping, semi-active, and
+    # active with and without look-ahead (docs/suspensions.md)
+    'sampler': 'cmaes', 'population': 16, 'iterations': 30, 'objective': 'ride',
+    'travel_limit': 0.15, 'roads': ['pothole', 'bump', 'iso8608'], 'search_space': 'gains',
+    'state_convention': 'deflection',
+    'seed_designs': ['skyhook_passive', 'hybrid', 'comfort_lqr', 'fixed_damping'],
+    'lower_bounds': [-20000.0, -10000.0, -40000.0, -10000.0],
+    'upper_bounds': [20000.0, 10000.0, 40000.0, 10000.0], 'offline_first': True,
+    **{f'plant.{name}': value for name, value in SEMI_ACTIVE_CAR.items()}}
+TUNING_TEXT = {
+    'ride': 'ISO 2631-1 Wk RMS over passive within 0.15 m of travel on an actuator of 2 kN with '
+            'a 10 ms lag and a wheel that can lift off, validated on roads it never saw, with a '
+            'Pareto front',
+    'preview': 'ISO 2631-1 Wk RMS over passive within 0.15 m of travel on an actuator of 2 kN '
+               'with a 10 ms lag, 0.2 s of look-ahead and a wheel that can lift off, validated '
+               'on roads it never saw',
+    'semi_active': 'ISO 2631-1 Wk RMS over passive within 0.15 m of travel on a semi-active '
+                   'damper of [300, 4000] N s/m with a 10 ms valve and a wheel that can lift '
+                   'off, validated on roads it never saw',
+}
+"""What each ride tuning is, in words (the others are ITSE of z1 - zr)."""
 FORCE_LIMITED = ('short',)
 """Tunings whose force limit is the largest peak force of the plain LQR designs."""
 
@@ -97,7 +128,9 @@ def _parse_args(argv):
                              "12 x 15, default), paper (the paper's box and 20 x 50), ride "
                              '(ISO 2631-1 comfort on pothole, bump and ISO 8608 class C within '
                              '0.15 m of travel, with a Pareto front), preview (the same with '
-                             "0.2 s of the road ahead: the preview LQ's weights) or none")
+                             "0.2 s of the road ahead: the preview LQ's weights), semi_active "
+                             '(the same on a semi-active damper, with which suspension) or '
+                             'none')
     parser.add_argument('--tune-population', type=int_option('--tune-population', 1, 100000),
                         default=None,
                         help="particles (default: the --tune choice's)")
@@ -278,6 +311,7 @@ def _tune(args, spinner, log_dir):
     from qc_client.sil_client import SilError
     from qc_tuner.comparison import verdict_lines
     from qc_tuner.results import read_result
+    from qc_tuner.suspensions import table_lines
 
     size = dict(TUNING[args.tune])
     for name in ('population', 'iterations'):
@@ -289,10 +323,7 @@ def _tune(args, spinner, log_dir):
         size['force_limit'] = _lqr_peak_force()
         limit = (f', peak force at most {size["force_limit"]:.0f} N (the larger plain LQR '
                  'design\'s)')
-    objective = ('ISO 2631-1 Wk RMS over passive within 0.15 m of travel on an actuator of '
-                 '2 kN with a 10 ms lag and a wheel that can lift off, validated on roads it '
-                 'never saw, with a Pareto front'
-                 if size.get('objective') == 'ride' else 'ITSE of z1 - zr')
+    objective = TUNING_TEXT.get(args.tune, 'ITSE of z1 - zr')
     print(f'tuning over DDS on {namespace}: {size["population"]} particles x '
           f'{size["iterations"]} iterations, {size.get("search_space", "gains")} on the '
           f'{size.get("state_convention", "absolute")} state, '
@@ -327,6 +358,9 @@ def _tune(args, spinner, log_dir):
     print(f'tuned: {what} {result["best_cost"]:.6g}, {tuned}; measured over DDS:', flush=True)
     for line in verdict_lines(result):
         print(f'  {line}', flush=True)
+    if result.get('suspensions'):
+        for line in table_lines(result['suspensions']['rows']):
+            print(f'  {line}', flush=True)
     print('', flush=True)
     return result, tuned_controller(result['best_gains'],
                                     result['settings']['state_convention'],

@@ -16,8 +16,9 @@ every episode.
 
 ``car`` is the car the plant runs the episode with, so that a controller designs for it
 without being told twice: ``vehicle`` (the six physical parameters), ``force_limit`` [N],
-``actuator_time_constant`` [s], ``tire_lift_off``, ``road_input`` and ``lookahead_steps`` (the
-road samples ahead on ``road_lookahead``); absent from an older plant's report (None).
+``actuator_time_constant`` [s], ``tire_lift_off``, ``actuator`` (``active`` or ``semi_active``)
+and its ``damping_range`` [N s/m], ``road_input`` and ``lookahead_steps`` (the road samples
+ahead on ``road_lookahead``); absent from an older plant's report (None).
 
 ``episode_id`` is unique to each start (names may repeat); the road tags its samples for the
 episode with it (``header.frame_id``), so none is taken into another episode.

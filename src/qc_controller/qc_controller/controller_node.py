@@ -15,6 +15,10 @@ cost weighted by ``ride_weights``, or ``mpc``, the same cost over ``mpc_horizon`
 within the car's force limit, ``mpc_travel_limit`` and no planned lift-off
 (``qc_controller.preview_feedback``).
 
+``add`` and ``sh_add`` are a semi-active damper's switching laws, for the damping range the
+plant announces, on the state and the ``sensors`` body acceleration
+(``qc_controller.damper_laws``).
+
 ``state_source`` says what x is: ``state``, the plant's exact state (each ``state`` message is
 answered), or ``estimator``: a steady-state Kalman filter's estimate from ``sensors`` and
 ``actuator_applied`` (``qc_controller.lqg``; each step is answered once both are in), published
@@ -30,6 +34,7 @@ from qc_common.node_main import CRITICAL_PATH_POLL_SEC, run_node
 from qc_common.params import accept, parameter_values, refuse
 from qc_common.written import written
 from qc_controller import controller_parameters as parameters
+from qc_controller.damper_laws import DAMPER_LAWS
 from qc_controller.feedback_loop import FeedbackLoop
 from qc_controller.sampled_guard import SampledLoopGuard
 from qc_model.conventions import parse_convention
@@ -95,10 +100,10 @@ class ControllerNode(Node):
                      f'm^2/s, sensor noise {list(values["sensor_noise"])})'
                      if source == 'estimator' else '')
         if law in parameters.DESIGNING_LAWS:
-            weights = written(list(values['ride_weights']))
-            self.get_logger().info(f'{law} with ride_weights {weights}'
-                                   f'{parameters.law_settings(values).describe()}, designed '
-                                   'for the car each episode starts on')
+            weights = '' if law in DAMPER_LAWS else \
+                f' with ride_weights {written(list(values["ride_weights"]))}'
+            self.get_logger().info(f'{law}{weights}{parameters.law_settings(values).describe()}'
+                                   ', designed for the car each episode starts on')
             return
         self.get_logger().info(f'u = -K x with K = {written(list(loop.gains))}, x in '
                                f'{loop.convention.value} coordinates'

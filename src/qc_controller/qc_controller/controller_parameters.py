@@ -11,6 +11,7 @@ import math
 from rclpy.parameter import Parameter
 
 from qc_common.params import check_choice, check_finite_array, declare
+from qc_controller.damper_laws import DAMPER_LAWS, DEFAULT_SH_ADD_CROSSOVER, SH_ADD_CROSSOVER_RANGE
 from qc_controller.estimator import DEFAULT_ROAD_CORNER
 from qc_controller.lqg import (
     DEFAULT_PROCESS_NOISE,
@@ -36,10 +37,10 @@ __all__ = ['DESIGNING_LAWS', 'DESIGN_INPUTS', 'LAWS', 'check', 'check_law', 'dec
 
 DESIGN_INPUTS = ('lqr_q_diag', 'lqr_r', 'vehicle', 'state_convention', 'lqr_design')
 """The parameters a design of K is made from."""
-LAWS = ('state_feedback', 'preview_lq', 'mpc')
+LAWS = ('state_feedback', 'preview_lq', 'mpc', *DAMPER_LAWS)
 """How the force is computed: ``u = -K x``, or the preview LQ or the MPC designed for the
-plant's car."""
-DESIGNING_LAWS = ('preview_lq', 'mpc')
+plant's car, or a semi-active damper's switching law (``qc_controller.damper_laws``)."""
+DESIGNING_LAWS = ('preview_lq', 'mpc', *DAMPER_LAWS)
 """The laws that design for the car the plant announces (``qc_controller.preview_feedback``)."""
 
 
@@ -61,7 +62,12 @@ def declare_parameters(node) -> None:
             "(u = -K x), preview_lq (a discrete LQ designed for the car the plant announces, "
             'its actuator lag a state, its road_lookahead fed forward; weights ride_weights) '
             'or mpc (the same cost over mpc_horizon steps on OSQP, within the car\'s force '
-            'limit, mpc_travel_limit and no planned lift-off)', choices=LAWS)
+            'limit, mpc_travel_limit and no planned lift-off); for a semi-active damper, add '
+            '(the acceleration-driven damper: c_max when z1\'\' (z1\' - z2\') > 0, else c_min, '
+            'z1\'\' from sensors) or sh_add (skyhook below sh_add_crossover, ADD above)',
+            choices=LAWS)
+    declare(node, 'sh_add_crossover', DEFAULT_SH_ADD_CROSSOVER,
+            "sh_add's crossover between skyhook and ADD [Hz]", *SH_ADD_CROSSOVER_RANGE)
     declare(node, 'mpc_horizon', DEFAULT_MPC_HORIZON, "mpc's horizon [steps] (the road ahead "
             'beyond the look-ahead is level)', 1, 10000)
     declare(node, 'mpc_travel_limit', DEFAULT_MPC_TRAVEL_LIMIT,
@@ -149,6 +155,9 @@ def check_law(values) -> str:
     travel = values['mpc_travel_limit']
     if not (math.isfinite(travel) and travel >= 0):
         return f'mpc_travel_limit = {travel!r} must be a finite number of metres >= 0 (0: none)'
+    crossover, (low, high) = values['sh_add_crossover'], SH_ADD_CROSSOVER_RANGE
+    if not (math.isfinite(crossover) and low <= crossover <= high):
+        return f'sh_add_crossover = {crossover!r} must be within [{low:g}, {high:g}] Hz'
     late = values['mpc_time_limit']
     if not (math.isfinite(late) and late >= 0):
         return f'mpc_time_limit = {late!r} must be a finite number of seconds >= 0 (0: none)'
@@ -176,7 +185,8 @@ def set_error(values, names) -> str:
 def law_settings(values) -> LawSettings:
     """What the designing laws design from the car (``qc_controller.preview_feedback``)."""
     return LawSettings(values['law'], int(values['mpc_horizon']),
-                       float(values['mpc_travel_limit']), float(values['mpc_time_limit']))
+                       float(values['mpc_travel_limit']), float(values['mpc_time_limit']),
+                       float(values['sh_add_crossover']))
 
 
 def filter_settings(values) -> tuple:

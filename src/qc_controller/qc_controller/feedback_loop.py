@@ -10,6 +10,7 @@ throttles per call site.
 from qc_common import rclpy_private, topics
 from qc_common.cdr import decode_expected
 from qc_common.qos import STREAM_PUBLISHER_QOS, STREAM_QOS
+from qc_controller.damper_laws import DAMPER_LAWS
 from qc_controller.estimator import estimate_fields
 from qc_controller.lqg import EstimatedFeedback
 from qc_controller.preview_loop import PreviewInputs
@@ -43,8 +44,8 @@ class FeedbackLoop:
         with the laws ``preview_lq`` and ``mpc`` what they read (``PreviewInputs``)."""
         for subscription in self._subscriptions:
             self._node.destroy_subscription(subscription)
-        designing = law in ('preview_lq', 'mpc')
-        self.preview.read(designing)
+        designing = law in ('preview_lq', 'mpc', *DAMPER_LAWS)
+        self.preview.read(designing, sensors=law in DAMPER_LAWS)
         streams = [] if designing else [(topics.STATE, self._on_state)] \
             if source == 'state' else [(topics.SENSORS, self._on_sensors),
                                        (topics.ACTUATOR_APPLIED, self._on_applied)]

@@ -1,8 +1,10 @@
 """The side of the lock-step of the laws that design for the plant's car (``preview_lq``,
-``mpc``), ROS-free: each step's ``state``, its ``road_lookahead`` (with a look-ahead) and
-``actuator_applied`` (with a lag) paired by stamp and answered with the preview LQ
-(``qc_controller.preview_lq``) or the MPC (``qc_controller.mpc``) designed for the car the plant
-announced in the episode's start report (``qc_common.episode.EpisodeStarted.car``).
+``mpc``, and the semi-active damper's ``add`` and ``sh_add``), ROS-free: each step's ``state``,
+its ``road_lookahead`` (with a look-ahead), ``actuator_applied`` (with a lag) and ``sensors``
+(for a law that reads them) paired by stamp and answered with the preview LQ
+(``qc_controller.preview_lq``), the MPC (``qc_controller.mpc``) or the switching damper
+(``qc_controller.damper_laws``) designed for the car the plant announced in the episode's start
+report (``qc_common.episode.EpisodeStarted.car``).
 
 A design is made when an episode starts on a car, sample time or look-ahead not designed for
 yet, or after ``ride_weights`` change, and kept while they stay; what it was designed for is
@@ -15,6 +17,7 @@ travel on different topics).
 from dataclasses import dataclass
 
 from qc_common.episode import LawReport
+from qc_controller.damper_laws import DAMPER_LAWS, DEFAULT_SH_ADD_CROSSOVER, DamperLaw
 from qc_controller.preview_lq import check_ride_weights, design_preview_lq
 from qc_model.vehicle import VehicleParameters
 
@@ -37,8 +40,12 @@ class LawSettings:
     horizon: int = DEFAULT_MPC_HORIZON
     travel_limit: float = DEFAULT_MPC_TRAVEL_LIMIT
     time_limit: float = 0.0  # the longest a solve may take [s]; 0: none
+    crossover: float = DEFAULT_SH_ADD_CROSSOVER  # sh_add's [Hz]
 
     def design(self, car: dict, dt: float, ride_weights):
+        if self.name in DAMPER_LAWS:  # the car's damper range (an older plant's: the default)
+            return DamperLaw(self.name, car.get('damping_range', DamperLaw(self.name)
+                                                .damping_range), self.crossover)
         vehicle, steps = VehicleParameters(**car['vehicle']), int(car['lookahead_steps'])
         lag = float(car['actuator_time_constant'])
         if self.name != 'mpc':
@@ -51,6 +58,8 @@ class LawSettings:
                       self.time_limit)
 
     def describe(self) -> str:
+        if self.name == 'sh_add':
+            return f', crossover {self.crossover:g} Hz'
         return '' if self.name != 'mpc' else (
             f', horizon {self.horizon} steps, travel limit {self.travel_limit:g} m'
             + (f', solves within {self.time_limit:g} s' if self.time_limit > 0 else ''))
@@ -127,7 +136,7 @@ class PreviewFeedback:
     def _redesign(self, car, dt) -> None:
         key = (repr(sorted(car.get('vehicle', {}).items())), car.get('actuator_time_constant'),
                car.get('lookahead_steps'), car.get('force_limit'), car.get('tire_lift_off'), dt,
-               self.ride_weights, self.law)
+               repr(car.get('damping_range')), self.ride_weights, self.law)
         if key == self._designed_for:
             return
         name = self.law.name
@@ -138,6 +147,9 @@ class PreviewFeedback:
             self._error(f'{name}: no design for the announced car ({exc}); answering 0 N')
             return
         self._designed_for = key
+        if isinstance(self.design, DamperLaw):
+            self._log(f'{self.design.describe()}, for dt {dt:g} s')
+            return
         feedback = getattr(self.design, 'fallback', self.design).feedback
         self._log(f'{name} designed for dt {dt:g} s, {car["lookahead_steps"]} road samples '
                   f'ahead, actuator lag {car["actuator_time_constant"]:g} s, ride_weights '
@@ -150,12 +162,13 @@ class PreviewFeedback:
         if design is None:
             return ()
         return (('lookahead',) if design.lookahead_steps else ()) + (
-            ('applied',) if design.lag_time_constant > 0 else ())
+            ('applied',) if design.lag_time_constant > 0 else ()) + (
+            ('sensors',) if getattr(design, 'reads_sensors', False) else ())
 
     def take(self, stamp: int, part: str, value):
         """One part of step ``stamp`` (``state``: (positions, velocities) as on ``state``;
-        ``lookahead``: the heights; ``applied``: the force [N]); returns the step's force [N]
-        once it is whole, else None."""
+        ``lookahead``: the heights; ``applied``: the force [N]; ``sensors``: the body
+        acceleration [m/s^2]); returns the step's force [N] once it is whole, else None."""
         parts = self._pending.setdefault(stamp, {})
         parts[part] = value
         if len(self._pending) > _PENDING_KEPT:
@@ -177,7 +190,8 @@ class PreviewFeedback:
             return 0.0
         (z1, z2, road_now), (z1_rate, z2_rate, _) = parts['state']
         before = getattr(design, 'fallbacks', 0)
+        sensed = {'body_acceleration': parts['sensors']} if 'sensors' in parts else {}
         force = design.force((z1, z1_rate, z2, z2_rate), road_now, parts.get('lookahead', ()),
-                             parts.get('applied', 0.0))
+                             parts.get('applied', 0.0), **sensed)
         self._fallbacks += getattr(design, 'fallbacks', 0) - before
         return force

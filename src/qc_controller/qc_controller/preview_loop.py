@@ -30,10 +30,12 @@ class PreviewInputs:
         self.feedback = PreviewFeedback(log.info, log.error)
         self._state_layout, self._force_layout = topics.state_layout(), topics.actuator_layout()
         self._lookahead_layout = topics.lookahead_layout(0)
+        self._sensors_layout = topics.sensors_layout()
         self._subscriptions = []
         self._report_pub = None
 
-    def read(self, on: bool) -> None:
+    def read(self, on: bool, sensors: bool = False) -> None:
+        """Read the law's topics while ``on``, with ``sensors`` too (a switching damper's)."""
         for subscription in self._subscriptions:
             self._node.destroy_subscription(subscription)
         self._subscriptions = []
@@ -47,7 +49,8 @@ class PreviewInputs:
             topics.JOINT_STATE_TYPE, topic, callback, STREAM_QOS, callback_group=self._hot_group,
             raw=True) for topic, callback in ((topics.ROAD_LOOKAHEAD, self._on_lookahead),
                                               (topics.ACTUATOR_APPLIED, self._on_applied),
-                                              (topics.STATE, self._on_state))]
+                                              (topics.STATE, self._on_state))
+            + (((topics.SENSORS, self._on_sensors),) if sensors else ())]
         # not on the hot path (whose callbacks take raw bytes): one report per episode
         self._subscriptions.append(self._node.create_subscription(
             String, topics.EPISODE_STATUS, self._on_status, STATUS_QOS))
@@ -78,6 +81,12 @@ class PreviewInputs:
         if fields is None:
             return self._warn(reason)
         self._take(fields[0], 'lookahead', fields[1])
+
+    def _on_sensors(self, data):
+        fields, reason = decode_expected(self._sensors_layout, data, 'sensors')
+        if fields is None:
+            return self._warn(reason)
+        self._take(fields[0], 'sensors', fields[1][0])
 
     def _on_applied(self, data):
         fields, reason = decode_expected(self._force_layout, data, 'actuator_applied')

@@ -11,11 +11,15 @@ integrated exactly by a matrix exponential of the model augmented with the input
 the instant F crosses zero is found inside the step with Brent's method on the exact solution,
 to well below 1e-9 s.
 
+With ``actuator`` ``semi_active`` a controllable damper replaces ``b1`` (``qc_model.semi_active``):
+the command is the force wanted, the coefficient ``c_k`` it sets is held over the step, so each
+phase is still linear and exact, with ``A`` of that coefficient (its exponentials made each step).
+
 With every option off the step is ``qc_model.discretize``'s, unchanged, so default trajectories
 stay what they were to the last bit.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.linalg import expm
@@ -24,6 +28,15 @@ from scipy.optimize import brentq
 from qc_model.discretize import discretize
 from qc_model.model import StateSpace
 from qc_model.ranges import ACTUATOR_TIME_CONSTANT_RANGE, FORCE_LIMIT_RANGE, check_range
+from qc_model.semi_active import (
+    DEFAULT_DAMPING_RANGE,
+    check_actuator,
+    check_damping_range,
+    damper_matrix,
+    initial_damping,
+    next_damping,
+    valve_fraction,
+)
 from qc_model.vehicle import VehicleParameters
 
 __all__ = ['ActuatorTyreOptions', 'ExactStep', 'StepResult']
@@ -49,11 +62,18 @@ class ActuatorTyreOptions:
         tau of the first-order lag of the applied force behind the clipped command [s]; 0 = none.
     tire_lift_off : bool
         The tyre force never pulls: the wheel may leave the road.
+    actuator : str
+        ``active`` (a force actuator beside ``b1``) or ``semi_active`` (a controllable damper in
+        its place; ``actuator_time_constant`` is then its valve's lag).
+    damping_range : tuple
+        ``(c_min, c_max)`` of the semi-active damper [N s/m].
     """
 
     force_limit: float = 0.0
     actuator_time_constant: float = 0.0
     tire_lift_off: bool = False
+    actuator: str = 'active'
+    damping_range: tuple = DEFAULT_DAMPING_RANGE
 
     def __post_init__(self):
         for name, bounds in (('force_limit', FORCE_LIMIT_RANGE),
@@ -61,25 +81,52 @@ class ActuatorTyreOptions:
             reason = check_range(name, getattr(self, name), bounds)
             if reason:
                 raise ValueError(reason + ' (0 = off)')
+        reason = check_actuator(self.actuator) or check_damping_range(self.damping_range)
+        if reason:
+            raise ValueError(reason)
+        object.__setattr__(self, 'damping_range', tuple(float(c) for c in self.damping_range))
 
     @classmethod
     def from_parameters(cls, values: dict):
         """The options a plant's parameters (or a recording of them) say; absent ones are off."""
         return cls(float(values.get('force_limit', 0.0)),
                    float(values.get('actuator_time_constant', 0.0)),
-                   bool(values.get('tire_lift_off', False)))
+                   bool(values.get('tire_lift_off', False)),
+                   values.get('actuator', 'active'),
+                   tuple(values.get('damping_range', DEFAULT_DAMPING_RANGE)))
+
+    @property
+    def semi_active(self) -> bool:
+        return self.actuator == 'semi_active'
 
     @property
     def enabled(self) -> bool:
-        return bool(self.force_limit or self.actuator_time_constant or self.tire_lift_off)
+        return bool(self.force_limit or self.actuator_time_constant or self.tire_lift_off
+                    or self.semi_active)
+
+    def plain_car(self) -> 'ActuatorTyreOptions':
+        """The passive car every comparison is against: these options with the force
+        actuator (given no force, the plain car with ``b1``), never the controllable damper."""
+        return replace(self, actuator='active')
+
+    def parameters(self) -> dict:
+        """The plant's parameters that set these options."""
+        return {'force_limit': self.force_limit,
+                'actuator_time_constant': self.actuator_time_constant,
+                'tire_lift_off': self.tire_lift_off, 'actuator': self.actuator,
+                'damping_range': list(self.damping_range)}
 
     def describe(self) -> str:
         """The options that are on, in words ('' if none)."""
         parts = []
+        if self.semi_active:
+            low, high = self.damping_range
+            parts.append(f'semi-active damper [{low:g}, {high:g}] N s/m')
         if self.force_limit:
             parts.append(f'force limit {self.force_limit:g} N')
         if self.actuator_time_constant:
-            parts.append(f'actuator lag {self.actuator_time_constant:g} s')
+            parts.append(f'{"valve" if self.semi_active else "actuator"} lag '
+                         f'{self.actuator_time_constant:g} s')
         if self.tire_lift_off:
             parts.append('wheel lift-off')
         return ', '.join(parts)
@@ -102,12 +149,17 @@ class StepResult:
         ``(z1'', z2'')`` just before t_{k+1} [m/s^2] (the motion of the step that ended); None
         for the ideal car, whose ``ExactStep.ideal_accelerations`` computes them when asked
         (most steps nobody reads them).
+    damping : float or None
+        The semi-active damper's coefficient held over the step, ``c_k`` [N s/m] (what the
+        next step's valve starts from); None with the force actuator. ``applied_force`` is then
+        the damper's force at the step's start, ``-c_k v_k``.
     """
 
     state: np.ndarray
     applied_force: float
     time_airborne: float
     accelerations: tuple
+    damping: float = None
 
 
 class ExactStep:
@@ -134,7 +186,9 @@ class ExactStep:
         self.dt = self.plain.dt
         self.options = options
         self._model = model
-        self._lag = options.actuator_time_constant > 0.0
+        self._semi = options.semi_active
+        # the valve's lag acts on the coefficient, from step to step: no force state
+        self._lag = options.actuator_time_constant > 0.0 and not self._semi
         n = 5 if self._lag else 4
         # augmented X = [x (4), f (with a lag), c, zr, s, 1]: c' = 0, zr' = s, s' = 0, 1' = 0
         self._c, self._zr, self._s, self._one = n, n + 1, n + 2, n + 3
@@ -162,14 +216,23 @@ class ExactStep:
         airborne = contact.copy()
         airborne[3, :] -= self._load / m2
         self._phases = {False: contact, True: airborne}
-        phases = self._phases.items() if options.enabled else ()  # the ideal car: plain's step
-        self._full = {phase: expm(matrix * self.dt) for phase, matrix in phases}
-        self._scan = {phase: expm(matrix * self.dt / _SCAN) for phase, matrix in phases}
+        # far above the rounding between step_many's scan and step's own [N]
+        self._contact_margin = 1e-6 * max(static_load, 1.0)
+        self.initial_damping = None
+        if self._semi:  # A of coefficient c: A + (c - b1) D; the valve's step fraction
+            self._damper = np.zeros((size, size))
+            self._damper[:4, :4] = damper_matrix(vehicle)
+            self._b1 = vehicle.suspension_damping
+            self._valve = valve_fraction(self.dt, options.actuator_time_constant)
+            self.initial_damping = initial_damping(self._b1, options.damping_range)
+            return
+        self._maps = _PhaseMaps(self._phases, self.dt)
+        if options.enabled:  # made once (the ideal car takes plain's step)
+            for phase in (False, True):
+                self._maps.full(phase), self._maps.scan(phase)
         if options.tire_lift_off:  # the load at each scan point of a contact step, at once
             self._scan_loads = np.array([self._load @ np.linalg.matrix_power(
-                self._scan[False], j) for j in range(1, _SCAN + 1)])
-            # far above the rounding between this and step's own scan [N]
-            self._contact_margin = 1e-6 * max(static_load, 1.0)
+                self._maps.scan(False), j) for j in range(1, _SCAN + 1)])
 
     def clip(self, command: float) -> float:
         """The command after the force limit [N]."""
@@ -185,11 +248,25 @@ class ExactStep:
                 + self._model.E @ np.array([road_height, road_rate])
         return float(derivative[1]), float(derivative[3])
 
+    def damping(self, previous, wanted, x):
+        """The semi-active coefficient ``c_k`` [N s/m] the wanted force ``wanted`` [N] (the
+        command after the force limit) sets in state ``x`` (``(4,)``, or ``(4, p)`` with
+        arrays), after ``c_{k-1}`` (``previous``; None: the episode's first step)."""
+        previous = self.initial_damping if previous is None else previous
+        return next_damping(previous, wanted, x[1] - x[3], self.options.damping_range,
+                            self._valve)
+
+    def _damped(self, damping: float) -> '_PhaseMaps':
+        shift = (damping - self._b1) * self._damper
+        return _PhaseMaps({phase: matrix + shift for phase, matrix in self._phases.items()},
+                          self.dt)
+
     def step(self, x, applied_force: float, command: float, road_now: float,
-             road_next: float) -> StepResult:
+             road_next: float, damping: float = None) -> StepResult:
         """Step from ``x`` ``(4,)`` and the force applied just before (the lag's state; unused
         without a lag) [N] under ``command`` [N], the road going from ``road_now`` to
-        ``road_next`` [m]."""
+        ``road_next`` [m]; ``damping``: the semi-active damper's coefficient of the step before
+        (None at an episode's start; unused with the force actuator)."""
         c = self.clip(command)
         s = (road_next - road_now) / self.dt
         if not self.options.enabled:
@@ -198,12 +275,18 @@ class ExactStep:
         X[:4] = x
         if self._lag:
             X[4] = applied_force
+        coefficient, maps = None, self._maps if not self._semi else None
+        if self._semi:
+            coefficient = float(self.damping(damping, c, x))
+            maps, c = self._damped(coefficient), 0.0
         X[self._c], X[self._zr], X[self._s], X[self._one] = c, road_now, s, 1.0
-        X, phase, airborne = self._integrate(X)
-        derivative = self._phases[phase] @ X
+        X, phase, airborne = self._integrate(X, maps)
+        derivative = maps.matrices[phase] @ X
         f = float(X[4]) if self._lag else c
+        if self._semi:
+            f = -coefficient * float(x[1] - x[3])
         return StepResult(X[:4].copy(), f, airborne,
-                          (float(derivative[1]), float(derivative[3])))
+                          (float(derivative[1]), float(derivative[3])), coefficient)
 
     def step_many(self, states, applied_forces, commands, road_now: float,
                   road_next: float):
@@ -232,7 +315,7 @@ class ExactStep:
             X[4] = applied_forces
         X[self._c], X[self._zr] = c, road_now
         X[self._s], X[self._one] = (road_next - road_now) / self.dt, 1.0
-        following = self._full[False] @ X
+        following = self._maps.full(False) @ X
         if self.options.tire_lift_off:
             with np.errstate(over='ignore', invalid='ignore'):
                 loads = np.vstack([self._load @ X, self._scan_loads @ X])
@@ -246,41 +329,80 @@ class ExactStep:
         applied = following[4] if self._lag else c
         return following[:4], applied
 
+    def step_many_damped(self, states, dampings, commands, road_now: float, road_next: float):
+        """``step_many`` of the semi-active car: ``dampings`` ``(p,)`` each car's coefficient
+        of the step before (None at the episode's start); returns the next states ``(4, p)``,
+        the damper forces at the step's start ``-c_k v_k`` ``(p,)`` [N], ``c_k`` ``(p,)`` and
+        the body's accelerations just before the step's end ``(p,)`` [m/s^2] (``sensors``'s).
+        The exponentials of the p coefficients are made at once (scipy's stacked ``expm``);
+        a car that leaves or touches the road within the step is stepped by ``step``."""
+        states = np.asarray(states, dtype=float)
+        commands = np.asarray(commands, dtype=float)
+        limit = self.options.force_limit
+        wanted = np.clip(commands, -limit, limit) if limit > 0.0 else commands
+        with np.errstate(over='ignore', invalid='ignore'):
+            coefficients = self.damping(dampings, wanted, states)
+            matrices = self._phases[False][None] + np.multiply.outer(
+                np.nan_to_num(coefficients) - self._b1, self._damper)
+        X = np.zeros((len(self._load), states.shape[1]))
+        X[:4] = states
+        X[self._zr], X[self._s], X[self._one] = road_now, (road_next - road_now) / self.dt, 1.0
+        with np.errstate(over='ignore', invalid='ignore'):
+            following = np.einsum('pij,jp->ip', expm(matrices * self.dt), X)
+            if self.options.tire_lift_off:
+                scan, here = expm(matrices * (self.dt / _SCAN)), X
+                loads = [self._load @ X]
+                for _ in range(_SCAN):
+                    here = np.einsum('pij,jp->ip', scan, here)
+                    loads.append(self._load @ here)
+                loads = np.vstack(loads)
+                unclear = np.isfinite(loads).all(axis=0) & ~(loads.min(axis=0)
+                                                            > self._contact_margin)
+                for column in np.flatnonzero(unclear):
+                    one = self.step(states[:, column], 0.0, float(commands[column]), road_now,
+                                    road_next, None if dampings is None
+                                    else float(dampings[column]))
+                    following[:4, column] = one.state
+            # z1'' at the end: row z1'' of A is the same in contact and in flight
+            body = np.einsum('pj,jp->p', matrices[:, 1, :], following)
+            forces = -coefficients * (states[1] - states[3])
+        return following[:4], forces, coefficients, body
+
     # lift-off: contact and flight phases inside one step
-    def _starts_airborne(self, X) -> bool:
+    def _starts_airborne(self, X, maps) -> bool:
         if not self.options.tire_lift_off:
             return False
         load = self._load @ X
         if load != 0.0:
             return load < 0.0
-        return self._load @ (self._phases[False] @ X) < 0.0  # on the edge: where it goes
+        return self._load @ (maps.matrices[False] @ X) < 0.0  # on the edge: where it goes
 
-    def _integrate(self, X):
+    def _integrate(self, X, maps):
         """X at the step's end, the phase it ends in, and the time spent airborne [s]."""
-        phase = self._starts_airborne(X)
+        phase = self._starts_airborne(X, maps)
         if not self.options.tire_lift_off:
-            return self._full[phase] @ X, phase, 0.0
+            return maps.full(phase) @ X, phase, 0.0
         elapsed, airborne = 0.0, 0.0
         for _ in range(_MAX_SWITCHES):
             remaining = self.dt - elapsed
-            switch = self._first_switch(X, phase, remaining, elapsed == 0.0)
+            switch = self._first_switch(X, phase, remaining, elapsed == 0.0, maps)
             span = remaining if switch is None else switch
-            X = (self._full[phase] if elapsed == 0.0 and switch is None
-                 else expm(self._phases[phase] * span)) @ X
+            X = (maps.full(phase) if elapsed == 0.0 and switch is None
+                 else expm(maps.matrices[phase] * span)) @ X
             airborne += span if phase else 0.0
             if switch is None:
                 return X, phase, airborne
             elapsed += switch
             phase = not phase
         # chattering at the edge of contact: end the step in the phase it is in
-        X = expm(self._phases[phase] * (self.dt - elapsed)) @ X
+        X = expm(maps.matrices[phase] * (self.dt - elapsed)) @ X
         return X, phase, airborne + (self.dt - elapsed if phase else 0.0)
 
-    def _first_switch(self, X, phase, remaining, whole_step):
+    def _first_switch(self, X, phase, remaining, whole_step, maps):
         """Time from now [s] at which the tyre load leaves ``phase``'s sign within
         ``remaining``, or None."""
-        scan = self._scan[phase] if whole_step else expm(self._phases[phase] * remaining / _SCAN)
-        matrix, sign = self._phases[phase], (-1.0 if phase else 1.0)  # inside: sign * load > 0
+        scan = maps.scan(phase) if whole_step else expm(maps.matrices[phase] * remaining / _SCAN)
+        matrix, sign = maps.matrices[phase], (-1.0 if phase else 1.0)  # inside: sign * load > 0
 
         def inside_load(t):  # > 0 while the phase holds
             return sign * float(self._load @ (expm(matrix * t) @ X))
@@ -298,6 +420,25 @@ class ExactStep:
                 return None  # a grazing touch, shorter than the scan resolves
             return brentq(inside_load, t_low, t_high, xtol=_ROOT_TOLERANCE, rtol=1e-15)
         return None
+
+
+class _PhaseMaps:
+    """The augmented matrices of the contact (False) and flight (True) phases, and their
+    exponentials over a step and over an eighth of one, each made when first asked for."""
+
+    def __init__(self, matrices: dict, dt: float):
+        self.matrices, self._dt = matrices, dt
+        self._full, self._scan = {}, {}
+
+    def full(self, phase: bool) -> np.ndarray:
+        if phase not in self._full:
+            self._full[phase] = expm(self.matrices[phase] * self._dt)
+        return self._full[phase]
+
+    def scan(self, phase: bool) -> np.ndarray:
+        if phase not in self._scan:
+            self._scan[phase] = expm(self.matrices[phase] * self._dt / _SCAN)
+        return self._scan[phase]
 
 
 def _inside_after(inside_load, t_low, t_high):

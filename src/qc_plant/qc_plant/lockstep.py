@@ -89,6 +89,7 @@ class LockstepEpisode:
         self._road_ahead = RoadAhead(self.MAX_ROAD_AHEAD + self.lookahead_steps)
         self._force = None         # u_k
         self.applied_force = 0.0   # the force applied just before t_k (the lag's state) [N]
+        self.damping = None        # the semi-active damper's c_{k-1} (None: none yet) [N s/m]
         self.accelerations = None  # (z1'', z2'') just before t_k [m/s^2], None: ideal, not
         self._last_inputs = (0.0, 0.0)  # yet computed; (force, road rate) of the step ended
         self.time_airborne = 0.0   # in the episode so far [s]
@@ -155,8 +156,9 @@ class LockstepEpisode:
         """Integrate step k to k+1; return the Outcome if the episode ended, else None."""
         next_road = self._road_ahead.popleft()
         result = self.stepper.step(self.x, self.applied_force, self._force, self.road[0],
-                                   next_road[0])
+                                   next_road[0], self.damping)
         self.x, self.applied_force = result.state, result.applied_force
+        self.damping = result.damping
         self.accelerations = result.accelerations
         self._last_inputs = (result.applied_force,
                              (next_road[0] - self.road[0]) / self.stepper.dt)

@@ -12,6 +12,7 @@ from qc_model.ranges import (
     PLANT_DT,
     REAL_TIME_FACTOR_RANGE,
 )
+from qc_model.semi_active import ACTUATORS, DEFAULT_DAMPING_RANGE
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS
 from qc_plant.lockstep import LockstepEpisode
 from qc_plant.plant_settings import settings_from
@@ -64,6 +65,12 @@ def declare_plant_parameters(node):
             *ACTUATOR_TIME_CONSTANT_RANGE)
     declare(node, 'tire_lift_off', False,
             'the tyre force never pulls: the wheel may leave the road')
+    declare(node, 'actuator', 'active',
+            'active: a force actuator beside the damper b1; semi_active: a controllable '
+            'damper in place of b1, setting c = clip(-u / (z1\' - z2\'), damping_range) '
+            '(actuator_time_constant is then its valve\'s lag)', choices=ACTUATORS)
+    declare(node, 'damping_range', list(DEFAULT_DAMPING_RANGE),
+            "[c_min, c_max] of the semi-active damper [N s/m], 0 < c_min <= c_max")
     declare(node, 'noise_std', [0.0, 0.0, 0.0],
             'sensor noise std per sensors channel (body_acceleration [m/s^2], '
             'wheel_acceleration [m/s^2], suspension_deflection [m]); 3 numbers >= 0')

@@ -90,10 +90,8 @@ class PlantSettings:
         """The car as the plant announces it in an episode's start report
         (``qc_common.episode.EpisodeStarted.car``)."""
         options = self.options
-        return {'vehicle': asdict(self.vehicle), 'force_limit': options.force_limit,
-                'actuator_time_constant': options.actuator_time_constant,
-                'tire_lift_off': options.tire_lift_off, 'road_input': self.road_input,
-                'lookahead_steps': self.lookahead_steps}
+        return {'vehicle': asdict(self.vehicle), **options.parameters(),
+                'road_input': self.road_input, 'lookahead_steps': self.lookahead_steps}
 
     @property
     def steps(self):

@@ -8,6 +8,7 @@ from typing import Protocol
 
 import numpy as np
 
+from qc_tuner.baselines.passive import is_plain_car
 from qc_tuner.baselines.preview_lq import PREVIEW_LQ, is_law, law_design_of
 from qc_tuner.offline import design_metrics, offline_design_cost
 
@@ -86,9 +87,10 @@ class MiddlewareBackend:
             self.pool.use_road(spec, None)  # no evaluation scores against it: measure only
         # a name used once (the plant keeps the last status of each on a latched topic)
         name = f'{name}#{next(self._count)}'
-        if requests is None and is_law(convention):
+        if requests is None and (is_law(convention) or is_plain_car(gains)):
             # a law baseline, on the plant's numerics (the same to 1e-9 as over DDS,
-            # tests/test_preview_dds.py): a blind one sees less than the plant shows
+            # tests/test_preview_dds.py): a blind one sees less than the plant shows; and
+            # the plain car beside a semi-active one, which its set does not run
             return design_metrics(spec, gains, convention)
         if requests is not None:
             return self.pool.measure_parameters(name, requests, announce)

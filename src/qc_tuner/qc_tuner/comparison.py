@@ -26,7 +26,7 @@ def format_change(percent) -> str:
 
 
 def compare(objective, tuned: dict, baselines: dict, passive: dict,
-            feasible_only: bool = True) -> dict:
+            feasible_only: bool = True, eligible=None) -> dict:
     """The tuned gains against the baselines on the tuning's objective.
 
     Parameters
@@ -43,6 +43,10 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict,
         The best baseline is the best within the limits (on the training roads, where the
         fitted ones are fitted within them); False: the best of all, each broken limit listed
         (on roads the designs never saw).
+    eligible : iterable, optional
+        The baselines that may be the best (on roads they never saw: those within the limits
+        where they were fitted, since a design that breaks them there is none an engineer
+        keeps); None, or none of them measured: all.
 
     Returns
     -------
@@ -66,8 +70,9 @@ def compare(objective, tuned: dict, baselines: dict, passive: dict,
     broken = {name: sorted({limit for m in by_road.values()
                             for limit in objective.broken_limits(m)})
               for name, by_road in controllers.items()}
-    feasible = [name for name in baselines if not broken[name] or not feasible_only] \
+    allowed = [name for name in baselines if eligible is None or name in set(eligible)] \
         or list(baselines)
+    feasible = [name for name in allowed if not broken[name] or not feasible_only] or allowed
     best_baseline = min(feasible, key=lambda name: cost[name])
     return {'objective': objective.name, 'cost': cost,
             'within_limits': {name: not broken[name] for name in controllers},

@@ -45,7 +45,8 @@ class RealisticSettings:
     Attributes
     ----------
     actuator : ActuatorTyreOptions
-        ``force_limit`` [N], ``actuator_time_constant`` [s], ``tire_lift_off``.
+        ``force_limit`` [N], ``actuator_time_constant`` [s], ``tire_lift_off``, ``actuator``
+        and its ``damping_range`` [N s/m].
     noise_std, noise_bias : tuple
         Sensor noise std and bias per ``sensors`` channel [m/s^2, m/s^2, m].
     noise_seed : int
@@ -105,7 +106,7 @@ class RealisticSettings:
     def node_parameters(self) -> dict:
         """``{'plant': {...}, 'controller': {...}}`` parameters that set this car up."""
         return {
-            'plant': {**asdict(self.actuator), 'noise_std': list(self.noise_std),
+            'plant': {**self.actuator.parameters(), 'noise_std': list(self.noise_std),
                       'noise_bias': list(self.noise_bias), 'noise_seed': self.noise_seed,
                       'lookahead_time': self.lookahead_time},
             'controller': {'state_source': self.state_source,

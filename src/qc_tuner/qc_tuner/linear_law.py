@@ -1,14 +1,15 @@
 """The controller's laws as the offline backend runs them (ROS-free): ``p`` linear laws side
 by side, ``u_k = -S x_k + r zr_k - a f_k - w_k``, made from gains in either state convention,
 from preview LQ designs (their road ahead folded into the feed-forward ``w``), or from any mix of
-designs (``qc_tuner.baselines.preview_lq``)."""
+designs (``qc_tuner.baselines.preview_lq``); and beside them a semi-active damper's switching
+laws (``switching``: the episode loop asks ``qc_controller.damper_laws`` for their force)."""
 
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from qc_model.conventions import DEFLECTION_TRANSFORM
-from qc_tuner.baselines.preview_lq import is_law
+from qc_tuner.baselines.laws import DAMPER_LAW, is_law
 from qc_tuner.episode_spec import EpisodeSpec
 
 __all__ = ['LinearLaw']
@@ -24,6 +25,7 @@ class LinearLaw:
     road_gain: np.ndarray          # r (p,)
     applied_gain: np.ndarray       # a (p,): 0 without a lag
     feedforward: np.ndarray = None  # w (n, p) [N] over the episode's states; None: 0
+    switching: tuple = None        # per law: None, or its DamperLawDesign (then S, r, a, w: 0)
 
     @classmethod
     def of_gains(cls, spec: EpisodeSpec, gains) -> 'LinearLaw':
@@ -60,6 +62,9 @@ class LinearLaw:
         (it diverges)."""
         laws, previews, at = [], [], []
         for gains, convention in designs:
+            if convention == DAMPER_LAW:
+                laws.append(cls.of_switching(spec, gains))
+                continue
             if not is_law(convention):
                 laws.append(cls.of_gains(replace(spec, state_convention=convention), gains))
                 continue
@@ -75,11 +80,21 @@ class LinearLaw:
                 laws[index] = made.column(column)
         return cls.joined(laws, spec.steps + 1)
 
+    @classmethod
+    def of_switching(cls, spec: EpisodeSpec, design) -> 'LinearLaw':
+        """A switching law (``DamperLawDesign``); NaN (it diverges) on a car without a
+        semi-active damper, which has no range to switch in."""
+        if not spec.realistic.actuator.semi_active:
+            return cls.of_gains(spec, [np.nan] * 4)
+        law = cls.of_gains(spec, [0.0] * 4)
+        return replace(law, switching=(design,))
+
     def column(self, i: int) -> 'LinearLaw':
         """Law ``i`` alone."""
         return LinearLaw(self.state_gains[:, i:i + 1], self.road_gain[i:i + 1],
                          self.applied_gain[i:i + 1],
-                         None if self.feedforward is None else self.feedforward[:, i:i + 1])
+                         None if self.feedforward is None else self.feedforward[:, i:i + 1],
+                         None if self.switching is None else self.switching[i:i + 1])
 
     @classmethod
     def joined(cls, laws, states: int) -> 'LinearLaw':
@@ -88,10 +103,13 @@ class LinearLaw:
         def feedforward(law):
             return law.feedforward if law.feedforward is not None else np.zeros((states, len(law)))
         fed = any(law.feedforward is not None for law in laws)
+        switched = any(law.switching is not None for law in laws)
         return cls(np.concatenate([law.state_gains for law in laws], axis=1),
                    np.concatenate([law.road_gain for law in laws]),
                    np.concatenate([law.applied_gain for law in laws]),
-                   np.concatenate([feedforward(law) for law in laws], axis=1) if fed else None)
+                   np.concatenate([feedforward(law) for law in laws], axis=1) if fed else None,
+                   tuple(design for law in laws for design in (
+                       law.switching or (None,) * len(law))) if switched else None)
 
     def __len__(self) -> int:
         return self.state_gains.shape[1]

@@ -26,6 +26,7 @@ import numpy as np
 from qc_analysis.itse import error_signal, itse
 from qc_analysis.ride_metrics import (
     acting_force,
+    actuator_energy,
     body_acceleration,
     dynamic_tire_load,
     rms,
@@ -46,11 +47,12 @@ OBJECTIVES = ('itse', 'ride')
 PENALTY_BASE = 1e12
 """The cost of breaking a limit by nothing; feasible costs are capped just below it."""
 METRICS = ('itse', 'wk_rms', 'vdv', 'travel_peak', 'travel_rms', 'tyre_load_rms_ratio',
-           'tyre_load_peak_ratio', 'force_peak', 'lift_off_ratio')
+           'tyre_load_peak_ratio', 'force_peak', 'lift_off_ratio', 'actuator_energy')
 """What ``episode_metrics`` returns: ITSE [m^2 s^2 for a height signal], Wk-weighted RMS body
 acceleration [m/s^2], its VDV [m/s^1.75], peak and RMS suspension travel [m], RMS and peak
 dynamic tyre load over the static load, peak |u| [N], and the largest share of the static load
-the dynamic load takes away (above 1: the wheel left the road)."""
+the dynamic load takes away (above 1: the wheel left the road), and the energy the actuator
+used or the semi-active damper dissipated [J] (``qc_analysis.ride_metrics.actuator_energy``)."""
 
 
 def _relative(value, passive: float):
@@ -148,8 +150,9 @@ def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, forc
     lift_off = bool(options and options.tire_lift_off)
     with np.errstate(over='ignore', invalid='ignore'):
         error = error_signal(itse_signal, p[:, 0], p[:, 1], p[:, 2], v[:, 0])
-        weighted = wk_weighted(body_acceleration(vehicle, p, v,
-                                                 acting_force(force, dt, options)), dt, axis=0)
+        travel_rate = v[:, 0] - v[:, 1]
+        acting = acting_force(force, dt, options, vehicle, travel_rate)
+        weighted = wk_weighted(body_acceleration(vehicle, p, v, acting), dt, axis=0)
         static = static_tire_load(vehicle)
         # the linear tyre's load says how near the wheel came to leaving the road (above 1: it
         # did); with lift-off on, the tyre's real load is never below minus the static one
@@ -166,6 +169,7 @@ def episode_metrics(vehicle, itse_signal: str, time, positions, velocities, forc
             'tyre_load_peak_ratio': np.max(np.abs(tyre), axis=0),
             'force_peak': np.max(np.abs(force), axis=0),
             'lift_off_ratio': np.max(-linear_tyre, axis=0),
+            'actuator_energy': actuator_energy(acting, travel_rate, dt, vehicle, options),
         }
     if force.ndim == 1:
         return {name: float(value) for name, value in metrics.items()}

@@ -15,9 +15,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from qc_analysis.itse import error_signal, itse
+from qc_controller.damper_laws import switched_damping
 from qc_model.discretize import discretize
 from qc_model.exact_step import ExactStep
 from qc_model.model import quarter_car
+from qc_tuner.baselines.passive import is_plain_car
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
 from qc_tuner.linear_law import LinearLaw
 from qc_tuner.objectives import episode_metrics
@@ -113,21 +115,44 @@ def _actuator_episodes(spec, law, road_height):
     p = len(law)
     states = np.zeros((spec.steps + 1, 4, p))
     forces = np.empty((spec.steps + 1, p))
-    applied = np.zeros(p)
+    applied, damping, body = np.zeros(p), None, np.zeros(p)
+    semi_active = spec.realistic.actuator.semi_active
+    switched = [i for i, design in enumerate(law.switching or ()) if design is not None]
     with np.errstate(over='ignore', invalid='ignore'):
         for k in range(spec.steps + 1):
             forces[k] = (road_gain * road_height[k] - np.sum(state_gains * states[k], axis=0)
                          - applied_gain * applied)
             if feedforward is not None:
                 forces[k] -= feedforward[k]
+            if switched:
+                forces[k, switched] = _switched_forces(
+                    [law.switching[i] for i in switched], states[k][:, switched], body[switched],
+                    spec.realistic.actuator.damping_range)
             if k == spec.steps:
                 break
-            following, applied = stepper.step_many(states[k], applied, forces[k],
-                                                   road_height[k], road_height[k + 1])
+            if semi_active:
+                following, applied, damping, body = stepper.step_many_damped(
+                    states[k], damping, forces[k], road_height[k], road_height[k + 1])
+            else:
+                following, applied = stepper.step_many(states[k], applied, forces[k],
+                                                       road_height[k], road_height[k + 1])
             # a diverged episode is over (the plant ends it): no more lift-off steps for it
             following[:, ~(np.abs(following).max(axis=0) <= spec.divergence_limit)] = np.nan
             states[k + 1] = following
     return states, forces
+
+
+def _switched_forces(designs, x, body_acceleration, damping_range):
+    """The forces the switching laws ``designs`` (``DamperLawDesign``) ask for in the states
+    ``x`` ``(4, q)``, given the body's accelerations just before them ``(q,)``."""
+    rate, travel_rate = x[1], x[1] - x[3]
+    add = np.array([design.law == 'add' for design in designs])
+    crossover = np.array([design.crossover for design in designs])
+    damping = np.where(add, switched_damping('add', rate, body_acceleration, travel_rate,
+                                             damping_range),
+                       switched_damping('sh_add', rate, body_acceleration, travel_rate,
+                                        damping_range, crossover))
+    return -damping * travel_rate
 
 
 CHUNK = 400
@@ -193,7 +218,7 @@ def passive_metrics(spec) -> dict:
     computed offline: with no force the actuator, the sensors and the estimator change
     nothing, and a wheel that can lift off is modelled as the plant does, so the passive car
     scores exactly 1 on every road."""
-    car = RealisticSettings(spec.realistic.actuator)
+    car = RealisticSettings(spec.realistic.actuator.plain_car())
     return offline_episode_metrics(replace(spec, realistic=car), [0.0] * 4)
 
 
@@ -219,6 +244,9 @@ def design_costs(spec: EpisodeSpec, objective, designs, passive=None) -> np.ndar
 
 
 def design_metrics(spec: EpisodeSpec, design, convention) -> dict:
-    """``offline_episode_metrics`` of one design, gains or a law, as floats."""
+    """``offline_episode_metrics`` of one design, gains or a law, as floats (of the plain car
+    for ``qc_tuner.baselines.passive.PlainCar``)."""
+    if is_plain_car(design):
+        return passive_metrics(spec)
     metrics = law_metrics(spec, LinearLaw.of_designs(spec, [(design, convention)]))
     return {name: float(values[0]) for name, values in metrics.items() if name != 'diverged'}

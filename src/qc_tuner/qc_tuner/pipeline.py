@@ -179,10 +179,14 @@ def validate_elsewhere(run, result, designs) -> dict:
         return tuned(name, spec) if gains is TUNED else baseline(name, spec, gains, convention)
     passive = {label: passive_metrics(spec) for label, spec in roads.items()}
     run.validation = {label: (spec, passive[label]) for label, spec in roads.items()}
+    training = result.section('comparison')
+    # the best to beat there is one that kept the limits on the roads it was fitted on
+    eligible = None if training is None else [
+        name for name, within in training['within_limits'].items() if within]
     with recording_validation(run.pool, run.options) as bag:
         validation = validate(run.settings.objective,
                               (TUNED, run.settings.episode.state_convention), designs, roads,
-                              measure, passive)
+                              measure, passive, eligible)
     comparison = validation.pop('comparison')
     validation['seeds'] = list(run.options.validation_seeds)
     if bag:

@@ -8,6 +8,7 @@ import os
 import numpy as np
 
 from qc_tuner.baselines import baseline_designs, design_parameters, fit_designs, fitted_for
+from qc_tuner.baselines.passive import PlainCar
 from qc_tuner.baselines.preview_lq import is_law
 from qc_tuner.dispatch import TunerError
 from qc_tuner.offline import modelled_offline, offline_design_cost
@@ -55,7 +56,7 @@ def fit_baselines(settings, options, specs, passive, measure, log) -> dict:
                                                     measure), 'over DDS', True
     log(f'fitting {", ".join(sorted(names))} to the objective on '
         f'{", ".join(s.label for s in specs)}, {where}')
-    return fit_designs(names, settings.episode.vehicle, cost, options.skyhook_bounds, log,
+    return fit_designs(names, settings.episode, cost, options.skyhook_bounds, log,
                        coarse)
 
 
@@ -84,6 +85,9 @@ def start_tuning(settings, options, evaluate, fits, log) -> Study:
 def designs_to_beat(settings, fits) -> dict:
     """``{name: (gains, convention)}`` of the baselines to measure."""
     designs = baseline_designs(settings.episode.vehicle, fits)
+    if settings.episode.realistic.actuator.semi_active:
+        # passive is the plain car, not the damper at c_min that u = 0 asks for
+        designs['passive'] = (PlainCar(), 'absolute')
     if settings.episode.realistic.state_source == 'estimator':
         # an estimate has no absolute heights: the baselines that need none
         designs = {name: (gains, convention) for name, (gains, convention) in designs.items()

@@ -49,11 +49,13 @@ REFINE_SPAN = 0.01
 """The refinement's box: the best position +- max(|position|, this share of the range)."""
 
 
-SEED_DESIGNS = ('lqr', 'passive', 'skyhook', 'comfort_lqr', 'preview_lq', 'discrete_comfort_lqr')
+SEED_DESIGNS = ('lqr', 'passive', 'skyhook', 'comfort_lqr', 'preview_lq', 'discrete_comfort_lqr',
+                'fixed_damping', 'groundhook', 'hybrid', 'skyhook_passive')
 """Known designs that may seed the sampler's first candidates: ``lqr`` (Q = DESIGN_Q I,
 R = DESIGN_R of ``qc_tuner.baselines.plain_lqr`` in the tuning's state convention, the plain LQR the
 tuning must beat), ``passive`` (K = 0), and the fitted ``skyhook``, ``comfort_lqr`` and (of
-``ride_weights``) ``preview_lq`` and ``discrete_comfort_lqr``: fitted to the tuning's objective
+``ride_weights``) ``preview_lq`` and ``discrete_comfort_lqr``, and the semi-active dampers
+(``qc_tuner.baselines.semi_active``): fitted to the tuning's objective
 first (``qc_tuner.baselines``). Each space says which it holds (``SearchSpace.seeds``)."""
 
 

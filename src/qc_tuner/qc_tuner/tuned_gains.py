@@ -17,6 +17,7 @@ from qc_tuner.pareto_sweep import sweep
 from qc_tuner.results import write_result
 from qc_tuner.stages import CONFIRMED, DesignTuning, confirm_over_dds
 from qc_tuner.study import Job, refine
+from qc_tuner.suspensions import suspension_study
 
 __all__ = ['TunedGains']
 """Candidates of an offline-first search measured over DDS, the best personal bests."""
@@ -56,6 +57,9 @@ class TunedGains(DesignTuning):
         out = _expected(run, designs, result)
         if run.options.pareto_points:
             out.update(sweep(run, result, fits))
+        if run.settings.episode.realistic.actuator.semi_active \
+                and modelled_offline(run.settings.episode):
+            out.update(suspension_study(run, result, run.log))
         return out
 
     def summary(self, result) -> list:
@@ -72,6 +76,8 @@ def _unstable_as_sampled(result) -> list:
     from qc_model.vehicle import VehicleParameters
 
     settings = result.to_dict()['settings']
+    if settings.get('plant', {}).get('actuator') == 'semi_active':
+        return []  # a wanted force the damper follows: dissipative, whatever the linear loop
     vehicle = VehicleParameters(**settings['vehicle_parameters'])
     designs = {'the tuned K': (result.best_gains, settings['state_convention'])}
     designs.update({name: (design['gains'], design['state_convention'])
@@ -133,8 +139,9 @@ def _expected(run, designs, result) -> dict:
     """The PSD method's figures of the tuned gains and the baselines on the ideal car, on the
     tuning's ISO 8608 class and speed (``expected``), and the linear view's picture."""
     iso = [spec.road for spec in run.specs if spec.road.profile == 'iso8608']
-    if not iso or not run.options.linear_plot:
-        return {}
+    semi_active = run.settings.episode.realistic.actuator.semi_active
+    if not iso or not run.options.linear_plot or semi_active:
+        return {}  # (a semi-active damper's wanted force is no linear force: no PSD figures)
     road, vehicle = iso[0], run.settings.episode.vehicle
     band = (road.spatial_frequency_min, road.spatial_frequency_max)
     every = {'tuned': (result.best_gains, run.settings.episode.state_convention),

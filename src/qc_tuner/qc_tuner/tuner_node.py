@@ -48,6 +48,7 @@ from qc_model.ranges import (
     ROAD_CORNER_RANGE,
     TUNING_DURATION_RANGE,
 )
+from qc_model.semi_active import ACTUATORS, DEFAULT_DAMPING_RANGE
 from qc_model.vehicle import PHYSICAL_FIELDS, PRESETS
 from qc_road.road_parameters import declare_road_parameters
 from qc_tuner.cars import CAR_COSTS, CAR_PARAMETERS, CARS_FORM
@@ -159,6 +160,10 @@ def _declare_episode(node, d):
     d('plant.actuator_time_constant', 0.0, 'lag of the applied force [s]; 0: none',
       *ACTUATOR_TIME_CONSTANT_RANGE)
     d('plant.tire_lift_off', False, 'the tyre force never pulls: the wheel may leave the road')
+    d('plant.actuator', 'active', 'active: a force actuator; semi_active: a controllable '
+      'damper in place of b1 (the gains give the force it is asked for)', choices=ACTUATORS)
+    d('plant.damping_range', list(DEFAULT_DAMPING_RANGE),
+      '[c_min, c_max] of the semi-active damper [N s/m]')
     d('plant.lookahead_time', 0.0, 'road the plant shows ahead of the wheel [s] (its '
       'lookahead_time; what law preview_lq and search_space ride_weights feed forward); 0: none',
       0.0, 60.0)

@@ -6,6 +6,7 @@ import os
 
 from qc_common.ros_names import namespace_problem, node_path_problem
 from qc_model.exact_step import ActuatorTyreOptions
+from qc_model.semi_active import check_actuator, check_damping_range
 from qc_model.vehicle import vehicle_from_parameters
 from qc_road.profiles import PROFILES
 from qc_road.road_parameters import road_from_parameters
@@ -86,9 +87,14 @@ def read_settings(v: dict):
 
 def _episode_spec(v) -> EpisodeSpec:
     """The episode the parameters describe, checked against the backend that runs it."""
+    reason = (check_actuator(v['plant.actuator'], 'plant.actuator')
+              or check_damping_range(v['plant.damping_range'], 'plant.damping_range'))
+    if reason:
+        raise ValueError(reason)
     realistic = RealisticSettings(
         ActuatorTyreOptions(v['plant.force_limit'], v['plant.actuator_time_constant'],
-                            v['plant.tire_lift_off']),
+                            v['plant.tire_lift_off'], v['plant.actuator'],
+                            tuple(v['plant.damping_range'])),
         tuple(v['plant.noise_std']), tuple(v['plant.noise_bias']), v['plant.noise_seed'],
         v['controller.state_source'], v['controller.process_noise'],
         tuple(v['controller.sensor_noise']), v['controller.road_corner_frequency'],

@@ -20,17 +20,19 @@ def measure_designs(designs: dict, roads: dict, measure, prefix: str) -> dict:
     return measured
 
 
-def validate(objective, tuned, baselines: dict, roads: dict, measure, passive: dict) -> dict:
+def validate(objective, tuned, baselines: dict, roads: dict, measure, passive: dict,
+             eligible=None) -> dict:
     """The tuned gains ``(gains, convention)`` and the ``baselines`` (``{name: (gains,
     convention)}``) on the validation ``roads`` (``passive``: ``{label: the passive car's
-    metrics}`` there): the result's ``validation``, with its ``comparison``."""
+    metrics}`` there): the result's ``validation``, with its ``comparison`` (the best
+    baseline among ``eligible``, ``compare``)."""
     designs = {'tuned': tuned, **baselines}
     measured = measure_designs(designs, roads, measure, 'validation')
     tuned_metrics = measured.pop('tuned')
     return {'roads': {label: _road(spec) for label, spec in roads.items()},
             'metrics': {'tuned': tuned_metrics, **measured},
             'comparison': compare(objective, tuned_metrics, measured, passive,
-                                  feasible_only=False)}
+                                  feasible_only=False, eligible=eligible)}
 
 
 def _road(spec) -> dict:

@@ -1,10 +1,11 @@
 """The designs a tuned one must beat (ROS-free): one module a baseline, each a ``Baseline``
 (``qc_tuner.baselines.base``), fixed (passive, the plain LQRs) or fitted to the tuning's own
-objective, on its roads, limits and car (skyhook, Hrovat's comfort LQR). The tuner measures
+objective, on its roads, limits and car (skyhook, Hrovat's comfort LQR, the preview LQ on a car
+with look-ahead, the semi-active dampers on a car with one). The tuner measures
 every one of ``BASELINES`` on the training and validation roads as it measures the tuned
 design.
 
-    fits = fit_designs(FITTED, vehicle, design_cost, skyhook_bounds)
+    fits = fit_designs(FITTED, spec, design_cost, skyhook_bounds)
     designs = baseline_designs(vehicle, fits)    # {name: (gains, state_convention)}
 
 A new baseline is one module with a ``Baseline`` subclass and one line in ``BASELINES``.
@@ -12,9 +13,12 @@ A new baseline is one module with a ``Baseline`` subclass and one line in ``BASE
 
 from qc_tuner.baselines.base import Baseline
 from qc_tuner.baselines.comfort_lqr import ComfortLqr
+from qc_tuner.baselines.damper_laws import Add, ShAdd
+from qc_tuner.baselines.laws import is_law
 from qc_tuner.baselines.passive import Passive
 from qc_tuner.baselines.plain_lqr import PlainLqr
-from qc_tuner.baselines.preview_lq import PreviewDesign, PreviewLq
+from qc_tuner.baselines.preview_lq import PreviewLq
+from qc_tuner.baselines.semi_active import FixedDamping, Groundhook, Hybrid, SkyhookPassive
 from qc_tuner.baselines.skyhook import Skyhook
 
 __all__ = ['BASELINES', 'FITTED', 'LQR_BASELINES', 'Baseline', 'baseline_designs',
@@ -22,7 +26,8 @@ __all__ = ['BASELINES', 'FITTED', 'LQR_BASELINES', 'Baseline', 'baseline_designs
 
 BASELINES = {baseline.name: baseline for baseline in (
     Passive(), PlainLqr('absolute'), PlainLqr('deflection'), Skyhook(), ComfortLqr(),
-    PreviewLq(sees_ahead=False), PreviewLq(sees_ahead=True))}
+    PreviewLq(sees_ahead=False), PreviewLq(sees_ahead=True), FixedDamping(), Groundhook(),
+    Hybrid(), SkyhookPassive(), Add(), ShAdd())}
 FITTED = tuple(name for name, baseline in BASELINES.items() if baseline.fitted)
 """The fitted baselines (the seed designs among them are fitted before a tuning that they
 seed)."""
@@ -42,7 +47,7 @@ def baseline_designs(vehicle, fitted: dict = None) -> dict:
     designs = {name: (baseline.design(vehicle), baseline.state_convention)
                for name, baseline in BASELINES.items() if not baseline.fitted}
     for name, fit in (fitted or {}).items():
-        designs[name] = (fit['gains'] if isinstance(fit['gains'], PreviewDesign)
+        designs[name] = (fit['gains'] if is_law(fit['state_convention'])
                          else list(fit['gains']), fit['state_convention'])
     return designs
 
@@ -54,16 +59,17 @@ def design_parameters(name: str, fitted: dict = None) -> dict:
     return dict(BASELINES[name].parameters) if name in BASELINES else {}
 
 
-def fit_designs(names, vehicle, design_cost, skyhook_bounds, log=print,
+def fit_designs(names, spec, design_cost, skyhook_bounds, log=print,
                 coarse: bool = False) -> dict:
     """``{name: fit}`` of the fitted baselines in ``names``, each fitted with
-    ``design_cost(designs)``; ``coarse``: fewer points (each over DDS costs an episode per
-    road)."""
+    ``design_cost(designs)`` on the episode ``spec``'s car; ``coarse``: fewer points (each over
+    DDS costs an episode per road)."""
     fits = {}
     for name, baseline in BASELINES.items():
         if not baseline.fitted or name not in names:
             continue
-        fits[name] = baseline.fit(vehicle, design_cost, skyhook_bounds, coarse)
-        parameters = ', '.join(f'{k} {v:.4g}' for k, v in fits[name]['parameters'].items())
+        fits[name] = baseline.fit(spec, design_cost, skyhook_bounds, coarse)
+        parameters = ', '.join(f'{k} {v:.4g}' for k, v in fits[name]['parameters'].items()) \
+            or 'nothing to fit'
         log(f'fitted {name}: {parameters}; cost {fits[name]["cost"]:.6g}')
     return fits

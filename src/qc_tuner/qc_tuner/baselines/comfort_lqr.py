@@ -38,5 +38,5 @@ class ComfortLqr(Baseline):
     space = 'comfort_lqr'
     fitted = True
 
-    def fit(self, vehicle, design_cost, skyhook_bounds, coarse: bool = False) -> dict:
-        return fit_comfort_lqr(vehicle, design_cost, points=3 if coarse else 5)
+    def fit(self, spec, design_cost, skyhook_bounds, coarse: bool = False) -> dict:
+        return fit_comfort_lqr(spec.vehicle, design_cost, points=3 if coarse else 5)

@@ -11,17 +11,10 @@ import functools
 
 from qc_tuner.baselines.base import Baseline, fit_on_grid
 from qc_tuner.baselines.comfort_lqr import COMFORT_LQR_GRID
+from qc_tuner.baselines.laws import PREVIEW_LQ, is_law
 
 __all__ = ['PREVIEW_LQ', 'PreviewDesign', 'PreviewLq', 'fit_preview_lq', 'is_law',
            'law_design_of']
-
-PREVIEW_LQ = 'preview_lq'
-"""What stands in a law design's place of the state convention."""
-
-
-def is_law(convention: str) -> bool:
-    return convention == PREVIEW_LQ
-
 
 @dataclass(frozen=True)
 class PreviewDesign:
@@ -97,5 +90,5 @@ class PreviewLq(Baseline):
     def applies(self, spec) -> bool:
         return spec.realistic.lookahead_time > 0 and spec.realistic.modelled_offline
 
-    def fit(self, vehicle, design_cost, skyhook_bounds, coarse: bool = False) -> dict:
+    def fit(self, spec, design_cost, skyhook_bounds, coarse: bool = False) -> dict:
         return fit_preview_lq(design_cost, self.sees_ahead, points=3 if coarse else 5)

@@ -3,10 +3,8 @@ then two finer ones around its best)."""
 
 import math
 
-import numpy as np
-
 from qc_controller.lqr import skyhook_gains
-from qc_tuner.baselines.base import Baseline, least_cost
+from qc_tuner.baselines.base import Baseline, fit_on_log_line
 
 __all__ = ['Skyhook', 'fit_skyhook', 'skyhook_upper']
 
@@ -29,13 +27,7 @@ def fit_skyhook(cost, lower: float, upper: float, points: int = 16) -> dict:
                          '0 < lower < upper')
     def design(c):
         return skyhook_gains(c), 'deflection'
-    best, best_cost = least_cost(cost, np.geomspace(lower, upper, points), design)
-    step = (upper / lower) ** (1.0 / (points - 1))
-    for _ in range(2):  # the best is often at a limit's edge: home in on it
-        finer = np.geomspace(max(lower, best / step), min(upper, best * step), points)
-        best, best_cost = min([(best, best_cost), least_cost(cost, finer, design)],
-                              key=lambda pair: pair[1])
-        step = step ** (2.0 / (points - 1))
+    best, best_cost = fit_on_log_line(cost, design, lower, upper, points)
     return {'gains': [float(k) for k in skyhook_gains(best)], 'state_convention': 'deflection',
             'parameters': {'damping': float(best)}, 'cost': float(best_cost)}
 
@@ -45,5 +37,5 @@ class Skyhook(Baseline):
     space = 'gains'
     fitted = True
 
-    def fit(self, vehicle, design_cost, skyhook_bounds, coarse: bool = False) -> dict:
+    def fit(self, spec, design_cost, skyhook_bounds, coarse: bool = False) -> dict:
         return fit_skyhook(design_cost, *skyhook_bounds, points=8 if coarse else 16)

@@ -25,7 +25,8 @@ def car_gain_bounds(vehicle) -> tuple:
 class GainsSpace(SearchSpace):
     name = 'gains'
     dimensions = 4
-    seeds = ('lqr', 'passive', 'skyhook', 'comfort_lqr')
+    seeds = ('lqr', 'passive', 'skyhook', 'comfort_lqr', 'fixed_damping', 'groundhook', 'hybrid',
+             'skyhook_passive')
 
     def default_bounds(self, vehicle=None, objective: str = 'itse') -> tuple:
         if objective == 'itse' or vehicle is None:
