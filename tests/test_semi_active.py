@@ -11,7 +11,8 @@ from support.reference_model import TABLE1
 from support.ride import body_acceleration, wk_rms
 from support.semi_active import RANGE, coefficients, integrate
 
-from qc_model.exact_step import ActuatorTyreOptions, ExactStep
+from qc_model.damped_step import DampedStep
+from qc_model.exact_step import ActuatorTyreOptions
 from qc_model.model import quarter_car
 from qc_model.vehicle import vehicle_preset
 from qc_road.profiles import RoadProfile
@@ -89,7 +90,7 @@ def test_offline_switching_laws_follow_the_tests_own_integration():
 
 def test_the_vectorised_step_is_the_single_step_car_by_car():
     car = vehicle_preset('table1')
-    stepper = ExactStep(quarter_car(car), car, 0.004, SEMI)
+    stepper = DampedStep(quarter_car(car), car, 0.004, SEMI)
     rng = np.random.default_rng(3)
     gains = rng.normal(0.0, 3000.0, (6, 4))
     states, dampings = np.zeros((4, 6)), None

@@ -11,9 +11,8 @@ integrated exactly by a matrix exponential of the model augmented with the input
 the instant F crosses zero is found inside the step with Brent's method on the exact solution,
 to well below 1e-9 s.
 
-With ``actuator`` ``semi_active`` a controllable damper replaces ``b1`` (``qc_model.semi_active``):
-the command is the force wanted, the coefficient ``c_k`` it sets is held over the step, so each
-phase is still linear and exact, with ``A`` of that coefficient (its exponentials made each step).
+With ``actuator`` ``semi_active`` a controllable damper replaces ``b1``: ``qc_model.damped_step``
+steps that car (``make_step`` makes the step for any options).
 
 With every option off the step is ``qc_model.discretize``'s, unchanged, so default trajectories
 stay what they were to the last bit.
@@ -28,18 +27,10 @@ from scipy.optimize import brentq
 from qc_model.discretize import discretize
 from qc_model.model import StateSpace
 from qc_model.ranges import ACTUATOR_TIME_CONSTANT_RANGE, FORCE_LIMIT_RANGE, check_range
-from qc_model.semi_active import (
-    DEFAULT_DAMPING_RANGE,
-    check_actuator,
-    check_damping_range,
-    damper_matrix,
-    initial_damping,
-    next_damping,
-    valve_fraction,
-)
+from qc_model.semi_active import DEFAULT_DAMPING_RANGE, check_actuator, check_damping_range
 from qc_model.vehicle import VehicleParameters
 
-__all__ = ['ActuatorTyreOptions', 'ExactStep', 'StepResult']
+__all__ = ['ActuatorTyreOptions', 'ExactStep', 'PhaseMaps', 'StepResult']
 
 _SCAN = 8
 """Points per step at which the tyre load is looked at for a sign change: a contact or flight
@@ -187,6 +178,9 @@ class ExactStep:
         self.options = options
         self._model = model
         self._semi = options.semi_active
+        if self._semi and not hasattr(self, 'damping'):
+            raise ValueError('a semi-active damper is stepped by qc_model.damped_step.DampedStep '
+                             '(make_step), not ExactStep')
         # the valve's lag acts on the coefficient, from step to step: no force state
         self._lag = options.actuator_time_constant > 0.0 and not self._semi
         n = 5 if self._lag else 4
@@ -218,16 +212,9 @@ class ExactStep:
         self._phases = {False: contact, True: airborne}
         # far above the rounding between step_many's scan and step's own [N]
         self._contact_margin = 1e-6 * max(static_load, 1.0)
-        self.initial_damping = None
-        if self._semi:  # A of coefficient c: A + (c - b1) D; the valve's step fraction
-            self._damper = np.zeros((size, size))
-            self._damper[:4, :4] = damper_matrix(vehicle)
-            self._b1 = vehicle.suspension_damping
-            self._valve = valve_fraction(self.dt, options.actuator_time_constant)
-            self.initial_damping = initial_damping(self._b1, options.damping_range)
-            return
-        self._maps = _PhaseMaps(self._phases, self.dt)
-        if options.enabled:  # made once (the ideal car takes plain's step)
+        self.initial_damping = None  # the semi-active damper's c_{-1} (``DampedStep``)
+        self._maps = PhaseMaps(self._phases, self.dt)
+        if options.enabled and not self._semi:  # made once (the ideal car takes plain's step)
             for phase in (False, True):
                 self._maps.full(phase), self._maps.scan(phase)
         if options.tire_lift_off:  # the load at each scan point of a contact step, at once
@@ -248,25 +235,12 @@ class ExactStep:
                 + self._model.E @ np.array([road_height, road_rate])
         return float(derivative[1]), float(derivative[3])
 
-    def damping(self, previous, wanted, x):
-        """The semi-active coefficient ``c_k`` [N s/m] the wanted force ``wanted`` [N] (the
-        command after the force limit) sets in state ``x`` (``(4,)``, or ``(4, p)`` with
-        arrays), after ``c_{k-1}`` (``previous``; None: the episode's first step)."""
-        previous = self.initial_damping if previous is None else previous
-        return next_damping(previous, wanted, x[1] - x[3], self.options.damping_range,
-                            self._valve)
-
-    def _damped(self, damping: float) -> '_PhaseMaps':
-        shift = (damping - self._b1) * self._damper
-        return _PhaseMaps({phase: matrix + shift for phase, matrix in self._phases.items()},
-                          self.dt)
-
     def step(self, x, applied_force: float, command: float, road_now: float,
              road_next: float, damping: float = None) -> StepResult:
         """Step from ``x`` ``(4,)`` and the force applied just before (the lag's state; unused
         without a lag) [N] under ``command`` [N], the road going from ``road_now`` to
         ``road_next`` [m]; ``damping``: the semi-active damper's coefficient of the step before
-        (None at an episode's start; unused with the force actuator)."""
+        (None at an episode's start; unused with the force actuator: ``DampedStep``'s)."""
         c = self.clip(command)
         s = (road_next - road_now) / self.dt
         if not self.options.enabled:
@@ -275,18 +249,12 @@ class ExactStep:
         X[:4] = x
         if self._lag:
             X[4] = applied_force
-        coefficient, maps = None, self._maps if not self._semi else None
-        if self._semi:
-            coefficient = float(self.damping(damping, c, x))
-            maps, c = self._damped(coefficient), 0.0
         X[self._c], X[self._zr], X[self._s], X[self._one] = c, road_now, s, 1.0
-        X, phase, airborne = self._integrate(X, maps)
-        derivative = maps.matrices[phase] @ X
+        X, phase, airborne = self._integrate(X, self._maps)
+        derivative = self._maps.matrices[phase] @ X
         f = float(X[4]) if self._lag else c
-        if self._semi:
-            f = -coefficient * float(x[1] - x[3])
         return StepResult(X[:4].copy(), f, airborne,
-                          (float(derivative[1]), float(derivative[3])), coefficient)
+                          (float(derivative[1]), float(derivative[3])))
 
     def step_many(self, states, applied_forces, commands, road_now: float,
                   road_next: float):
@@ -328,45 +296,6 @@ class ExactStep:
                     following[4, column] = one.applied_force
         applied = following[4] if self._lag else c
         return following[:4], applied
-
-    def step_many_damped(self, states, dampings, commands, road_now: float, road_next: float):
-        """``step_many`` of the semi-active car: ``dampings`` ``(p,)`` each car's coefficient
-        of the step before (None at the episode's start); returns the next states ``(4, p)``,
-        the damper forces at the step's start ``-c_k v_k`` ``(p,)`` [N], ``c_k`` ``(p,)`` and
-        the body's accelerations just before the step's end ``(p,)`` [m/s^2] (``sensors``'s).
-        The exponentials of the p coefficients are made at once (scipy's stacked ``expm``);
-        a car that leaves or touches the road within the step is stepped by ``step``."""
-        states = np.asarray(states, dtype=float)
-        commands = np.asarray(commands, dtype=float)
-        limit = self.options.force_limit
-        wanted = np.clip(commands, -limit, limit) if limit > 0.0 else commands
-        with np.errstate(over='ignore', invalid='ignore'):
-            coefficients = self.damping(dampings, wanted, states)
-            matrices = self._phases[False][None] + np.multiply.outer(
-                np.nan_to_num(coefficients) - self._b1, self._damper)
-        X = np.zeros((len(self._load), states.shape[1]))
-        X[:4] = states
-        X[self._zr], X[self._s], X[self._one] = road_now, (road_next - road_now) / self.dt, 1.0
-        with np.errstate(over='ignore', invalid='ignore'):
-            following = np.einsum('pij,jp->ip', expm(matrices * self.dt), X)
-            if self.options.tire_lift_off:
-                scan, here = expm(matrices * (self.dt / _SCAN)), X
-                loads = [self._load @ X]
-                for _ in range(_SCAN):
-                    here = np.einsum('pij,jp->ip', scan, here)
-                    loads.append(self._load @ here)
-                loads = np.vstack(loads)
-                unclear = np.isfinite(loads).all(axis=0) & ~(loads.min(axis=0)
-                                                            > self._contact_margin)
-                for column in np.flatnonzero(unclear):
-                    one = self.step(states[:, column], 0.0, float(commands[column]), road_now,
-                                    road_next, None if dampings is None
-                                    else float(dampings[column]))
-                    following[:4, column] = one.state
-            # z1'' at the end: row z1'' of A is the same in contact and in flight
-            body = np.einsum('pj,jp->p', matrices[:, 1, :], following)
-            forces = -coefficients * (states[1] - states[3])
-        return following[:4], forces, coefficients, body
 
     # lift-off: contact and flight phases inside one step
     def _starts_airborne(self, X, maps) -> bool:
@@ -422,7 +351,7 @@ class ExactStep:
         return None
 
 
-class _PhaseMaps:
+class PhaseMaps:
     """The augmented matrices of the contact (False) and flight (True) phases, and their
     exponentials over a step and over an eighth of one, each made when first asked for."""
 

@@ -44,7 +44,7 @@ from qc_common.episode import (
     RoadRequest,
     episode_name_error,
 )
-from qc_model.exact_step import ExactStep
+from qc_model.damped_step import make_step
 from qc_model.model import quarter_car
 from qc_plant.lockstep import LockstepEpisode
 from qc_plant.plant_settings import PlantSettings
@@ -284,7 +284,7 @@ class EpisodeSupervisor:
             return []
         self._pending = None
         model = quarter_car(settings.vehicle, settings.road_input, settings.road_force_gain)
-        stepper = ExactStep(model, settings.vehicle, settings.dt, settings.options,
+        stepper = make_step(model, settings.vehicle, settings.dt, settings.options,
                             road_under_tire=settings.road_input == 'displacement')
         self.run = LockstepEpisode(name, stepper, settings.steps, settings.divergence_limit,
                                    settings.lookahead_steps)

@@ -2,8 +2,9 @@
 
 It runs what the plant and controller do over the middleware, step for step: the plant's exact
 step (``qc_model.discretize``, force held, road linear between samples; with the plant's
-actuator limit, lag or wheel lift-off, ``qc_model.exact_step.ExactStep.step_many``, the plant's
-own numerics), the road sampled at the same stamps, ``u = -K x`` in the chosen state
+actuator limit, lag or wheel lift-off, ``qc_model.exact_step.ExactStep.step_many``, and with
+its semi-active damper ``qc_model.damped_step.DampedStep.step_many_damped``: the plant's own
+numerics), the road sampled at the same stamps, ``u = -K x`` in the chosen state
 convention, and the episode ended as diverged when a state leaves the divergence limit. Sensor
 noise and the Kalman filter are the nodes' alone: such a car needs the middleware. The ITSE
 then comes from the same ``qc_analysis.itse`` the middleware backend uses, so the two agree to
@@ -16,8 +17,8 @@ import numpy as np
 
 from qc_analysis.itse import error_signal, itse
 from qc_controller.damper_laws import switched_damping
+from qc_model.damped_step import make_step
 from qc_model.discretize import discretize
-from qc_model.exact_step import ExactStep
 from qc_model.model import quarter_car
 from qc_tuner.baselines.passive import is_plain_car
 from qc_tuner.episode_spec import EpisodeSpec, RealisticSettings
@@ -107,8 +108,10 @@ def _ideal_episodes(spec, law, road_height):
 
 
 def _actuator_episodes(spec, law, road_height):
-    """The same with the plant's force limit, lag and lift-off (``ExactStep.step_many``)."""
-    stepper = ExactStep(quarter_car(spec.vehicle), spec.vehicle, spec.dt_ns * 1e-9,
+    """The same with the plant's force limit, lag and lift-off (``ExactStep.step_many``), or its
+    semi-active damper (``DampedStep.step_many_damped``), the switching laws answered on the
+    body's accelerations as ``sensors`` reads them."""
+    stepper = make_step(quarter_car(spec.vehicle), spec.vehicle, spec.dt_ns * 1e-9,
                         spec.realistic.actuator)
     state_gains, road_gain, feedforward = law.state_gains, law.road_gain, law.feedforward
     applied_gain = law.applied_gain
