@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from qc_common.episode import LawReport
 from qc_controller.damper_laws import DAMPER_LAWS, DEFAULT_SH_ADD_CROSSOVER, DamperLaw
 from qc_controller.preview_lq import check_ride_weights, design_preview_lq
+from qc_model.semi_active import DEFAULT_DAMPING_RANGE
 from qc_model.vehicle import VehicleParameters
 
 __all__ = ['DEFAULT_RIDE_WEIGHTS', 'LawSettings', 'PreviewFeedback']
@@ -44,8 +45,8 @@ class LawSettings:
 
     def design(self, car: dict, dt: float, ride_weights):
         if self.name in DAMPER_LAWS:  # the car's damper range (an older plant's: the default)
-            return DamperLaw(self.name, car.get('damping_range', DamperLaw(self.name)
-                                                .damping_range), self.crossover)
+            return DamperLaw(self.name, car.get('damping_range', DEFAULT_DAMPING_RANGE),
+                             self.crossover)
         vehicle, steps = VehicleParameters(**car['vehicle']), int(car['lookahead_steps'])
         lag = float(car['actuator_time_constant'])
         if self.name != 'mpc':

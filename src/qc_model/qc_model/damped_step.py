@@ -25,6 +25,8 @@ class DampedStep(ExactStep):
     """``ExactStep`` of the car whose damper is semi-active (``options.semi_active``); its
     ``initial_damping`` is ``c_{-1}``, the car's ``b1`` clipped into the range."""
 
+    steps_damper = True
+
     def __init__(self, model, vehicle, dt, options, road_under_tire: bool = True):
         super().__init__(model, vehicle, dt, options, road_under_tire)
         size = len(self._load)

@@ -170,6 +170,9 @@ class ExactStep:
         road.
     """
 
+    steps_damper = False
+    """Whether it steps the semi-active damper (``qc_model.damped_step.DampedStep`` does)."""
+
     def __init__(self, model: StateSpace, vehicle: VehicleParameters, dt: float,
                  options: ActuatorTyreOptions = ActuatorTyreOptions(),
                  road_under_tire: bool = True):
@@ -178,7 +181,7 @@ class ExactStep:
         self.options = options
         self._model = model
         self._semi = options.semi_active
-        if self._semi and not hasattr(self, 'damping'):
+        if self._semi and not self.steps_damper:
             raise ValueError('a semi-active damper is stepped by qc_model.damped_step.DampedStep '
                              '(make_step), not ExactStep')
         # the valve's lag acts on the coefficient, from step to step: no force state

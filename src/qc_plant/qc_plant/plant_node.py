@@ -47,7 +47,6 @@ class PlantNode(Node):
         self._road_layout, self._road_frames = topics.road_layout(), {''}
         self._force_layout = topics.actuator_layout()
         self._out = out = PlantOutputs(self, hot_group)
-        self._sinks = out.sinks
         self._force_sub, self._road_sub = (self.create_subscription(
             topics.JOINT_STATE_TYPE, name, callback, STREAM_QOS, callback_group=hot_group,
             raw=True) for name, callback in ((topics.ACTUATOR_FORCE, self._on_force),
@@ -57,7 +56,7 @@ class PlantNode(Node):
         self.create_timer(0.05, lambda: self._act(self._supervisor.tick(
             time.monotonic(), self._peers_connected())))
         self._switch_recording()
-        self.create_timer(0.1, self._sinks.tend)
+        self.create_timer(0.1, self._out.sinks.tend)
         self._actions = {PublishState: out.publish_state,
                          PublishLookahead: out.publish_lookahead, RequestRoad: out.request_road,
                          EpisodeBegan: self._began, EpisodeEnded: self._ended,
@@ -78,7 +77,7 @@ class PlantNode(Node):
             if self._supervisor.run is None:
                 self._switch_recording()
             else:  # a bag holds whole episodes
-                self._sinks.bag_change_waits = True
+                self._out.sinks.bag_change_waits = True
                 self.get_logger().info('record_bag applies when the episode running ends')
         if names - {'record_bag', 'record_topics'}:
             self.get_logger().info(
@@ -87,11 +86,11 @@ class PlantNode(Node):
                 + '); they apply from the next episode')
 
     def _switch_recording(self):
-        self._sinks.switch_recording(self.get_parameter('record_bag').value,
+        self._out.sinks.switch_recording(self.get_parameter('record_bag').value,
                                      self.get_parameter('record_topics').value)
 
     def destroy_node(self):
-        self._sinks.close()
+        self._out.sinks.close()
         super().destroy_node()
 
     def _peers_connected(self) -> bool:
@@ -149,7 +148,7 @@ class PlantNode(Node):
 
     def _ended(self, action):
         self._out.ended(action)
-        if self._sinks.bag_change_waits:
+        if self._out.sinks.bag_change_waits:
             self._switch_recording()
 
 
