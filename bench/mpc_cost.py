@@ -10,8 +10,11 @@ rate with each law, over DDS, in one run.
    look-ahead (200 samples) and ``mpc`` at 4 ms with 0.2 s (50 samples), each as the ratio to
    the baseline and to the preview LQ without look-ahead, measured in the same run; each
    node's resident memory after the first and the last round (flat: nothing grows).
+   The laws take turns within each round, so a round's ratios are paired (the machine's
+   speed drifts by tens of per cent within minutes here); the look-ahead's cost is also
+   printed as the median and quartiles of those per-round ratios.
 
-    python bench/mpc_cost.py [--episodes 7]    # about 75 s here
+    python bench/mpc_cost.py [--episodes 9] [--steps 4000]    # about 2 min here
 """
 
 import argparse
@@ -73,10 +76,15 @@ LAWS = [  # (name, dt [s], plant, controller)
 ]
 
 
-def loop_rates(episodes, env, log_dir):
+WARM_UP_STEPS = 200
+"""A short episode after each switch of law: its new subscriptions match (the lock-step waits for
+them) before the measured one."""
+
+
+def loop_rates(episodes, env, log_dir, steps=4000):
     """``({law: [steps/s]}, [{node: RSS MiB} after each round])`` over one node set, the laws
-    taken in turn in each of ``episodes`` rounds (a drift of the machine's speed falls on all
-    alike)."""
+    taken in turn in each of ``episodes`` rounds of one ``steps``-step episode each (a drift of
+    the machine's speed falls on all alike)."""
     from qc_client.processes import SetProcesses
     from qc_client.sil_client import SilClient
     from qc_common.spin import make_hot_group, spinner_for
@@ -96,11 +104,12 @@ def loop_rates(episodes, env, log_dir):
             client.wait_until_connected(30.0)
             for i in range(episodes):
                 for name, dt, plant, controller in LAWS:
-                    client.set_parameters('plant', {
-                        'dt': dt, 'duration': 2000 * dt,
-                        'lookahead_time': plant.get('lookahead_time', 0.0)})
+                    lookahead = {'lookahead_time': plant.get('lookahead_time', 0.0)}
+                    client.set_parameters('plant', {'dt': dt, 'duration': WARM_UP_STEPS * dt,
+                                                    **lookahead})
                     client.set_parameters('controller', controller)
-                    client.run_episode(f'warm {name}', 600.0)  # the new subscriptions matched
+                    client.run_episode(f'warm {name}', 600.0)
+                    client.set_parameters('plant', {'duration': steps * dt})
                     status = client.run_episode(f'{name} {i}', 600.0).status
                     rates[name].append(status.steps / status.wall_time)
                 memory.append({n.name: rss_mib(n.process.pid) for n in nodes.nodes})
@@ -115,8 +124,9 @@ def loop_rates(episodes, env, log_dir):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--episodes', type=int, default=7,
-                        help='rounds: one episode (2000 steps) of each law per round')
+    parser.add_argument('--episodes', type=int, default=9,
+                        help='rounds: one episode of each law per round')
+    parser.add_argument('--steps', type=int, default=4000, help='steps of each measured episode')
     args = parser.parse_args()
     started = time.monotonic()
     print('the MPC in the loop of the exact step (horizon 50, the realistic car):', flush=True)
@@ -127,7 +137,7 @@ def main():
               flush=True)
     log_dir, env = bench_environment('qc_bench_mpc_', '71')
     print('the lock-step over DDS (ISO 8608 C, the realistic car):', flush=True)
-    rates, memory = loop_rates(args.episodes, env, log_dir)
+    rates, memory = loop_rates(args.episodes, env, log_dir, args.steps)
     names = [name for name, *_ in LAWS]
     baseline = statistics.median(rates[names[0]])
     without = statistics.median(rates[names[1]])  # the preview LQ's own, with no look-ahead
@@ -136,6 +146,10 @@ def main():
     for name in names:
         rate = statistics.median(rates[name])
         print(f'| {name} | {rate:.0f} | {rate / baseline:.2f} | {rate / without:.2f} |')
+    paired = np.array(rates[names[2]]) / np.array(rates[names[1]])
+    low, middle, high = np.percentile(paired, [25, 50, 75])
+    print(f'{names[2]} over {names[1]}, paired by round: median {middle:.2f}, quartiles '
+          f'{low:.2f}-{high:.2f} over {paired.size} rounds (target >= 0.8)')
     print('resident memory [MiB] after the first and the last round: ' + ', '.join(
         f'{node} {memory[0][node]:.0f} -> {memory[-1][node]:.0f}' for node in sorted(memory[0])))
     print(f'{time.monotonic() - started:.0f} s in all')
