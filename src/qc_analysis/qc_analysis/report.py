@@ -32,6 +32,7 @@ import sys
 
 import numpy as np
 
+from qc_analysis.controller_text import describe_controller
 from qc_analysis.realistic_metrics import (
     ESTIMATED_STATES,
     deflection_states,
@@ -114,9 +115,7 @@ def _markdown(analyses, labels, bags, plots):
              '|---|---|---|---:|---|']
     for a, label in zip(analyses, labels):
         e = a.episode
-        gains = e.gains
-        controller = ('not recorded' if gains is None else
-                      f'{e.state_convention.value}, K = [{", ".join(f"{k:.4g}" for k in gains)}]')
+        controller = describe_controller(e.node_parameters('controller'))
         if e.external_controller is not None:
             node, values = e.external_controller
             controller = f'yours: {e.namespace.rstrip("/")}/{node}' + (

@@ -369,9 +369,10 @@ def _tune(args, spinner, log_dir):
 
 def _law_text(controller: dict) -> str:
     """What the controller ran, as an episode line says it."""
-    if controller.get('law') == 'preview_lq':
-        weights = ', '.join(f'{w:.4g}' for w in controller['ride_weights'])
-        return f'preview_lq, ride_weights = [{weights}]'
+    if controller.get('law', 'state_feedback') != 'state_feedback':
+        from qc_analysis.controller_text import describe_controller
+
+        return describe_controller(controller)
     return f'K = [{", ".join(f"{k:.5g}" for k in controller["gains"])}]'
 
 
