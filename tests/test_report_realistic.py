@@ -15,6 +15,7 @@ import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from support.reference_model import TABLE1, state_space
 
 from qc_bag.bag_writer import BagWriter
 
@@ -72,7 +73,7 @@ def make_run(seed, estimated, time_airborne):
     return run
 
 
-def settings_json(name, estimated):
+def settings_json(name, estimated, controller=None):
     return json.dumps({'episode': name, 'namespace': NAMESPACE, 'extra': {}, 'nodes': {
         'road': {'profile': 'rough', 'amplitude': 0.02, 'frequency': 2.0, 'start_time': 0.05},
         'plant': {'vehicle': 'table1', 'dt': DT, 'duration': STEPS * DT,
@@ -82,7 +83,7 @@ def settings_json(name, estimated):
         'controller': {'gains': [291.6, 2913.9, -21333.0, -1885.4],
                        'state_convention': 'deflection',
                        'state_source': 'estimator' if estimated else 'state',
-                       'process_noise': 1.0, 'sensor_noise': 0.1}}})
+                       'process_noise': 1.0, 'sensor_noise': 0.1, **(controller or {})}}})
 
 
 def write_bag(path, runs, new_topics=True, estimate_names=STATE_NAMES, skip=None):
@@ -104,7 +105,8 @@ def write_bag(path, runs, new_topics=True, estimate_names=STATE_NAMES, skip=None
         writer.write(f'{NAMESPACE}/{topic}', data, clock[0])
 
     for name, run in runs.items():
-        put('episode_settings', string(settings_json(name, 'estimate_positions' in run)))
+        put('episode_settings', string(settings_json(name, 'estimate_positions' in run,
+                                                     run.get('controller'))))
         put('episode_status', string(json.dumps({'episode': name, 'event': 'started', 'dt': DT,
                                                  'duration': STEPS * DT,
                                                  'episode_id': name[:4]})))
@@ -283,3 +285,34 @@ def test_a_bag_without_the_new_topics_reports_as_before(tmp_path):
         (ride,) = csv.DictReader(f)
     assert float(ride['peak_force_n']) == pytest.approx(np.abs(runs['rough_plain']['force']).max(),
                                                         rel=1e-12)
+
+
+def test_a_run_of_a_law_that_designs_for_the_car_is_named_by_it_not_by_its_unused_gains(
+        ros_env, tmp_path):
+    # a preview_lq run still records the gains parameter; its force is not -K x
+    weights = [712.2472812360742, 4814.346601665569, 4.601535444640281e-06]
+    runs = {'rough_feedback': make_run(1, estimated=False, time_airborne=None),
+            'rough_preview': {**make_run(2, estimated=False, time_airborne=None),
+                              'controller': {'law': 'preview_lq', 'ride_weights': weights}}}
+    bag, out = tmp_path / 'laws', tmp_path / 'out'
+    write_bag(bag, runs)
+    proc = subprocess.run(['ros2', 'run', 'qc_analysis', 'report', str(bag), '-o', str(out),
+                           '--quiet', '--no-plots'], env=ros_env, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    report = (out / 'report.md').read_text()
+    runs_table, poles = report.split('## Runs')[1], report.split('## Closed-loop poles')[1]
+    assert '| rough_preview | ' in runs_table
+    assert 'preview_lq, ride_weights = [712.2, 4814, 4.602e-06] |' in runs_table
+    assert 'deflection, K = [291.6, 2914, -2.133e+04, -1885] |' in runs_table  # the other run
+    assert '- rough_preview: none: its law, preview_lq, is not u = -K x' in poles
+    # the state-feedback run's poles are those of its K on the recorded car, computed here
+    A, B, _ = state_space(**TABLE1)
+    to_deflection = np.array([[1.0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+    gains = np.array(json.loads(settings_json('', False))['nodes']['controller']['gains'])
+    expected = np.linalg.eigvals(A - B @ gains[None, :] @ to_deflection)
+    listed = [complex(text.replace(' ', '')) for text in
+              poles.split('- rough_feedback: ')[1].splitlines()[0].split(', ')]
+    assert len(listed) == 4
+    for pole in expected:
+        assert min(abs(pole - other) for other in listed) <= 1e-3 * abs(pole)

@@ -135,10 +135,18 @@ class RecordedEpisode:
         return RoadProfile.from_parameters(road) if 'profile' in road else None
 
     @property
+    def law(self) -> str:
+        """The controller's ``law`` (``state_feedback``, the default, where not recorded)."""
+        return self.node_parameters('controller').get('law', 'state_feedback')
+
+    @property
     def gains(self):
-        """The controller's ``gains`` (ndarray (4,)), or None if not recorded."""
+        """The ``K`` of the run's ``u = -K x`` (ndarray (4,)); None if not recorded, or if
+        the run's ``law`` is another (a law that designs for the car leaves ``gains`` unused)."""
         gains = self.node_parameters('controller').get('gains')
-        return None if gains is None else np.asarray(gains, dtype=float)
+        if gains is None or self.law != 'state_feedback':
+            return None
+        return np.asarray(gains, dtype=float)
 
     @property
     def external_controller(self):

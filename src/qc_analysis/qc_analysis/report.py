@@ -150,8 +150,12 @@ def _markdown(analyses, labels, bags, plots):
         lines += _realistic_lines(analyses, labels)
     lines += ['', '## Closed-loop poles [1/s]', '']
     for a, label in zip(analyses, labels):
-        poles = ('not known (gains or car not recorded)' if a.poles is None
-                 else ', '.join(_pole(p) for p in sorted(a.poles, key=lambda p: (p.real, p.imag))))
+        if a.poles is not None:
+            poles = ', '.join(_pole(p) for p in sorted(a.poles, key=lambda p: (p.real, p.imag)))
+        elif a.episode.law != 'state_feedback':
+            poles = f'none: its law, {a.episode.law}, is not u = -K x'
+        else:
+            poles = 'not known (gains or car not recorded)'
         lines.append(f'- {label}: {poles}')
     if plots:
         lines += ['', '## Plots', ''] + [f'- `{os.path.basename(p)}`' for p in plots]
