@@ -58,10 +58,16 @@ def test_plant_bag_holds_what_the_external_recorder_holds(start_set, start_node,
     status = client.run_episode('estimated').status
     assert status.outcome.value == 'done'
     wait_until_recorded(spinner, external_bag, '/state_estimate', status.states)
-    assert recorder.stop() == 0, recorder.log()
     client.set_parameters('plant', {'record_bag': ''})  # closes the bag
+    plant_meta = load_metadata(plant_bag)
+    # each topic's reader in the recorder takes its messages on its own: stop it only once it
+    # has written as many of each as the plant's bag holds
+    for entry in plant_meta['topics_with_message_count']:
+        wait_until_recorded(spinner, external_bag, entry['topic_metadata']['name'],
+                            entry['message_count'])
+    assert recorder.stop() == 0, recorder.log()
 
-    plant_meta, external_meta = load_metadata(plant_bag), load_metadata(external_bag)
+    external_meta = load_metadata(external_bag)
     assert plant_meta['version'] == 9 and plant_meta['storage_identifier'] == 'mcap'
 
     def topics(meta):
